@@ -1,0 +1,12 @@
+"""allocbench: benchmark heuristics for multi-UAV task allocation against proven optima."""
+
+from __future__ import annotations
+
+from .api import solve
+from .distance import cost_matrix
+from .instance import Instance, InstanceError, load_instance
+from .solvers import SOLVERS, AssignmentProblem, SolveResult
+
+__version__ = "0.1.0"
+__all__ = ["SOLVERS", "AssignmentProblem", "Instance", "InstanceError", "SolveResult", "__version__",
+           "cost_matrix", "load_instance", "solve"]

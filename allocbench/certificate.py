@@ -1,0 +1,162 @@
+"""Dual certificates of optimality for assignments, computed and checked without any solver.
+
+The model
+---------
+For costs ``c`` (n_uavs x n_tasks, inf = forbidden) with n_uavs <= n_tasks, every UAV gets one
+task and every task at most one UAV:
+
+    min  sum_ij c_ij x_ij   s.t.  sum_j x_ij = 1 (each UAV i),  sum_i x_ij <= 1 (each task j),  x >= 0.
+
+Its LP dual is
+
+    max  sum_i u_i + sum_j v_j   s.t.  u_i + v_j <= c_ij (finite c_ij),  v_j <= 0.
+
+The constraint matrix is totally unimodular, so an assignment sigma is optimal if and only if there
+are (u, v) feasible for the dual with sum u + sum v = cost(sigma) (weak duality gives >=, strong
+duality gives equality) [1]_. Complementary slackness fixes u_i = c_{i sigma(i)} - v_{sigma(i)} and
+v_j = 0 for every task j left unserved, so the dual constraints become a system of difference
+constraints on v alone:
+
+    v_j - v_{sigma(i)} <= c_ij - c_{i sigma(i)}     (every UAV i, every finite c_ij)
+    v_j <= 0 (every task),  v_j >= 0 (every unserved task).
+
+It is feasible exactly when the graph with an edge sigma(i) -> j of weight c_ij - c_{i sigma(i)}
+(plus a source tied to the unserved tasks) has no negative cycle; a negative cycle is an
+alternating cycle, or an alternating path from an unserved task, that lowers the cost, i.e. the
+assignment is not optimal [2]_. Bellman-Ford from the source gives the shortest-path potentials v
+in at most n_tasks + 1 rounds; each round is one vectorised (n_uavs x n_tasks) relaxation.
+
+When n_uavs > n_tasks the roles swap: we certify the transposed problem and swap (u, v) back,
+so there u_i <= 0 and u_i = 0 for every UAV left without a task.
+
+Checking is separate from computing: :func:`verify` takes any (u, v) and tests dual feasibility
+(within 1e-12 of the largest |c|), the sign conditions, and sum u + sum v = cost within 1e-9
+relative. It trusts nothing but the costs and the assignment.
+
+References
+----------
+.. [1] R. Burkard, M. Dell'Amico and S. Martello, *Assignment Problems*, SIAM (2009/2012),
+   Chapter 4 (the linear sum assignment problem, its LP dual and complementary slackness).
+.. [2] R. K. Ahuja, T. L. Magnanti and J. B. Orlin, *Network Flows*, Prentice Hall (1993),
+   Chapter 9 (negative cycle optimality conditions) and Chapter 5 (Bellman-Ford).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FEASIBILITY_RTOL = 1e-12  # of max |c|: dual constraints may be violated by this much
+GAP_RTOL = 1e-9           # sum u + sum v must equal the cost within this relative tolerance
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Dual potentials for an assignment and the outcome of checking them."""
+
+    proven: bool
+    u: NDArray[np.float64] | None
+    v: NDArray[np.float64] | None
+    primal_cost: float
+    dual_value: float
+    max_violation: float
+    message: str
+
+
+def _to_rows(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> NDArray[np.int64] | None:
+    """Task index of every UAV as an int array, or None when the assignment is not complete."""
+    n_uavs, n_tasks = costs.shape
+    if len(assignment) != n_uavs:
+        return None
+    sigma = np.array([-1 if j is None else j for j in assignment], dtype=np.int64)
+    used = sigma[sigma >= 0]
+    if (used >= n_tasks).any() or len(np.unique(used)) != len(used) or len(used) != min(n_uavs, n_tasks):
+        return None
+    return sigma
+
+
+def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Shortest-path dual potentials (u, v) for ``assignment``; None if it is provably not optimal
+    (a negative alternating cycle exists) or not a complete assignment."""
+    costs = np.asarray(costs, dtype=float)
+    if costs.shape[0] > costs.shape[1]:
+        sigma_t = [None] * costs.shape[1]
+        for i, j in enumerate(assignment):
+            if j is not None and 0 <= j < costs.shape[1]:
+                sigma_t[j] = i
+        found = potentials(costs.T, tuple(sigma_t))
+        return None if found is None else (found[1], found[0])
+    sigma = _to_rows(costs, assignment)
+    if sigma is None:
+        return None
+    n_uavs, n_tasks = costs.shape
+    own = costs[np.arange(n_uavs), sigma]
+    if not np.isfinite(own).all():
+        return None
+    finite = np.isfinite(costs)
+    scale = max(1.0, float(np.abs(costs[finite]).max()))
+    tol = 1e-13 * scale
+    weight = costs - own[:, None]  # inf stays inf: no edge
+    unserved = np.ones(n_tasks, dtype=bool)
+    unserved[sigma] = False
+    v = np.zeros(n_tasks)
+    for _ in range(n_tasks + 1):
+        candidate = (v[sigma][:, None] + weight).min(axis=0)
+        improve = candidate < v - tol
+        if not improve.any():
+            u = own - v[sigma]
+            return u, v
+        if (improve & unserved).any():
+            return None  # an alternating path from an unserved task lowers the cost
+        v = np.where(improve, candidate, v)
+    return None  # still relaxing after n_tasks + 1 rounds: a negative cycle
+
+
+def verify(costs: NDArray[np.float64], assignment: tuple[int | None, ...],
+           u: NDArray[np.float64], v: NDArray[np.float64]) -> Certificate:
+    """Check that (u, v) proves ``assignment`` optimal for ``costs`` (independently of their origin)."""
+    costs = np.asarray(costs, dtype=float)
+    n_uavs, n_tasks = costs.shape
+    sigma = _to_rows(costs, assignment)
+    if sigma is None:
+        return Certificate(False, u, v, float("nan"), float("nan"), float("inf"),
+                           "not a complete assignment")
+    rows = np.flatnonzero(sigma >= 0)
+    primal = float(costs[rows, sigma[rows]].sum())
+    if not np.isfinite(primal):
+        return Certificate(False, u, v, primal, float("nan"), float("inf"), "assignment uses a forbidden pair")
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if u.shape != (n_uavs,) or v.shape != (n_tasks,) or not (np.isfinite(u).all() and np.isfinite(v).all()):
+        return Certificate(False, u, v, primal, float("nan"), float("inf"), "potentials have the wrong shape")
+    finite = np.isfinite(costs)
+    scale = max(1.0, float(np.abs(costs[finite]).max()))
+    slack = np.where(finite, costs - u[:, None] - v[None, :], np.inf)
+    violation = max(0.0, float(-slack.min()))
+    if n_uavs < n_tasks:
+        violation = max(violation, float(v.max(initial=0.0)))
+    elif n_uavs > n_tasks:
+        violation = max(violation, float(u.max(initial=0.0)))
+    dual = float(u.sum() + v.sum())
+    if violation > FEASIBILITY_RTOL * scale:
+        return Certificate(False, u, v, primal, dual, violation,
+                           f"dual infeasible: a constraint is violated by {violation:.3g}")
+    if abs(dual - primal) > GAP_RTOL * max(1.0, abs(primal)):
+        return Certificate(False, u, v, primal, dual, violation,
+                           f"duality gap {primal - dual:.6g}: the assignment is not optimal")
+    return Certificate(True, u, v, primal, dual, violation, "optimal: dual certificate verified")
+
+
+def certify(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> Certificate:
+    """Compute potentials from the costs and assignment alone, then verify them."""
+    costs = np.asarray(costs, dtype=float)
+    found = potentials(costs, assignment)
+    if found is None:
+        sigma = _to_rows(costs, assignment)
+        reason = ("not a complete assignment" if sigma is None
+                  else "a negative alternating cycle exists: the assignment is not optimal")
+        return Certificate(False, None, None, float("nan"), float("nan"), float("inf"), reason)
+    return verify(costs, assignment, *found)

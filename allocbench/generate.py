@@ -1,0 +1,95 @@
+"""Seeded random instance families (uniform, corridor) written as instance files that record their parameters."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SIDE = 1000.0           # the battlefield is [0, SIDE]^2
+RADIUS_RANGE = (40.0, 140.0)
+GENERATOR_VERSION = 1
+
+
+def _zones(rng: np.random.Generator, count: int, x_range: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    centers = np.column_stack([rng.uniform(*x_range, count), rng.uniform(0.15 * SIDE, 0.85 * SIDE, count)])
+    return centers, rng.uniform(*RADIUS_RANGE, count)
+
+
+def _points_outside(rng: np.random.Generator, count: int, x_range: tuple[float, float],
+                    centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """``count`` points uniform in x_range x [0, SIDE], rejecting any inside (or on) a zone."""
+    points = np.zeros((0, 2))
+    while len(points) < count:
+        batch = np.column_stack([rng.uniform(*x_range, 2 * count), rng.uniform(0, SIDE, 2 * count)])
+        if len(radii):
+            dist = np.hypot(batch[:, None, 0] - centers[None, :, 0], batch[:, None, 1] - centers[None, :, 1])
+            batch = batch[(dist > radii * (1 + 1e-4)).all(axis=1)]
+        points = np.concatenate([points, batch])
+    return points[:count]
+
+
+def uniform_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones: int):
+    """UAVs, tasks and zone centres all uniform over the square."""
+    centers, radii = _zones(rng, n_zones, (0.15 * SIDE, 0.85 * SIDE))
+    return (_points_outside(rng, n_uavs, (0, SIDE), centers, radii),
+            _points_outside(rng, n_tasks, (0, SIDE), centers, radii), centers, radii)
+
+
+def corridor_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones: int):
+    """The paper's layout: UAVs on the left fifth, tasks on the right fifth, zones in between."""
+    centers, radii = _zones(rng, n_zones, (0.3 * SIDE, 0.7 * SIDE))
+    return (_points_outside(rng, n_uavs, (0, 0.2 * SIDE), centers, radii),
+            _points_outside(rng, n_tasks, (0.8 * SIDE, SIDE), centers, radii), centers, radii)
+
+
+FAMILIES: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout}
+
+
+def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int) -> dict[str, Any]:
+    """One instance document; instance ``index`` of a family is independent of how many are drawn."""
+    from .distance import cost_matrix
+    from .harness import unreachable_problem
+    from .instance import parse_instance
+    if family not in FAMILIES:
+        raise ValueError(f"--family: unknown family {family!r} (expected one of {', '.join(FAMILIES)})")
+    for name, value in (("--n-uavs", n_uavs), ("--n-tasks", n_tasks)):
+        if value < 1:
+            raise ValueError(f"{name}: must be at least 1, got {value}")
+    if n_zones < 0:
+        raise ValueError(f"--zones: must be >= 0, got {n_zones}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+    name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-s{seed}-{index:03d}"
+    for attempt in range(100):
+        uavs, tasks, centers, radii = FAMILIES[family](rng, n_uavs, n_tasks, n_zones)
+        doc = {"name": name,
+               "description": f"{family} family: {n_uavs} UAVs, {n_tasks} tasks, {n_zones} zones (seed {seed}, "
+                              f"index {index})",
+               "uavs": np.round(uavs, 3).tolist(), "tasks": np.round(tasks, 3).tolist(),
+               "zones": [{"center": np.round(c, 3).tolist(), "radius": round(float(r), 3)}
+                         for c, r in zip(centers, radii)],
+               "generator": {"family": family, "n_uavs": n_uavs, "n_tasks": n_tasks, "zones": n_zones,
+                             "seed": seed, "index": index, "version": GENERATOR_VERSION, "attempt": attempt}}
+        instance = parse_instance(doc, name)
+        if not any(unreachable_problem(instance, m, cost_matrix(instance, m)) for m in ("exact",)):
+            return doc
+    raise ValueError(f"could not place {n_zones} zones leaving every task reachable after 100 attempts")
+
+
+def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
+                 out: str | Path) -> list[Path]:
+    """Write ``count`` instance files into ``out``; the same arguments write the same files."""
+    if count < 1:
+        raise ValueError(f"--count: must be at least 1, got {count}")
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for index in range(count):
+        doc = generate_instance(family, n_uavs, n_tasks, n_zones, seed, index)
+        path = folder / f"{doc['name']}.json"
+        path.write_text(json.dumps(doc, indent=1) + "\n")
+        paths.append(path)
+    return paths

@@ -1,0 +1,1 @@
+"""Flight-distance geometry: straight lines, the paper's fast detour model, exact paths around circles."""

@@ -1,0 +1,308 @@
+"""Instance files: load a JSON instance, validate it field by field, and hold it frozen."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+GEOMETRIC_MODELS = ("euclidean", "fast", "exact")
+MATRIX_MODEL = "matrix"
+ALL_MODELS = GEOMETRIC_MODELS + (MATRIX_MODEL,)
+
+# A point closer to a zone's centre than radius * (1 - INSIDE_RTOL) is strictly inside it.
+INSIDE_RTOL = 1e-9
+
+_TOP_KEYS = {"name", "description", "uavs", "tasks", "zones", "models", "reference", "costs",
+             "generator"}
+_ZONE_KEYS = {"center", "radius"}
+_REFERENCE_KEYS = {"source", "model", "best", "mean", "median", "worst", "variance", "runs",
+                   "values", "solution"}
+_REFERENCE_NUMBERS = ("best", "mean", "median", "worst", "variance")
+
+
+class InstanceError(ValueError):
+    """A bad instance file; the message reads ``FILE: FIELD[index]: problem``."""
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Figures reported elsewhere (a paper) for one model of an instance."""
+
+    source: str
+    model: str
+    best: float | None = None
+    mean: float | None = None
+    median: float | None = None
+    worst: float | None = None
+    variance: float | None = None
+    runs: int | None = None
+    values: tuple[float, ...] | None = None
+    solution: tuple[int, ...] | None = None  # 1-based task of UAV 1, UAV 2, ... as printed
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One task-allocation instance: UAVs, tasks and circular no-fly zones, or a bare cost matrix."""
+
+    name: str
+    path: str
+    description: str
+    uavs: NDArray[np.float64]          # (n_uavs, 2)
+    tasks: NDArray[np.float64]         # (n_tasks, 2)
+    zone_centers: NDArray[np.float64]  # (n_zones, 2)
+    zone_radii: NDArray[np.float64]    # (n_zones,)
+    models: tuple[str, ...]
+    reference: tuple[Reference, ...] = ()
+    costs: NDArray[np.float64] | None = None  # matrix-only instance; inf = forbidden pair
+    generator: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_uavs(self) -> int:
+        return int(self.costs.shape[0]) if self.costs is not None else len(self.uavs)
+
+    @property
+    def n_tasks(self) -> int:
+        return int(self.costs.shape[1]) if self.costs is not None else len(self.tasks)
+
+    @property
+    def n_zones(self) -> int:
+        return len(self.zone_radii)
+
+    @property
+    def is_matrix(self) -> bool:
+        return self.costs is not None
+
+
+def _reject_constant(token: str) -> float:
+    raise ValueError(f"{token} is not a finite number")
+
+
+def _frozen(array: NDArray[np.float64]) -> NDArray[np.float64]:
+    array.setflags(write=False)
+    return array
+
+
+class _Checker:
+    """Collects the file name so every message names file, field and problem."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, where: str, problem: str) -> InstanceError:
+        return InstanceError(f"{self.path}: {where}: {problem}" if where else f"{self.path}: {problem}")
+
+    def number(self, value: Any, where: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(where, f"expected a number, got {json.dumps(value)}")
+        if not math.isfinite(value):
+            raise self.fail(where, "not a finite number")
+        return float(value)
+
+    def points(self, value: Any, where: str) -> NDArray[np.float64]:
+        if not isinstance(value, list):
+            raise self.fail(where, "expected a list of [x, y] points")
+        if not value:
+            raise self.fail(where, "must not be empty")
+        out = np.empty((len(value), 2))
+        for i, point in enumerate(value):
+            out[i] = self.point(point, f"{where}[{i}]")
+        return out
+
+    def point(self, value: Any, where: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(where, f"expected [x, y], got {json.dumps(value)}")
+        return self.number(value[0], where), self.number(value[1], where)
+
+    def keys(self, obj: Any, allowed: set[str], where: str) -> None:
+        if not isinstance(obj, dict):
+            raise self.fail(where, "expected a JSON object")
+        unknown = sorted(set(obj) - allowed)
+        if unknown:
+            raise self.fail(f"{where}.{unknown[0]}" if where else unknown[0],
+                            f"unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def load_instance(path: str | Path) -> Instance:
+    """Load and validate one instance file.
+
+    Raises
+    ------
+    InstanceError
+        With a message ``FILE: FIELD[index]: problem`` for any invalid content.
+    """
+    path = Path(path)
+    shown = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InstanceError(f"{shown}: cannot read file: {exc.strerror or exc}") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise InstanceError(f"{shown}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except ValueError as exc:
+        raise InstanceError(f"{shown}: invalid JSON: {exc}") from None
+    return parse_instance(data, shown, default_name=path.stem)
+
+
+def parse_instance(data: Any, path: str = "<instance>", default_name: str = "instance") -> Instance:
+    """Validate an already-parsed JSON document as an instance (see :func:`load_instance`)."""
+    check = _Checker(path)
+    check.keys(data, _TOP_KEYS, "")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name.strip():
+        raise check.fail("name", "expected a non-empty string")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise check.fail("description", "expected a string")
+    generator = data.get("generator", {})
+    if not isinstance(generator, dict):
+        raise check.fail("generator", "expected a JSON object")
+
+    if "costs" in data:
+        for key in ("uavs", "tasks", "zones"):
+            if key in data:
+                raise check.fail(key, "not allowed together with costs (a matrix-only instance)")
+        costs = _parse_costs(check, data["costs"])
+        uavs = np.zeros((0, 2))
+        tasks = np.zeros((0, 2))
+        centers, radii = np.zeros((0, 2)), np.zeros(0)
+        allowed_models: tuple[str, ...] = (MATRIX_MODEL,)
+    else:
+        for key in ("uavs", "tasks"):
+            if key not in data:
+                raise check.fail(key, "missing required key")
+        costs = None
+        uavs = check.points(data["uavs"], "uavs")
+        tasks = check.points(data["tasks"], "tasks")
+        centers, radii = _parse_zones(check, data.get("zones", []))
+        _check_outside(check, uavs, "uavs", centers, radii)
+        _check_outside(check, tasks, "tasks", centers, radii)
+        allowed_models = GEOMETRIC_MODELS
+
+    models = _parse_models(check, data.get("models"), allowed_models)
+    reference = tuple(_parse_reference(check, entry, f"reference[{i}]", len(uavs) if costs is None
+                                       else costs.shape[0], len(tasks) if costs is None else costs.shape[1])
+                      for i, entry in enumerate(_as_list(check, data.get("reference", []), "reference")))
+    for i, ref in enumerate(reference):
+        if ref.model not in allowed_models:
+            raise check.fail(f"reference[{i}].model",
+                             f"unknown model {ref.model!r} for this instance (expected one of "
+                             f"{', '.join(allowed_models)})")
+    return Instance(name=name, path=path, description=description, uavs=_frozen(uavs),
+                    tasks=_frozen(tasks), zone_centers=_frozen(centers), zone_radii=_frozen(radii),
+                    models=models, reference=reference,
+                    costs=None if costs is None else _frozen(costs), generator=generator)
+
+
+def _as_list(check: _Checker, value: Any, where: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise check.fail(where, "expected a list")
+    return value
+
+
+def _parse_costs(check: _Checker, value: Any) -> NDArray[np.float64]:
+    rows = _as_list(check, value, "costs")
+    if not rows:
+        raise check.fail("costs", "must not be empty")
+    width = None
+    out = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, list) or not row:
+            raise check.fail(f"costs[{i}]", "expected a non-empty list of numbers (null = forbidden pair)")
+        if width is None:
+            width = len(row)
+        elif len(row) != width:
+            raise check.fail(f"costs[{i}]", f"has {len(row)} entries, expected {width} like costs[0]")
+        out.append([math.inf if entry is None else check.number(entry, f"costs[{i}][{j}]")
+                    for j, entry in enumerate(row)])
+    costs = np.array(out, dtype=float)
+    n_uavs, n_tasks = costs.shape
+    finite = np.isfinite(costs)
+    if n_uavs >= n_tasks:
+        for j in np.flatnonzero(~finite.any(axis=0)):
+            raise check.fail(f"costs[*][{j}]", f"task {j} cannot be reached by any UAV (all entries null)")
+    else:
+        for i in np.flatnonzero(~finite.any(axis=1)):
+            raise check.fail(f"costs[{i}]", f"UAV {i} can reach no task (all entries null)")
+    return costs
+
+
+def _parse_zones(check: _Checker, value: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    zones = _as_list(check, value, "zones")
+    centers = np.empty((len(zones), 2))
+    radii = np.empty(len(zones))
+    for k, zone in enumerate(zones):
+        where = f"zones[{k}]"
+        check.keys(zone, _ZONE_KEYS, where)
+        for key in ("center", "radius"):
+            if key not in zone:
+                raise check.fail(f"{where}.{key}", "missing required key")
+        centers[k] = check.point(zone["center"], f"{where}.center")
+        radii[k] = check.number(zone["radius"], f"{where}.radius")
+        if radii[k] <= 0:
+            raise check.fail(f"{where}.radius", f"must be > 0, got {zone['radius']}")
+    return centers, radii
+
+
+def _check_outside(check: _Checker, points: NDArray[np.float64], where: str,
+                   centers: NDArray[np.float64], radii: NDArray[np.float64]) -> None:
+    if len(radii) == 0:
+        return
+    dist = np.hypot(points[:, None, 0] - centers[None, :, 0], points[:, None, 1] - centers[None, :, 1])
+    inside = dist < radii * (1 - INSIDE_RTOL)
+    if inside.any():
+        i, k = np.argwhere(inside)[0]
+        raise check.fail(f"{where}[{i}]", f"point {points[i].tolist()} lies strictly inside zones[{k}] "
+                                         f"(centre {centers[k].tolist()}, radius {radii[k]:g})")
+
+
+def _parse_models(check: _Checker, value: Any, allowed: tuple[str, ...]) -> tuple[str, ...]:
+    if value is None:
+        return allowed
+    models = _as_list(check, value, "models")
+    if not models:
+        raise check.fail("models", "must not be empty")
+    for i, model in enumerate(models):
+        if model not in allowed:
+            raise check.fail(f"models[{i}]", f"unknown model {model!r} for this instance "
+                                             f"(expected one of {', '.join(allowed)})")
+        if model in models[:i]:
+            raise check.fail(f"models[{i}]", f"duplicate model {model!r}")
+    return tuple(models)
+
+
+def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tasks: int) -> Reference:
+    check.keys(entry, _REFERENCE_KEYS, where)
+    for key in ("source", "model"):
+        if key not in entry:
+            raise check.fail(f"{where}.{key}", "missing required key")
+        if not isinstance(entry[key], str):
+            raise check.fail(f"{where}.{key}", "expected a string")
+    numbers = {key: check.number(entry[key], f"{where}.{key}") for key in _REFERENCE_NUMBERS if key in entry}
+    runs = entry.get("runs")
+    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
+        raise check.fail(f"{where}.runs", "expected a positive integer")
+    values = None
+    if "values" in entry:
+        values = tuple(check.number(x, f"{where}.values[{i}]")
+                       for i, x in enumerate(_as_list(check, entry["values"], f"{where}.values")))
+    solution = None
+    if "solution" in entry:
+        raw = _as_list(check, entry["solution"], f"{where}.solution")
+        if len(raw) != n_uavs:
+            raise check.fail(f"{where}.solution", f"has {len(raw)} entries, expected one per UAV ({n_uavs})")
+        for i, task in enumerate(raw):
+            if isinstance(task, bool) or not isinstance(task, int) or not 1 <= task <= n_tasks:
+                raise check.fail(f"{where}.solution[{i}]", f"expected a 1-based task number in 1..{n_tasks}")
+            if task in raw[:i]:
+                raise check.fail(f"{where}.solution[{i}]", f"task {task} is assigned twice")
+        solution = tuple(raw)
+    return Reference(source=entry["source"], model=entry["model"], runs=runs, values=values,
+                     solution=solution, **numbers)

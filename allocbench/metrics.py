@@ -1,0 +1,295 @@
+"""Metrics: per-run optimum, gap and success; per-cell summaries (Wilson intervals, ERT); cross-checks;
+and the paper comparisons (reference figures, re-scored reported solutions, fast-model error)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .instance import Instance
+
+
+@dataclass
+class Tables:
+    """Everything a report shows, computed beforehand by :mod:`allocbench.metrics`."""
+
+    results: pd.DataFrame
+    summary: pd.DataFrame
+    problems: list[str]
+    proven: pd.DataFrame
+    reference: pd.DataFrame
+    rescored: pd.DataFrame
+    model_error: pd.DataFrame
+    suite: pd.DataFrame
+    histories: dict[tuple[str, str, str, int], list[list[float]]] = field(default_factory=dict)
+    errors: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+SUCCESS_RTOL = 1e-9
+AGREE_RTOL = 1e-9
+WILSON_Z = 1.959963984540054
+
+RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success", "nfe",
+                  "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment"]
+SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
+                   "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
+                   "n_uavs", "n_tasks", "n_zones"]
+
+
+def relative_gap(cost: float, optimum: float) -> float:
+    if not (math.isfinite(cost) and math.isfinite(optimum)):
+        return math.nan if not math.isfinite(optimum) else math.inf
+    if optimum == 0:
+        return 0.0 if cost == 0 else math.inf
+    return (cost - optimum) / abs(optimum)
+
+
+def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
+    """Per (instance, model), the least cost whose dual certificate verified (any solver)."""
+    best: dict[tuple[str, str], float] = {}
+    for r in records:
+        if r["proven"] and math.isfinite(r["cost"]):
+            key = (r["instance"], r["model"])
+            best[key] = min(best.get(key, math.inf), r["cost"])
+    return best
+
+
+def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] | None = None) -> pd.DataFrame:
+    """One row per run (and per skipped solver), with the design's results.csv columns first."""
+    best = optima(records)
+    rows = []
+    for r in records + list(skipped or []):
+        optimum = best.get((r["instance"], r["model"]), math.nan)
+        cost = r.get("cost", math.nan)
+        ran = r.get("status") not in ("skipped",)
+        gap = relative_gap(cost, optimum) if ran else math.nan
+        rows.append(dict(
+            instance=r["instance"], model=r["model"], solver=r["solver"], seed=r.get("seed"),
+            cost=cost, optimum=optimum, gap=gap,
+            success=bool(ran and math.isfinite(optimum) and cost <= optimum + SUCCESS_RTOL * abs(optimum)),
+            nfe=r.get("nfe"), nfe_to_best=r.get("nfe_to_best"), seconds=r.get("seconds"), status=r["status"],
+            message=r.get("message", ""), kind=r["kind"], repetition=r.get("repetition", 0),
+            proven=bool(r.get("proven", False)),
+            assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []))))
+    frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
+    return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
+                             ignore_index=True)
+
+
+def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (Wilson 1927, doi:10.1080/01621459.1927.10502953)."""
+    if trials == 0:
+        return math.nan, math.nan
+    p = successes / trials
+    denom = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def expected_running_time(success: np.ndarray, nfe: np.ndarray, nfe_to_best: np.ndarray) -> float:
+    """COCO's ERT: evaluations summed over all runs (to success, or all spent) per success.
+
+    Hansen et al., "COCO: performance assessment", arXiv:1605.03560, Section 3.
+    """
+    wins = int(success.sum())
+    if wins == 0:
+        return math.inf
+    return float(np.where(success, nfe_to_best, nfe).sum() / wins)
+
+
+def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
+    """One row per instance x model x solver."""
+    rows = []
+    ran = results[results["status"] != "skipped"]
+    for (name, model, solver), cell in ran.groupby(["instance", "model", "solver"], sort=True):
+        success = cell["success"].to_numpy(bool)
+        low, high = wilson_interval(int(success.sum()), len(cell))
+        gaps = cell["gap"].to_numpy(float)
+        kind = cell["kind"].iloc[0]
+        inst = instances.get(name)
+        rows.append(dict(
+            instance=name, model=model, solver=solver, runs=len(cell), success_rate=success.mean(),
+            success_ci_low=low, success_ci_high=high,
+            gap_mean=float(np.mean(gaps)), gap_median=float(np.median(gaps)), gap_max=float(np.max(gaps)),
+            ert_nfe=(expected_running_time(success, cell["nfe"].to_numpy(float), cell["nfe_to_best"].to_numpy(float))
+                     if kind == "heuristic" else math.nan),
+            seconds_mean=float(cell["seconds"].mean()), kind=kind, optimum=cell["optimum"].iloc[0],
+            n_uavs=inst.n_uavs if inst else None, n_tasks=inst.n_tasks if inst else None,
+            n_zones=inst.n_zones if inst else None))
+    return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+
+
+def cross_check(results: pd.DataFrame) -> list[str]:
+    """Problems that void a proof: exact solvers disagreeing, or an optimum nobody could prove."""
+    problems = []
+    exact = results[(results["kind"] == "exact") & (results["status"] != "skipped")]
+    for (name, model), cell in exact.groupby(["instance", "model"], sort=True):
+        claimed = cell[cell["status"] == "optimal"]
+        for _, row in claimed[~claimed["proven"]].iterrows():
+            problems.append(f"{name} / {model}: {row['solver']} claims optimal cost {row['cost']:.10g} "
+                            f"but its certificate failed ({row['message']})")
+        finite = claimed[np.isfinite(claimed["cost"])]
+        if len(finite) >= 2:
+            lo, hi = finite["cost"].min(), finite["cost"].max()
+            if hi - lo > AGREE_RTOL * max(1.0, abs(lo)):
+                values = ", ".join(f"{s}={c:.12g}" for s, c in zip(finite["solver"], finite["cost"]))
+                problems.append(f"{name} / {model}: exact solvers disagree on the optimum ({values})")
+        if not cell["proven"].any():
+            problems.append(f"{name} / {model}: no exact solver produced a proven optimum")
+    return problems
+
+
+def proven_by(results: pd.DataFrame) -> pd.DataFrame:
+    """Per instance x model: the proven optimum and which exact solvers proved it."""
+    exact = results[results["kind"] == "exact"]
+    rows = []
+    for (name, model), cell in exact.groupby(["instance", "model"], sort=True):
+        rows.append(dict(instance=name, model=model, optimum=cell["optimum"].iloc[0],
+                         proven_by=", ".join(cell.loc[cell["proven"], "solver"]) or "none",
+                         not_proven=", ".join(f"{s} ({st})" for s, st in
+                                              zip(cell.loc[~cell["proven"], "solver"],
+                                                  cell.loc[~cell["proven"], "status"])) or "-"))
+    return pd.DataFrame(rows, columns=["instance", "model", "optimum", "proven_by", "not_proven"])
+
+
+def optimal_assignment(results: pd.DataFrame, name: str, model: str) -> tuple[int | None, ...] | None:
+    """A proven-optimal assignment of (instance, model) from the exact runs, or None."""
+    cell = results[(results["instance"] == name) & (results["model"] == model) & results["proven"]
+                   & (results["kind"] == "exact")]
+    if cell.empty:
+        return None
+    return tuple(None if t == "-" else int(t) for t in cell.iloc[0]["assignment"].split())
+
+
+def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summary: pd.DataFrame,
+                   matrices: dict[tuple[str, str], np.ndarray], heuristic: str = "paper-de") -> pd.DataFrame:
+    """The paper's figures beside the proven optimum and our own runs of ``heuristic``."""
+    rows = []
+    for name, inst in sorted(instances.items()):
+        for ref in inst.reference:
+            cell = summary[(summary["instance"] == name) & (summary["model"] == ref.model)
+                           & (summary["solver"] == heuristic)]
+            runs = results[(results["instance"] == name) & (results["model"] == ref.model)
+                           & (results["solver"] == heuristic)]
+            optimum = float(summary.loc[(summary["instance"] == name) & (summary["model"] == ref.model),
+                                        "optimum"].min()) if (name, ref.model) in matrices else math.nan
+            paper_success = (sum(v <= optimum * (1 + 1e-8) for v in ref.values) / len(ref.values)
+                             if ref.values and math.isfinite(optimum) else math.nan)
+            stated = {k: getattr(ref, k) for k in ("best", "mean", "median", "worst", "variance")}
+            recomputed = ({"best": min(ref.values), "mean": float(np.mean(ref.values)),
+                           "median": float(np.median(ref.values)), "worst": max(ref.values),
+                           "variance": float(np.var(ref.values, ddof=1)) if len(ref.values) > 1 else math.nan}
+                          if ref.values else {})
+            inconsistent = [f"{k} stated {stated[k]:.4f}, its {len(ref.values)} values give {recomputed[k]:.4f}"
+                            for k in stated if stated[k] is not None and k in recomputed
+                            and abs(stated[k] - recomputed[k]) > 5e-4 + 1e-9 * abs(stated[k])]  # 4 decimals printed
+            rows.append(dict(
+                instance=name, model=ref.model, source=ref.source, optimum=optimum,
+                paper_inconsistencies="; ".join(inconsistent),
+                paper_best=ref.best, paper_mean=ref.mean, paper_worst=ref.worst, paper_runs=ref.runs,
+                paper_best_gap=relative_gap(ref.best, optimum) if ref.best is not None else math.nan,
+                paper_best_below_optimum=bool(ref.best is not None and math.isfinite(optimum)
+                                              and ref.best < optimum * (1 - 1e-9)),
+                paper_success_rate=paper_success,
+                ours_runs=len(runs),
+                ours_success_rate=float(cell["success_rate"].iloc[0]) if len(cell) else math.nan,
+                ours_ci_low=float(cell["success_ci_low"].iloc[0]) if len(cell) else math.nan,
+                ours_ci_high=float(cell["success_ci_high"].iloc[0]) if len(cell) else math.nan,
+                ours_best=float(runs["cost"].min()) if len(runs) else math.nan,
+                ours_mean=float(runs["cost"].mean()) if len(runs) else math.nan,
+                ours_worst=float(runs["cost"].max()) if len(runs) else math.nan,
+                ours_gap_mean=float(cell["gap_mean"].iloc[0]) if len(cell) else math.nan,
+                ours_gap_max=float(cell["gap_max"].iloc[0]) if len(cell) else math.nan))
+    return pd.DataFrame(rows)
+
+
+def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:
+    """Each reported solution re-scored under every model we built for its instance, with the
+    zones each of its flights enters (the design's crossing test)."""
+    from .geometry.straight import crossing_counts
+    rows = []
+    for name, inst in sorted(instances.items()):
+        for ref in inst.reference:
+            if ref.solution is None:
+                continue
+            tasks = [t - 1 for t in ref.solution]
+            crossings = []
+            if not inst.is_matrix and inst.n_zones:
+                counts = crossing_counts(inst.uavs, inst.tasks, inst.zone_centers, inst.zone_radii)
+                crossings = [f"UAV {i + 1}->task {j + 1} ({counts[i, j]})" for i, j in enumerate(tasks) if counts[i, j]]
+            for model in ("euclidean", "fast", "exact", "matrix"):
+                costs = matrices.get((name, model))
+                if costs is None:
+                    continue
+                value = float(costs[np.arange(len(tasks)), tasks].sum())
+                matches = None if ref.best is None else bool(abs(value - ref.best) <= 1e-4 + 1e-8 * abs(ref.best))
+                rows.append(dict(instance=name, source=ref.source, solution=" ".join(map(str, ref.solution)),
+                                 model=model, reported_model=ref.model, rescored=value, reported=ref.best,
+                                 matches=matches, flights_entering_zones="; ".join(crossings) or "none"))
+    return pd.DataFrame(rows)
+
+
+def model_error(instances: dict[str, Instance], results: pd.DataFrame,
+                matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:
+    """How much the paper's fast model misleads the allocation, measured in exact flight length."""
+    rows = []
+    for name, inst in sorted(instances.items()):
+        if inst.is_matrix or inst.n_zones == 0:
+            continue
+        fast, exact = matrices.get((name, "fast")), matrices.get((name, "exact"))
+        fast_assign = optimal_assignment(results, name, "fast")
+        exact_assign = optimal_assignment(results, name, "exact")
+        if fast is None or exact is None or fast_assign is None or exact_assign is None:
+            continue
+        rows_f = [i for i, j in enumerate(fast_assign) if j is not None]
+        rows_e = [i for i, j in enumerate(exact_assign) if j is not None]
+        exact_of_fast = float(exact[rows_f, [fast_assign[i] for i in rows_f]].sum())
+        exact_opt = float(exact[rows_e, [exact_assign[i] for i in rows_e]].sum())
+        fast_opt = float(fast[rows_f, [fast_assign[i] for i in rows_f]].sum())
+        rows.append(dict(instance=name, n_zones=inst.n_zones, exact_optimum=exact_opt, fast_optimum=fast_opt,
+                         exact_cost_of_fast_choice=exact_of_fast,
+                         allocation_loss=relative_gap(exact_of_fast, exact_opt),
+                         different_assignment=fast_assign != exact_assign,
+                         fast_inflation=relative_gap(fast_opt, exact_opt),
+                         pairs_fast_over_exact=float(np.mean(fast[np.isfinite(exact)] > exact[np.isfinite(exact)] + 1e-9))))
+    return pd.DataFrame(rows)
+
+
+def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
+    """Heuristics aggregated over the generated instances, by problem size and model."""
+    generated = {name for name, inst in instances.items() if inst.generator}
+    cell = summary[summary["instance"].isin(generated) & (summary["kind"] == "heuristic")]
+    if cell.empty:
+        return pd.DataFrame(columns=["n_uavs", "model", "solver", "instances", "runs", "success_rate",
+                                     "gap_mean", "gap_median", "gap_max", "seconds_mean"])
+    weighted = cell.assign(wins=cell["success_rate"] * cell["runs"], gap_sum=cell["gap_mean"] * cell["runs"])
+    grouped = weighted.groupby(["n_uavs", "model", "solver"], sort=True)
+    out = grouped.agg(instances=("instance", "nunique"), runs=("runs", "sum"), wins=("wins", "sum"),
+                      gap_sum=("gap_sum", "sum"), gap_median=("gap_median", "median"),
+                      gap_max=("gap_max", "max"), seconds_mean=("seconds_mean", "mean")).reset_index()
+    out["success_rate"] = out["wins"] / out["runs"]
+    out["gap_mean"] = out["gap_sum"] / out["runs"]
+    return out[["n_uavs", "model", "solver", "instances", "runs", "success_rate", "gap_mean", "gap_median",
+                "gap_max", "seconds_mean"]]
+
+
+def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
+            matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
+            notes: list[str] | None = None) -> Tables:
+    """All tables of a report from the run records (computing only; rendering is report.py)."""
+    results = results_frame(records, skipped)
+    summary = summary_frame(results, instances)
+    histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"]
+                 for r in records if r["kind"] == "heuristic"}
+    return Tables(results=results, summary=summary, problems=cross_check(results), proven=proven_by(results),
+                  reference=reference_rows(instances, results, summary, matrices),
+                  rescored=rescored_solutions(instances, matrices),
+                  model_error=model_error(instances, results, matrices),
+                  suite=suite_by_size(summary, instances), histories=histories,
+                  errors=list(errors or []), notes=list(notes or []))

@@ -1,0 +1,107 @@
+"""Figures: allocation maps with flown paths (the paper's Fig. 6) and convergence curves (Fig. 5)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .instance import Instance
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model: str, path: Path,
+                   title: str = "") -> None:
+    """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones)."""
+    from .geometry.exact import Arc, ZoneGraph
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    graph = ZoneGraph(instance.zone_centers, instance.zone_radii) if model == "exact" else None
+    for (cx, cy), r in zip(instance.zone_centers, instance.zone_radii):
+        ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", alpha=0.25, lw=0))
+        ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", fill=False, lw=0.8))
+    for i, j in enumerate(assignment):
+        if j is None:
+            continue
+        start, end = instance.uavs[i], instance.tasks[j]
+        pieces = graph.path(start, end) if graph is not None else None
+        if pieces is None:
+            points = np.array([start, end])
+        else:
+            points = np.concatenate([p.points() if isinstance(p, Arc) else np.array([p.start, p.end])
+                                     for p in pieces])
+        ax.plot(points[:, 0], points[:, 1], color="tab:blue", lw=0.9, alpha=0.8)
+    ax.scatter(instance.uavs[:, 0], instance.uavs[:, 1], marker="^", color="black", s=22, label="UAV", zorder=3)
+    ax.scatter(instance.tasks[:, 0], instance.tasks[:, 1], marker="s", color="tab:green", s=18, label="task", zorder=3)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title or f"{instance.name}: optimal allocation ({model} model)", fontsize=9)
+    ax.legend(loc="best", fontsize=7)
+    ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def convergence(runs_by_solver: dict[str, list[list[list[float]]]], optimum: float, path: Path, title: str,
+                budget: int) -> None:
+    """Best-so-far cost against evaluations: every run faint, the median bold, the optimum dashed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    grid = np.linspace(0, budget, 201)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (solver, histories) in enumerate(sorted(runs_by_solver.items())):
+        color = colors[k % len(colors)]
+        curves = []
+        for history in histories:
+            if not history:
+                continue
+            evals = np.array([h[0] for h in history], dtype=float)
+            costs = np.array([h[1] for h in history], dtype=float)
+            idx = np.searchsorted(evals, grid, side="right") - 1
+            curve = np.where(idx >= 0, costs[np.maximum(idx, 0)], np.nan)
+            curves.append(curve)
+            ax.plot(grid, curve, color=color, lw=0.4, alpha=0.25)
+        if curves:
+            with warnings.catch_warnings():  # grid points before a run's first evaluation are NaN
+                warnings.simplefilter("ignore", RuntimeWarning)
+                median = np.nanmedian(np.array(curves), axis=0)
+            ax.plot(grid, median, color=color, lw=1.8, label=f"{solver} (median)")
+    if np.isfinite(optimum):
+        ax.axhline(optimum, color="black", ls="--", lw=1, label=f"proven optimum {optimum:.4f}")
+    ax.set_xlabel("cost evaluations", fontsize=8)
+    ax.set_ylabel("best total flight distance", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.tick_params(labelsize=7)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: str, xlabel: str, ylabel: str,
+          logy: bool = False, logx: bool = False) -> None:
+    """Simple labelled line plot (used by the scaling study)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, (xs, ys) in series.items():
+        ax.plot(xs, ys, marker="o", label=label)
+    if logy:
+        ax.set_yscale("symlog", linthresh=1e-4)
+    if logx:
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.tick_params(labelsize=7)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -1,0 +1,150 @@
+"""The Solver protocol, its frozen problem and result types, and the solver registry."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Literal, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
+
+
+class InfeasibleError(ValueError):
+    """No complete assignment exists (some task, or UAV, cannot be served)."""
+
+
+@dataclass(frozen=True)
+class AssignmentProblem:
+    """A linear assignment problem: ``costs[i, j]`` is UAV i flying to task j; inf = forbidden.
+
+    If ``n_uavs >= n_tasks`` every task gets exactly one UAV, otherwise every UAV gets one task.
+    ``budget`` bounds a heuristic's cost evaluations; ``time_limit_s`` bounds an exact solver.
+    """
+
+    costs: NDArray[np.float64]
+    budget: int = DEFAULT_BUDGET
+    time_limit_s: float | None = None
+
+    @property
+    def n_uavs(self) -> int:
+        return int(self.costs.shape[0])
+
+    @property
+    def n_tasks(self) -> int:
+        return int(self.costs.shape[1])
+
+    @property
+    def n_pairs(self) -> int:
+        return min(self.n_uavs, self.n_tasks)
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What one solve returns. ``assignment[i]`` is the 0-based task of UAV i, or None."""
+
+    assignment: tuple[int | None, ...]
+    cost: float
+    status: str  # optimal | feasible | infeasible | time_limit | error | unavailable
+    proven: bool = False
+    nfe: int = 0
+    nfe_to_best: int = 0
+    wall_time_s: float = 0.0
+    message: str = ""
+    history: tuple[tuple[int, float], ...] = ()  # best-so-far (evaluations, cost)
+    solver: str = ""
+    seed: int | None = None
+
+
+class Solver(Protocol):
+    """Any callable ``solver(problem, rng) -> SolveResult`` is a solver."""
+
+    def __call__(self, problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult: ...
+
+
+Kind = Literal["exact", "heuristic"]
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """A registered solver: its CLI name, kind, callable, parameters and size limit for `run`."""
+
+    name: str
+    kind: Kind
+    function: Solver
+    summary: str
+    params: dict[str, Any] = field(default_factory=dict)
+    max_pairs_in_run: int | None = None  # `run` skips larger problems by default (MILP paths)
+    deterministic: bool = False          # a heuristic that ignores its seed runs once in `run`
+
+
+SOLVERS: dict[str, SolverSpec] = {}
+
+
+def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None = None,
+             max_pairs_in_run: int | None = None, deterministic: bool = False) -> Callable[[Solver], Solver]:
+    """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once."""
+    def add(function: Solver) -> Solver:
+        if name in SOLVERS:
+            raise RuntimeError(f'Encountered a name collision "{name}"')
+        SOLVERS[name] = SolverSpec(name, kind, function, summary, dict(params or {}), max_pairs_in_run,
+                                   deterministic)
+        return function
+    return add
+
+
+def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
+    """Validate a cost matrix: 2-D, non-empty, no NaN or -inf, and a complete assignment exists."""
+    array = np.asarray(costs, dtype=float)
+    if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
+        raise ValueError(f"cost matrix must be 2-D and non-empty, got shape {array.shape}")
+    if np.isnan(array).any():
+        i, j = np.argwhere(np.isnan(array))[0]
+        raise ValueError(f"cost matrix contains NaN at [{i}, {j}]")
+    if np.isneginf(array).any():
+        i, j = np.argwhere(np.isneginf(array))[0]
+        raise ValueError(f"cost matrix contains -inf at [{i}, {j}]")
+    finite = np.isfinite(array)
+    if array.shape[0] >= array.shape[1]:
+        dead = np.flatnonzero(~finite.any(axis=0))
+        if len(dead):
+            raise InfeasibleError(f"cost matrix is infeasible: task {dead[0]} cannot be reached by any UAV")
+    else:
+        dead = np.flatnonzero(~finite.any(axis=1))
+        if len(dead):
+            raise InfeasibleError(f"cost matrix is infeasible: UAV {dead[0]} can reach no task")
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import maximum_bipartite_matching
+    matched = maximum_bipartite_matching(csr_matrix(finite.astype(np.int8)), perm_type="column")
+    if (matched >= 0).sum() < min(array.shape):
+        raise InfeasibleError("cost matrix is infeasible: no complete assignment exists "
+                              f"(at most {(matched >= 0).sum()} of {min(array.shape)} pairs can be served)")
+    return array
+
+
+def assignment_cost(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> float:
+    """Total cost of an assignment (inf if it uses a forbidden pair)."""
+    rows = [i for i, j in enumerate(assignment) if j is not None]
+    cols = [assignment[i] for i in rows]
+    return float(costs[rows, cols].sum()) if rows else 0.0
+
+
+def is_complete_assignment(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> bool:
+    """One task per UAV at most, each task once at most, and min(n_uavs, n_tasks) pairs served."""
+    n_uavs, n_tasks = costs.shape
+    if len(assignment) != n_uavs:
+        return False
+    used = [j for j in assignment if j is not None]
+    return (all(0 <= j < n_tasks for j in used) and len(set(used)) == len(used)
+            and len(used) == min(n_uavs, n_tasks))
+
+
+def timed(solver_name: str, function: Solver, problem: AssignmentProblem,
+          rng: np.random.Generator) -> SolveResult:
+    """Run ``function`` and stamp the result with the solver's name and wall time."""
+    start = time.perf_counter()
+    result = function(problem, rng)
+    elapsed = time.perf_counter() - start
+    return replace(result, solver=solver_name, wall_time_s=result.wall_time_s or elapsed)

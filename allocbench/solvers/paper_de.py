@@ -1,0 +1,111 @@
+"""The paper's permutation differential evolution (Wang et al., Algorithm 1), faithfully and vectorised.
+
+Notes
+-----
+* Coding: an individual is a permutation, gene i = task of UAV i (Section IV.A(1)).
+* Mutation: DE/rand/1, v' = x_r3 + F (x_r1 - x_r2), with r1, r2, r3 distinct and different from
+  the target i (Eq. 5), then the rank repair: gene i of v is the rank of v'_i in ascending order
+  (Section IV.A(2)); ties keep dimension order (a stable sort), which the paper leaves open.
+* Crossover: the whole mutant replaces the target with probability CR, else the target is kept
+  (the paper's second Eq. 8); the trial is evaluated either way, as Algorithm 1 counts Np
+  evaluations per generation.
+* Selection: greedy and strict, the trial survives only if f(u) < f(x) (Eq. 7).
+* Budget: the initial population costs Np evaluations and each generation Np more, so the default
+  20,000 evaluations with Np = 100 run 199 generations after the initial one.
+
+The donor triple is drawn exactly uniformly in O(Np) (draw ranks among the remaining indices and
+step over the excluded ones), and the repair's second argsort is a scatter, so a generation is a
+handful of array operations with no Python loop over individuals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .base import DEFAULT_BUDGET, AssignmentProblem, SolveResult, register
+from .encoding import heuristic_result, square
+
+
+@dataclass(frozen=True)
+class DEConfig:
+    """The paper's DE parameters (Section V.A): Np = 100, F = 0.5, CR = 0.9."""
+
+    population: int = 100
+    scale_factor: float = 0.5
+    crossover: float = 0.9
+
+
+def rank_repair(mutant: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Ranks (0-based) of each row's values in ascending order: the paper's repair.
+
+    >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
+    [[5, 2, 1, 3, 4]]
+    """
+    order = np.argsort(mutant, axis=-1, kind="stable")
+    ranks = np.empty_like(order)
+    np.put_along_axis(ranks, order, np.broadcast_to(np.arange(mutant.shape[-1]), order.shape), axis=-1)
+    return ranks
+
+
+def distinct_donors(rng: np.random.Generator, size: int) -> NDArray[np.int64]:
+    """For every target i in range(size), three distinct indices r1, r2, r3, none equal to i.
+
+    Uniform over ordered triples: r1 is uniform over the size - 1 others, r2 over the size - 2
+    left, r3 over the size - 3 left; each draw is a rank among the allowed indices, mapped by
+    stepping over the excluded (sorted) indices.
+    """
+    if size < 4:
+        raise ValueError(f"DE/rand/1 needs a population of at least 4, got {size}")
+    target = np.arange(size)
+    r1 = rng.integers(0, size - 1, size)
+    r1 += r1 >= target
+    lo, hi = np.minimum(target, r1), np.maximum(target, r1)
+    r2 = rng.integers(0, size - 2, size)
+    r2 += r2 >= lo
+    r2 += r2 >= hi
+    excluded = np.sort(np.stack([target, r1, r2]), axis=0)
+    r3 = rng.integers(0, size - 3, size)
+    for row in excluded:
+        r3 += r3 >= row
+    return np.stack([r1, r2, r3], axis=1)
+
+
+def run_paper_de(problem: AssignmentProblem, rng: np.random.Generator, config: DEConfig = DEConfig()) -> SolveResult:
+    """Run Algorithm 1 until the evaluation budget is spent."""
+    sq = square(problem)
+    n_pop, size = config.population, sq.size
+    if problem.budget < n_pop:
+        raise ValueError(f"budget {problem.budget} is smaller than the population {n_pop}")
+    population = np.argsort(rng.random((n_pop, size)), axis=1)
+    fitness = sq.fitness(population)
+    nfe = n_pop
+    best = int(np.argmin(fitness))
+    best_cost, best_perm, nfe_to_best = float(fitness[best]), population[best].copy(), best + 1
+    history = [(nfe, best_cost)]
+    while nfe + n_pop <= problem.budget:
+        donors = distinct_donors(rng, n_pop)
+        mutant = population[donors[:, 2]] + config.scale_factor * (population[donors[:, 0]] - population[donors[:, 1]])
+        mutant = rank_repair(mutant)
+        take = rng.random(n_pop) < config.crossover
+        trial = np.where(take[:, None], mutant, population)
+        trial_fitness = sq.fitness(trial)
+        better = trial_fitness < fitness
+        population[better] = trial[better]
+        fitness[better] = trial_fitness[better]
+        leader = int(np.argmin(trial_fitness))
+        if trial_fitness[leader] < best_cost:
+            best_cost, best_perm, nfe_to_best = float(trial_fitness[leader]), trial[leader].copy(), nfe + leader + 1
+        nfe += n_pop
+        history.append((nfe, best_cost))
+    return heuristic_result(problem, sq, best_perm, nfe, nfe_to_best, history)
+
+
+@register("paper-de", "heuristic",
+          "the paper's permutation DE: DE/rand/1 + rank repair, whole-vector crossover, greedy selection",
+          params={"population": 100, "F": 0.5, "CR": 0.9, "budget": DEFAULT_BUDGET})
+def paper_de(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+    """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9)."""
+    return run_paper_de(problem, rng, DEConfig())
