@@ -212,17 +212,23 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
 def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:
     """Each reported solution re-scored under every model we built for its instance, with the
     zones each of its flights enters (the design's crossing test)."""
-    from .geometry.straight import crossing_counts
+    from .geometry.straight import crossing_counts, euclidean_matrix
     rows = []
     for name, inst in sorted(instances.items()):
         for ref in inst.reference:
             if ref.solution is None:
                 continue
             tasks = [t - 1 for t in ref.solution]
-            crossings = []
+            crossings, entered, implied = [], 0, None
             if not inst.is_matrix and inst.n_zones:
                 counts = crossing_counts(inst.uavs, inst.tasks, inst.zone_centers, inst.zone_radii)
                 crossings = [f"UAV {i + 1}->task {j + 1} ({counts[i, j]})" for i, j in enumerate(tasks) if counts[i, j]]
+                entered = int(sum(counts[i, j] for i, j in enumerate(tasks)))
+                radii = inst.zone_radii
+                if ref.best is not None and np.allclose(radii, radii[0]):
+                    straight = float(euclidean_matrix(inst.uavs, inst.tasks)[np.arange(len(tasks)), tasks].sum())
+                    ratio = (ref.best - straight) / ((math.pi - 2) * radii[0])
+                    implied = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-3 else None
             for model in ("euclidean", "fast", "exact", "matrix"):
                 costs = matrices.get((name, model))
                 if costs is None:
@@ -231,7 +237,8 @@ def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str,
                 matches = None if ref.best is None else bool(abs(value - ref.best) <= 1e-4 + 1e-8 * abs(ref.best))
                 rows.append(dict(instance=name, source=ref.source, solution=" ".join(map(str, ref.solution)),
                                  model=model, reported_model=ref.model, rescored=value, reported=ref.best,
-                                 matches=matches, flights_entering_zones="; ".join(crossings) or "none"))
+                                 matches=matches, flights_entering_zones="; ".join(crossings) or "none",
+                                 zone_entries=entered, implied_entries=implied))
     return pd.DataFrame(rows)
 
 

@@ -161,7 +161,12 @@ def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[s
             line = (f"- **{name}**: the paper reports {row['reported']:.4f} for [{solution}] under its "
                     f"{row['reported_model']} model; under ours that assignment scores {row['rescored']:.4f} "
                     f"({row['rescored'] - row['reported']:+.4f}).")
-            if others:
+            implied = row["implied_entries"]
+            if implied is not None and not (isinstance(implied, float) and math.isnan(implied)):
+                line += (f" Its figure is the straight-line length plus {int(implied)} x (pi - 2) R, i.e. Eq. (9) "
+                         f"with m = {int(implied)} zone crossings, where the design's crossing test finds "
+                         f"{int(row['zone_entries'])} ({row['flights_entering_zones']}).")
+            elif others:
                 line += (f" The paper's figure is exactly its {' and '.join(others)} length: the zone penalty "
                          "was not added to the reported fitness")
                 line += (", although these flights enter a zone: " + row["flights_entering_zones"] + "."

@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import baselines, exact, paper_de  # noqa: F401 - importing registers the solvers
+from . import baselines, exact, memetic_de, paper_de  # noqa: F401 - importing registers the solvers
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
                    SolverSpec, register)
 

@@ -57,7 +57,8 @@ def integer_scale(costs: NDArray[np.float64], size: int) -> tuple[float, float]:
     """
     finite = costs[np.isfinite(costs)]
     shift = float(finite.min())
-    span = max(float(finite.max()) - shift, 1e-300)
+    span = float(finite.max()) - shift
+    span = span if span > 0 else 1.0  # all costs equal: any scale is exact
     scale = 2.0 ** math.floor(math.log2(2.0 ** 52 / (span * (size + 1))))
     return shift, scale
 

@@ -1,0 +1,196 @@
+"""memetic-de: random-key DE with JADE-style adaptive F and CR, plus 2-exchange local search.
+
+Notes
+-----
+* Coding: an individual is a vector of random keys in [0, 1); it decodes to the permutation of
+  their ranks (UAV i takes task rank(key_i)), so every key vector is feasible.
+* Variation: DE/current-to-pbest/1 with binomial crossover; each trial draws its own
+  F ~ Cauchy(mu_F, 0.1) (resampled while <= 0, capped at 1) and CR ~ N(mu_CR, 0.1) clipped to
+  [0, 1]; successful values move mu_F (Lehmer mean) and mu_CR (arithmetic mean) with rate 0.1 [1]_.
+* Local search: best-improvement 2-exchange on the decoded permutation until no swap of two
+  UAVs' tasks lowers the cost; the improved permutation is written back into the keys
+  (Lamarckian). A swap's change is Delta = c[i, p_j] + c[j, p_i] - c[i, p_i] - c[j, p_j], O(1).
+* Budget: a full evaluation reads ``size`` cost entries and counts 1; a swap delta reads 4 and
+  counts 4 / size of an evaluation. The solver keeps an exact tally of entries read and never
+  exceeds ``budget * size`` of them; ``nfe`` is that tally divided by ``size``, rounded up. The
+  first full neighbourhood of a local search costs size (size - 1) / 2 deltas, each later step
+  2 (size - 2) + 1 (only the rows of the two swapped UAVs change).
+
+References
+----------
+.. [1] J. Zhang and A. C. Sanderson, "JADE: adaptive differential evolution with optional
+   external archive", IEEE Trans. Evol. Comput. 13(5) (2009), 945-958.
+.. [2] P. Moscato, "On evolution, search, optimization, genetic algorithms and martial arts:
+   towards memetic algorithms", Caltech Concurrent Computation Program report 826 (1989).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .base import DEFAULT_BUDGET, AssignmentProblem, SolveResult, register
+from .encoding import heuristic_result, square
+
+
+@dataclass(frozen=True)
+class MemeticConfig:
+    population: int = 20
+    p_best: float = 0.2
+    adapt_rate: float = 0.1
+    mu_f: float = 0.5
+    mu_cr: float = 0.5
+
+
+class EntryBudget:
+    """Counts cost-matrix entries read, in units where a full evaluation reads ``size`` entries."""
+
+    def __init__(self, budget_evals: int, size: int) -> None:
+        self.size = size
+        self.limit = budget_evals * size
+        self.used = 0
+
+    def can(self, entries: int) -> bool:
+        return self.used + entries <= self.limit
+
+    def spend(self, entries: int) -> None:
+        self.used += entries
+
+    @property
+    def nfe(self) -> int:
+        return -(-self.used // self.size)
+
+
+def two_exchange(costs: NDArray[np.float64], perm: NDArray[np.int64], budget: EntryBudget | None = None,
+                 tol: float = 1e-12) -> tuple[NDArray[np.int64], float, bool]:
+    """Best-improvement 2-exchange from ``perm`` until no swap improves (or the budget runs out).
+
+    Returns the permutation, its cost and whether it is a 2-exchange local optimum.
+    """
+    size = len(perm)
+    perm = perm.copy()
+    if size < 2:
+        return perm, float(costs[np.arange(size), perm].sum()), True
+    first = size * (size - 1) // 2 * 4
+    if budget is not None:
+        if not budget.can(first):
+            return perm, float(costs[np.arange(size), perm].sum()), False
+        budget.spend(first)
+    assigned = costs[:, perm]                 # assigned[a, b] = c[a, perm[b]]
+    own = np.diag(assigned).copy()
+    delta = assigned + assigned.T - own[:, None] - own[None, :]
+    np.fill_diagonal(delta, np.inf)
+    cost = float(own.sum())
+    step = (2 * (size - 2) + 1) * 4
+    scale = tol * max(1.0, abs(cost))
+    while True:
+        flat = int(np.argmin(delta))
+        i, j = divmod(flat, size)
+        if delta[i, j] >= -scale:
+            return perm, cost, True
+        if budget is not None:
+            if not budget.can(step):
+                return perm, cost, False
+            budget.spend(step)
+        cost += float(delta[i, j])
+        perm[i], perm[j] = perm[j], perm[i]
+        assigned[:, i] = costs[:, perm[i]]
+        assigned[:, j] = costs[:, perm[j]]
+        own[i], own[j] = assigned[i, i], assigned[j, j]
+        for k in (i, j):
+            row = assigned[k, :] + assigned[:, k] - own[k] - own
+            delta[k, :] = row
+            delta[:, k] = row
+        np.fill_diagonal(delta, np.inf)
+
+
+def _ranks(keys: NDArray[np.float64]) -> NDArray[np.int64]:
+    order = np.argsort(keys, kind="stable")
+    ranks = np.empty_like(order)
+    ranks[order] = np.arange(len(keys))
+    return ranks
+
+
+def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Reorder ``keys`` so that their ranks spell ``perm`` (Lamarckian write-back)."""
+    return np.sort(keys)[perm]
+
+
+def run_memetic_de(problem: AssignmentProblem, rng: np.random.Generator,
+                   config: MemeticConfig = MemeticConfig()) -> SolveResult:
+    sq = square(problem)
+    size = sq.size
+    budget = EntryBudget(problem.budget, size)
+    n_pop = config.population
+    history: list[tuple[int, float]] = []
+    best_cost, best_perm, nfe_to_best = math.inf, None, 0
+
+    def consider(perm: NDArray[np.int64], cost: float) -> None:
+        nonlocal best_cost, best_perm, nfe_to_best
+        if cost < best_cost - 1e-12 * max(1.0, abs(cost)):
+            best_cost, best_perm, nfe_to_best = cost, perm.copy(), budget.nfe
+            history.append((budget.nfe, best_cost))
+
+    def improve(keys: NDArray[np.float64]) -> tuple[NDArray[np.float64], float] | None:
+        if not budget.can(size):
+            return None
+        budget.spend(size)  # the decoded start is evaluated once in full
+        perm, cost, _ = two_exchange(sq.costs, _ranks(keys), budget)
+        consider(perm, cost)
+        return _keys_for(perm, keys), cost
+
+    population, fitness = [], []
+    for _ in range(n_pop):
+        found = improve(rng.random(size))
+        if found is None:
+            break
+        population.append(found[0])
+        fitness.append(found[1])
+    keys = np.array(population)
+    fit = np.array(fitness)
+    mu_f, mu_cr = config.mu_f, config.mu_cr
+    while len(keys) >= 4 and budget.can(size):
+        order = np.argsort(fit)
+        top = order[: max(1, int(round(config.p_best * len(keys))))]
+        good_f, good_cr = [], []
+        for i in range(len(keys)):
+            f = 0.0
+            while f <= 0.0:
+                f = mu_f + 0.1 * math.tan(math.pi * (rng.random() - 0.5))
+            f = min(f, 1.0)
+            cr = float(np.clip(rng.normal(mu_cr, 0.1), 0.0, 1.0))
+            pbest = keys[rng.choice(top)]
+            r1, r2 = rng.choice(np.delete(np.arange(len(keys)), i), size=2, replace=False)
+            mutant = keys[i] + f * (pbest - keys[i]) + f * (keys[r1] - keys[r2])
+            cross = rng.random(size) < cr
+            cross[rng.integers(size)] = True
+            trial = np.where(cross, mutant, keys[i])
+            found = improve(trial)
+            if found is None:
+                break
+            if found[1] <= fit[i]:
+                if found[1] < fit[i]:
+                    good_f.append(f)
+                    good_cr.append(cr)
+                keys[i], fit[i] = found
+        if good_f:
+            weights = np.array(good_f)
+            mu_f = (1 - config.adapt_rate) * mu_f + config.adapt_rate * float((weights ** 2).sum() / weights.sum())
+            mu_cr = (1 - config.adapt_rate) * mu_cr + config.adapt_rate * float(np.mean(good_cr))
+        if not budget.can(size):
+            break
+    if best_perm is None:  # budget smaller than one evaluation: fall back to the identity
+        best_perm = np.arange(size)
+    history.append((budget.nfe, best_cost))
+    return heuristic_result(problem, sq, best_perm, budget.nfe, nfe_to_best, history)
+
+
+@register("memetic-de", "heuristic",
+          "random-key DE (current-to-pbest/1, JADE-adaptive F and CR) + 2-exchange local search",
+          params={"population": 20, "p_best": 0.2, "budget": DEFAULT_BUDGET, "swap_delta_cost": "4/size"})
+def memetic_de(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+    """A strong permutation DE: every trial is polished to a 2-exchange local optimum."""
+    return run_memetic_de(problem, rng, MemeticConfig())

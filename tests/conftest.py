@@ -1,0 +1,23 @@
+"""Shared fixtures; hypothesis runs derandomized so every CI run checks the same examples."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("deterministic", derandomize=True, deadline=None, max_examples=60,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("deterministic")
+
+
+@pytest.fixture
+def write_instance(tmp_path):
+    """Write a JSON document (or raw text) as an instance file and return its path."""
+    def write(doc, name: str = "case.json") -> Path:
+        path = tmp_path / name
+        path.write_text(doc if isinstance(doc, str) else json.dumps(doc))
+        return path
+    return write

@@ -1,0 +1,200 @@
+"""One table of cases run against every exact solver (after scipy's test_linear_assignment.py),
+brute force on small instances, cross-solver agreement, and the certificate's independence."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import allocbench
+from allocbench.certificate import certify, potentials, verify
+from allocbench.solvers import SOLVERS
+from allocbench.solvers.base import InfeasibleError, check_cost_matrix
+
+EXACT = [name for name, spec in SOLVERS.items() if spec.kind == "exact"]
+INF = math.inf
+
+# (name, costs, optimum, one optimal assignment or None when ties make it ambiguous)
+CASES = [
+    ("square", [[400, 150, 400], [400, 450, 600], [300, 225, 300]], 850, (1, 0, 2)),
+    ("wide", [[10, 23, 17, 42], [13, 21, 10, 11]], 20, (0, 2)),
+    ("tall", [[10, 13], [23, 21], [17, 10], [42, 11]], 20, (0, None, 1, None)),
+    ("ties", [[1, 1, 1], [1, 1, 1], [1, 1, 1]], 3, None),
+    ("inf entries", [[INF, 2, 7], [3, INF, 1], [4, 5, INF]], 2 + 1 + 4, (1, 2, 0)),
+    ("inf rectangular", [[INF, 1, INF, 9], [2, INF, INF, 3]], 3, (1, 0)),
+    ("one by one", [[3.5]], 3.5, (0,)),
+    ("integers", [[4, 1, 3], [2, 0, 5], [3, 2, 2]], 5, (1, 0, 2)),
+    ("floats", [[0.25, 1.5], [0.75, 0.125]], 0.375, (0, 1)),
+    ("negative", [[-1.0, -5.0], [-3.0, -2.0]], -8.0, (1, 0)),
+    ("12th significant digit", [[1.00000000002, 1.00000000001], [1.00000000001, 1.00000000003]],
+     2.00000000002, (1, 0)),
+]
+
+
+def assert_optimal(result, costs, optimum, assignment):
+    assert result.status == "optimal", result.message
+    assert result.proven, result.message
+    assert result.cost == pytest.approx(optimum, rel=1e-14, abs=1e-14)
+    if assignment is not None:
+        assert result.assignment == assignment
+    used = [j for j in result.assignment if j is not None]
+    assert len(used) == len(set(used)) == min(np.shape(costs))
+
+
+@pytest.mark.parametrize("solver", EXACT)
+@pytest.mark.parametrize("name, costs, optimum, assignment", CASES, ids=[c[0] for c in CASES])
+def test_case_table(solver, name, costs, optimum, assignment):
+    assert_optimal(allocbench.solve(costs, solver=solver), costs, optimum, assignment)
+
+
+@pytest.mark.parametrize("solver", EXACT + ["paper-de", "memetic-de", "greedy", "random-search"])
+def test_infeasible_is_a_clear_error(solver):
+    costs = [[1, INF, INF], [2, INF, INF], [INF, 3, 4]]  # tasks 0 can take one of UAVs 0/1 only
+    with pytest.raises(InfeasibleError, match="cost matrix is infeasible: no complete assignment exists"):
+        allocbench.solve(costs, solver=solver)
+
+
+@pytest.mark.parametrize("costs, match", [
+    ([[1, INF], [2, INF]], "task 1 cannot be reached by any UAV"),
+    ([[INF, INF, INF], [1, 2, 3]], "UAV 0 can reach no task"),
+    ([[1, float("nan")]], r"NaN at \[0, 1\]"),
+    ([[1, -INF]], r"-inf at \[0, 1\]"),
+    ([[]], "must be 2-D and non-empty"),
+    ([1, 2, 3], "must be 2-D and non-empty"),
+])
+def test_bad_matrices_rejected(costs, match):
+    with pytest.raises(ValueError, match=match):
+        check_cost_matrix(costs)
+
+
+def brute_force(costs):
+    n, m = costs.shape
+    if n <= m:
+        return min(sum(costs[i, p[i]] for i in range(n)) for p in itertools.permutations(range(m), n))
+    return min(sum(costs[p[j], j] for j in range(m)) for p in itertools.permutations(range(n), m))
+
+
+@pytest.mark.parametrize("shape", [(4, 4), (5, 5), (6, 6), (3, 5), (5, 3), (6, 2)])
+def test_lsa_against_brute_force(shape):
+    rng = np.random.default_rng(sum(shape) * 1009)
+    for _ in range(5):
+        costs = rng.integers(0, 20, shape).astype(float)
+        costs[rng.random(shape) < 0.15] = INF
+        try:
+            check_cost_matrix(costs)
+        except InfeasibleError:
+            continue
+        result = allocbench.solve(costs, solver="lsa")
+        assert result.proven and result.cost == pytest.approx(brute_force(costs))
+
+
+def test_all_exact_solvers_agree_on_200_random_instances():
+    rng = np.random.default_rng(12342309)
+    for trial in range(200):
+        n, m = rng.integers(1, 9, 2)
+        costs = rng.uniform(0, 100, (n, m))
+        if trial % 3 == 0:
+            costs = np.round(costs)        # ties
+        if trial % 4 == 1:
+            costs[rng.random((n, m)) < 0.2] = INF
+        try:
+            check_cost_matrix(costs)
+        except InfeasibleError:
+            continue
+        values = {}
+        for solver in EXACT:
+            result = allocbench.solve(costs, solver=solver)
+            assert result.proven, (solver, trial, result.message)
+            values[solver] = result.cost
+        lo, hi = min(values.values()), max(values.values())
+        assert hi - lo <= 1e-9 * max(1, abs(lo)), (trial, values)
+
+
+# -- the certificate ------------------------------------------------------------------------
+
+def test_certificate_accepts_the_optimum_and_rejects_every_one_swap_neighbour():
+    rng = np.random.default_rng(5)
+    costs = rng.uniform(0, 10, (7, 7))
+    best = allocbench.solve(costs, solver="lsa")
+    cert = certify(costs, best.assignment)
+    assert cert.proven and cert.dual_value == pytest.approx(best.cost, rel=1e-12)
+    assert (cert.u[:, None] + cert.v[None, :] <= costs + 1e-12).all()
+    rejected = 0
+    for i, j in itertools.combinations(range(7), 2):
+        swapped = list(best.assignment)
+        swapped[i], swapped[j] = swapped[j], swapped[i]
+        if allocbench.solvers.base.assignment_cost(costs, tuple(swapped)) > best.cost + 1e-12:
+            assert not certify(costs, tuple(swapped)).proven
+            rejected += 1
+    assert rejected == 21
+
+
+@pytest.mark.parametrize("shape", [(4, 7), (7, 4)])
+def test_certificate_rectangular_duals_have_the_right_signs(shape):
+    rng = np.random.default_rng(11)
+    costs = rng.uniform(0, 10, shape)
+    best = allocbench.solve(costs, solver="lsa")
+    cert = certify(costs, best.assignment)
+    assert cert.proven
+    if shape[0] < shape[1]:
+        unserved = sorted(set(range(shape[1])) - set(best.assignment))
+        assert (cert.v <= 1e-12).all() and np.allclose(cert.v[unserved], 0)
+    else:
+        idle = [i for i, j in enumerate(best.assignment) if j is None]
+        assert (cert.u <= 1e-12).all() and np.allclose(cert.u[idle], 0)
+    # a suboptimal rectangular assignment: move one UAV to a worse free task / idle a better UAV
+    worse = list(best.assignment)
+    if shape[0] < shape[1]:
+        free = [j for j in range(shape[1]) if j not in worse]
+        i = int(np.argmin([costs[i, worse[i]] for i in range(shape[0])]))
+        worse[i] = max(free, key=lambda j: costs[i, j])
+    else:
+        i_idle = next(i for i, j in enumerate(worse) if j is None)
+        i_busy = next(i for i, j in enumerate(worse) if j is not None and costs[i_idle, j] > costs[i, j])
+        worse[i_idle], worse[i_busy] = worse[i_busy], None
+    assert not certify(costs, tuple(worse)).proven
+
+
+def test_verify_rejects_forged_potentials():
+    costs = np.array([[4.0, 1.0], [2.0, 3.0]])
+    assert verify(costs, (1, 0), np.array([1.0, 2.0]), np.array([0.0, 0.0])).proven
+    # claims a dual value equal to a worse assignment's cost: infeasible somewhere
+    forged = verify(costs, (0, 1), np.array([4.0, 3.0]), np.array([0.0, 0.0]))
+    assert not forged.proven and "dual infeasible" in forged.message
+    # feasible but too small: a duality gap
+    gap = verify(costs, (0, 1), np.array([1.0, 2.0]), np.array([0.0, 0.0]))
+    assert not gap.proven and "duality gap" in gap.message
+
+
+def test_potentials_return_none_for_a_non_optimal_assignment():
+    costs = np.array([[1.0, 2.0], [2.0, 1.0]])
+    assert potentials(costs, (1, 0)) is None
+    assert potentials(costs, (0, 1)) is not None
+
+
+def test_certificate_is_independent_of_solvers():
+    import ast
+    import inspect
+
+    import allocbench.certificate as module
+    tree = ast.parse(inspect.getsource(module))
+    imported = {alias.name for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
+                for alias in node.names} | {node.module for node in ast.walk(tree)
+                                            if isinstance(node, ast.ImportFrom) and node.module}
+    assert not any(name and ("solver" in name or "scipy" in name or "ortools" in name or "cvxpy" in name)
+                   for name in imported), imported
+
+
+def test_scaled_ortools_reports_when_its_optimum_is_not_the_float_optimum():
+    # Two assignments whose costs differ by less than OR-Tools' integer resolution after scaling:
+    # the re-scored result must either be proven (it found the float optimum) or say it is not.
+    base = 1e12
+    costs = np.array([[base, base + 1e-3], [base + 1e-3, base + 3e-3]])
+    result = allocbench.solve(costs, solver="ortools-lsa")
+    if result.proven:
+        assert result.cost == pytest.approx(allocbench.solve(costs, solver="lsa").cost, rel=0, abs=1e-6)
+    else:
+        assert "not optimal" in result.message or "infeasible" in result.message
