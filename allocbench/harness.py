@@ -153,9 +153,26 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
     return plan
 
 
+_WARMED: set[str] = set()
+
+
+def _warm_up(solver: str) -> None:
+    """Solve a 2 x 2 problem once per process and solver, so lazy imports (scipy.optimize, cvxpy,
+    OR-Tools) are not charged to the first timed run."""
+    if solver in _WARMED:
+        return
+    _WARMED.add(solver)
+    from .api import solve
+    try:
+        solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200)
+    except Exception:  # noqa: BLE001 - the real run will record whatever goes wrong
+        pass
+
+
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Run one unit and flatten it to a record; an exception becomes ``status="error"`` data."""
     from .api import solve
+    _warm_up(spec.solver)
     base = dict(run_key=spec.run_key, instance=spec.instance, instance_hash=spec.instance_hash,
                 path=spec.path, model=spec.model, solver=spec.solver, kind=spec.kind,
                 repetition=spec.repetition, seed=spec.seed, budget=spec.budget,

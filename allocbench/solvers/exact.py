@@ -217,7 +217,7 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
         return _failure(problem, "unavailable", str(exc))
     built = time.perf_counter()
     if problem.time_limit_s is not None:
-        solver.SetTimeLimit(int(problem.time_limit_s * 1000))
+        solver.SetTimeLimit(max(1, int(problem.time_limit_s * 1000)))  # 0 would mean no limit
     status = solver.Solve()
     timing = f"build {built - start:.3f} s, solve {time.perf_counter() - built:.3f} s"
     if status == pywraplp.Solver.INFEASIBLE:

@@ -1,0 +1,73 @@
+"""The quality guard: record a baseline of optima and heuristic quality, and check a re-run against it."""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from .harness import SweepConfig, run_sweep
+
+# A heuristic regresses when its success rate drops by more than SUCCESS_DROP (absolute) or its mean
+# gap grows past GAP_GROWTH x the baseline + GAP_SLACK. Seeds are fixed, so on one platform the re-run
+# is identical; the slack absorbs last-bit differences between platforms' math libraries, which a
+# population heuristic amplifies.
+SUCCESS_DROP = 0.2
+GAP_GROWTH = 1.5
+GAP_SLACK = 1e-4
+OPTIMUM_RTOL = 1e-9
+
+
+def _sweep(config: dict, out: str | None) -> pd.DataFrame:
+    with tempfile.TemporaryDirectory() as scratch:
+        target = out or scratch
+        run_sweep(SweepConfig(instances=config["instances"], out=target, solvers=tuple(config["solvers"]),
+                              runs=config["runs"], seed=config["seed"], budget=config["budget"],
+                              workers=config.get("workers", 0), plots=False))
+        return pd.read_csv(Path(target) / "summary.csv")
+
+
+def write_baseline(path: str | Path, instances: str, solvers: list[str] | None, runs: int, seed: int = 0,
+                   budget: int = 20_000) -> Path:
+    """Run the quality suite once and record its optima and per-cell quality as the baseline."""
+    config = {"instances": instances, "solvers": solvers or ["lsa", "paper-de", "memetic-de", "greedy"],
+              "runs": runs, "seed": seed, "budget": budget}
+    summary = _sweep(config, None)
+    cells = summary[["instance", "model", "solver", "kind", "optimum", "success_rate", "gap_mean"]]
+    doc = {"regenerate": f"allocbench check --write --baseline {path} --instances {instances} --solvers "
+                         f"{' '.join(config['solvers'])} --runs {runs}",
+           "config": config, "cells": cells.to_dict(orient="records")}
+    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+    return Path(path)
+
+
+def compare(baseline: list[dict], current: pd.DataFrame) -> list[str]:
+    """Regressions of ``current`` (a summary frame) against baseline cells."""
+    now = {(r["instance"], r["model"], r["solver"]): r for r in current.to_dict(orient="records")}
+    problems = []
+    for cell in baseline:
+        key = (cell["instance"], cell["model"], cell["solver"])
+        label = " / ".join(key)
+        row = now.get(key)
+        if row is None:
+            problems.append(f"{label}: missing from the re-run")
+            continue
+        if not math.isclose(row["optimum"], cell["optimum"], rel_tol=OPTIMUM_RTOL, abs_tol=1e-12):
+            problems.append(f"{label}: optimum {row['optimum']:.12g} differs from the baseline {cell['optimum']:.12g}")
+        if cell["kind"] == "exact" and row["success_rate"] < 1.0:
+            problems.append(f"{label}: the exact solver no longer reaches the proven optimum")
+        if cell["kind"] == "heuristic":
+            if row["success_rate"] < cell["success_rate"] - SUCCESS_DROP:
+                problems.append(f"{label}: success rate {row['success_rate']:.3f} < baseline {cell['success_rate']:.3f}")
+            if row["gap_mean"] > cell["gap_mean"] * GAP_GROWTH + GAP_SLACK:
+                problems.append(f"{label}: mean gap {row['gap_mean']:.6g} > baseline {cell['gap_mean']:.6g}")
+    return problems
+
+
+def check_baseline(path: str | Path, out: str | None = None) -> list[str]:
+    """Re-run the baseline's suite with its own configuration; return the regressions (empty = pass)."""
+    doc = json.loads(Path(path).read_text())
+    return compare(doc["cells"], _sweep(doc["config"], out))

@@ -1,0 +1,115 @@
+"""The scaling study: success rate and mean gap of every heuristic against n at an equal budget."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from .generate import write_family
+from .harness import SweepConfig, run_sweep
+from .solvers import SOLVERS
+
+
+def scaling_table(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per (n, solver): pooled success rate, mean gap and mean time; LSA's time beside each."""
+    rows = summary[summary["model"] == "exact"].copy()
+    rows["wins"] = rows["success_rate"] * rows["runs"]
+    rows["gap_sum"] = rows["gap_mean"] * rows["runs"]
+    grouped = rows.groupby(["n_uavs", "solver", "kind"], sort=True).agg(
+        instances=("instance", "nunique"), runs=("runs", "sum"), wins=("wins", "sum"), gap_sum=("gap_sum", "sum"),
+        gap_max=("gap_max", "max"), seconds_mean=("seconds_mean", "mean")).reset_index()
+    grouped["success_rate"] = grouped["wins"] / grouped["runs"]
+    grouped["gap_mean"] = grouped["gap_sum"] / grouped["runs"]
+    lsa = grouped[grouped["solver"] == "lsa"].set_index("n_uavs")["seconds_mean"]
+    grouped["lsa_seconds"] = grouped["n_uavs"].map(lsa)
+    grouped["time_vs_lsa"] = grouped["seconds_mean"] / grouped["lsa_seconds"]
+    return grouped[["n_uavs", "solver", "kind", "instances", "runs", "success_rate", "gap_mean", "gap_max",
+                    "seconds_mean", "lsa_seconds", "time_vs_lsa"]]
+
+
+def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
+    """Plain statements of where each heuristic stops being useful."""
+    heur = table[table["kind"] == "heuristic"]
+    lines = []
+    greedy = heur[heur["solver"] == "greedy"].set_index("n_uavs")["gap_mean"]
+    paper = heur[heur["solver"] == "paper-de"].sort_values("n_uavs")
+    if len(paper) and len(greedy):
+        useful = paper[(paper["success_rate"] > 0)]
+        beaten = [int(n) for n, g in zip(paper["n_uavs"], paper["gap_mean"]) if n in greedy.index and g > greedy[n]]
+        lead = "**The crossover.** The paper's DE "
+        lead += (f"reaches the proven optimum only up to n = {int(useful['n_uavs'].max())} "
+                 f"({100 * useful['success_rate'].iloc[-1]:.0f}% of runs there)" if len(useful)
+                 else "never reaches the proven optimum at any size tried")
+        if beaten:
+            lead += f"; from n = {beaten[0]} one greedy pass (a single evaluation) gives a better allocation than it"
+        slower = paper[paper["time_vs_lsa"] > 1]
+        if len(slower):
+            lead += (f"; and from n = {int(slower['n_uavs'].iloc[0])} LSA proves the optimum in less time than "
+                     "the DE spends on its budget")
+        lines += [lead + ".", ""]
+    for solver, rows in heur.groupby("solver", sort=True):
+        if solver == "greedy":
+            continue
+        rows = rows.sort_values("n_uavs")
+        never = rows[rows["success_rate"] == 0]
+        first_zero = int(never["n_uavs"].iloc[0]) if len(never) else None
+        worse = [int(n) for n, g in zip(rows["n_uavs"], rows["gap_mean"]) if n in greedy.index and g > greedy[n]]
+        text = f"- **{solver}**: "
+        if first_zero is None:
+            text += "reaches the proven optimum at every size tried"
+        else:
+            text += f"never reaches the proven optimum from n = {first_zero} on"
+        if worse:
+            text += (f"; from n = {worse[0]} its mean gap is worse than the deterministic greedy rule's "
+                     f"(one evaluation)")
+        big = rows.iloc[-1]
+        text += (f". At n = {int(big['n_uavs'])} its mean gap is {100 * big['gap_mean']:.2f}% after {budget} "
+                 f"evaluations and {big['seconds_mean']:.3f} s, while LSA proves the optimum in "
+                 f"{big['lsa_seconds']:.4f} s ({big['time_vs_lsa']:.0f}x faster).")
+        lines.append(text)
+    return lines
+
+
+def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] | None, seed: int, out: str,
+                budget: int, workers: int, command: str) -> Path:
+    """Generate uniform instances with two zones per size, sweep them under the exact model, and
+    write scaling.md, scaling.csv and plots/scaling-*.png beside the sweep's own report."""
+    from . import plots
+    folder = Path(out)
+    instances = folder / "instances"
+    for n in sizes:
+        write_family("uniform", n, n, 2, seed, per_size, instances)
+    heuristics = [s for s, spec in SOLVERS.items() if spec.kind == "heuristic"]
+    chosen = tuple(solvers) if solvers else ("lsa", *heuristics)
+    run_sweep(SweepConfig(instances=str(instances), out=str(folder), models=("exact",), solvers=chosen,
+                          runs=runs, seed=seed, budget=budget, workers=workers, plots=False),
+              command=command)
+    table = scaling_table(pd.read_csv(folder / "summary.csv"))
+    table.to_csv(folder / "scaling.csv", index=False)
+    heur = table[table["kind"] == "heuristic"]
+    series_gap = {s: (list(g["n_uavs"]), [max(v, 1e-6) for v in g["gap_mean"]]) for s, g in heur.groupby("solver")}
+    series_success = {s: (list(g["n_uavs"]), list(g["success_rate"])) for s, g in heur.groupby("solver")}
+    (folder / "plots").mkdir(exist_ok=True)
+    plots.lines(series_gap, folder / "plots" / "scaling-gap.png", f"mean gap to the proven optimum ({budget} evaluations)",
+                "n (UAVs = tasks)", "mean relative gap", logy=True, logx=True)
+    plots.lines(series_success, folder / "plots" / "scaling-success.png", "success rate (reached the proven optimum)",
+                "n (UAVs = tasks)", "success rate", logx=True)
+    lines = ["# Scaling study: where does the paper's DE stop being useful?", "",
+             f"Generated by `{command}`; regenerate it with the same command, never by hand. "
+             f"{per_size} uniform instances with two zones per size, exact distance model, {runs} runs per "
+             f"heuristic at an equal budget of {budget} evaluations; every run is measured against the proven "
+             "optimum (LSA, certified by the dual check). The sweep's full report is `report.md`.", "",
+             "## Crossover", "", *crossover_sentences(table, budget), "",
+             "## Success rate and mean gap against n", ""]
+    header = "| n | solver | runs | success | mean gap | max gap | mean s | LSA s | time / LSA |"
+    lines += [header, "|" + "---|" * 9]
+    for _, r in table.iterrows():
+        lines.append(f"| {int(r['n_uavs'])} | {r['solver']} | {int(r['runs'])} | {100 * r['success_rate']:.1f}% | "
+                     f"{100 * r['gap_mean']:.3f}% | {100 * r['gap_max']:.3f}% | {r['seconds_mean']:.4f} | "
+                     f"{r['lsa_seconds']:.4f} | {r['time_vs_lsa']:.1f} |" if not math.isnan(r["lsa_seconds"])
+                     else f"| {int(r['n_uavs'])} | {r['solver']} | {int(r['runs'])} | ... |")
+    lines += ["", "![mean gap](plots/scaling-gap.png)", "", "![success rate](plots/scaling-success.png)", ""]
+    (folder / "scaling.md").write_text("\n".join(lines))
+    return folder / "scaling.md"
