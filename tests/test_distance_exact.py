@@ -246,6 +246,7 @@ def test_between_inscribed_and_circumscribed_polygon_paths(scene):
     sides = 64
     outer = radii / math.cos(math.pi / sides)
     assume((np.hypot(*(np.array([a, b])[:, None, :] - centers[None]).transpose(2, 0, 1)) > outer * 1.001).all())
+    assume(np.linalg.norm(a - b) > 1e-6)  # the dense polygon graph cannot express a zero-length edge
     value = exact(a, b, centers, radii)
     inner = polygon_path(a, b, [_polygon(c, r, sides, False) for c, r in zip(centers, radii)])
     outer_path = polygon_path(a, b, [_polygon(c, r, sides, True) for c, r in zip(centers, radii)])
