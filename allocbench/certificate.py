@@ -103,8 +103,12 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
     unserved = np.ones(n_tasks, dtype=bool)
     unserved[sigma] = False
     v = np.zeros(n_tasks)
+    task_row = np.full(n_tasks, -1)
+    task_row[sigma] = np.arange(n_uavs)
+    active = np.arange(n_uavs)  # rows whose edges may relax something: all, in the first round
     for _ in range(n_tasks + 1):
-        candidate = (v[sigma][:, None] + weight).min(axis=0)
+        # Only edges leaving a task whose potential fell last round can relax anything now.
+        candidate = (v[sigma[active]][:, None] + weight[active]).min(axis=0)
         improve = candidate < v - tol
         if not improve.any():
             u = own - v[sigma]
@@ -112,6 +116,10 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
         if (improve & unserved).any():
             return None  # an alternating path from an unserved task lowers the cost
         v = np.where(improve, candidate, v)
+        active = task_row[np.flatnonzero(improve)]
+        active = active[active >= 0]
+        if len(active) == 0:
+            return own - v[sigma], v
     return None  # still relaxing after n_tasks + 1 rounds: a negative cycle
 
 

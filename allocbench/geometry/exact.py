@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from .segments import JOIN_RTOL, SAFE_RTOL, joined_pairs, segment_free
+from .segments import JOIN_RTOL, SAFE_RTOL, segment_free, touching_pairs
 
 TWO_PI = 2.0 * math.pi
 ANGLE_TOL = 1e-12
@@ -98,7 +98,7 @@ class ZoneGraph:
     def __init__(self, centers: NDArray[np.float64], radii: NDArray[np.float64]) -> None:
         self.centers = np.asarray(centers, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(radii, dtype=float).reshape(-1)
-        self.links = joined_pairs(self.centers, self.radii)
+        self.links = touching_pairs(self.centers, self.radii)
         self.alive, self._blocks = self._blocked_intervals()
         self._build_graph()
 

@@ -10,6 +10,8 @@ from numpy.typing import NDArray
 SAFE_RTOL = 1e-9
 # Zones whose centres are within (r_a + r_b) * (1 + JOIN_RTOL) touch or overlap: no path between them.
 JOIN_RTOL = 1e-9
+# Overlaps shallower than this (relative to r_a + r_b) still get the explicit link test.
+TOUCH_RTOL = 1e-6
 
 
 def segment_center_dist2(starts: NDArray[np.float64], ends: NDArray[np.float64],
@@ -35,14 +37,20 @@ def segment_enters(starts: NDArray[np.float64], ends: NDArray[np.float64],
     return segment_center_dist2(starts, ends, center) < limit
 
 
-def joined_pairs(centers: NDArray[np.float64], radii: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Index pairs (a, b), a < b, of zones that touch or overlap within JOIN_RTOL."""
+def touching_pairs(centers: NDArray[np.float64], radii: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Index pairs (a, b), a < b, of zones that touch (or overlap by less than TOUCH_RTOL).
+
+    Only these need the link test of :func:`segment_free`: when zones overlap more deeply, every
+    point of their centre-to-centre link lies inside one of them by more than SAFE_RTOL, so a
+    segment crossing the link already enters a zone.
+    """
     k = len(radii)
     if k < 2:
         return np.zeros((0, 2), dtype=np.int64)
     a, b = np.triu_indices(k, 1)
     dist = np.hypot(*(centers[b] - centers[a]).T)
-    keep = dist <= (radii[a] + radii[b]) * (1 + JOIN_RTOL)
+    total = radii[a] + radii[b]
+    keep = (dist <= total * (1 + JOIN_RTOL)) & (dist >= total * (1 - TOUCH_RTOL))
     return np.stack([a[keep], b[keep]], axis=1)
 
 
@@ -67,12 +75,25 @@ def segment_crosses_link(starts: NDArray[np.float64], ends: NDArray[np.float64],
 def segment_free(starts: NDArray[np.float64], ends: NDArray[np.float64],
                  centers: NDArray[np.float64], radii: NDArray[np.float64],
                  links: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
-    """True where a segment enters no zone and does not slip between two joined zones."""
+    """True where a segment enters no zone and does not slip between two touching zones.
+
+    ``starts`` and ``ends`` broadcast against each other (e.g. (n, 1, 2) and (1, m, 2)); the
+    segment geometry is computed once and each zone costs a handful of array operations.
+    """
+    sx, sy = starts[..., 0], starts[..., 1]
+    dx, dy = ends[..., 0] - sx, ends[..., 1] - sy
+    length2 = dx * dx + dy * dy
+    with np.errstate(divide="ignore"):
+        inverse = np.where(length2 > 0, 1.0 / length2, 0.0)
     free = np.ones(np.broadcast_shapes(starts.shape[:-1], ends.shape[:-1]), dtype=bool)
-    for center, radius in zip(centers, radii):
-        free &= ~segment_enters(starts, ends, center, radius)
+    for (cx, cy), radius in zip(centers, radii):
+        ax, ay = cx - sx, cy - sy
+        t = (ax * dx + ay * dy) * inverse
+        np.clip(t, 0.0, 1.0, out=t)
+        ex, ey = ax - t * dx, ay - t * dy
+        free &= ex * ex + ey * ey >= (radius * (1 - SAFE_RTOL)) ** 2
     if links is None:
-        links = joined_pairs(centers, radii)
+        links = touching_pairs(centers, radii)
     for a, b in links:
         free &= ~segment_crosses_link(starts, ends, centers[a], centers[b])
     return free

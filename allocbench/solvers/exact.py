@@ -52,14 +52,16 @@ def lsa(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
 def integer_scale(costs: NDArray[np.float64], size: int) -> tuple[float, float]:
     """(shift, scale) so that round((c - shift) * scale) fits OR-Tools' int64 cost arithmetic.
 
-    OR-Tools' cost-scaling auction multiplies costs by about (size + 1); keeping
-    max|c| * scale * (size + 1) below 2**52 leaves headroom and keeps the rounding exact in float64.
+    OR-Tools' cost-scaling auction multiplies costs by about (size + 1) and bounds price changes
+    by a further factor; with (max - min) * scale * (size + 1) at 2**52 it warns that overflow is
+    not ruled out at n = 1000, at 2**47 it does not. The scale is a power of two, so scaling
+    itself is exact in float64; the resolution is (max - min) * (size + 1) / 2**47.
     """
     finite = costs[np.isfinite(costs)]
     shift = float(finite.min())
     span = float(finite.max()) - shift
     span = span if span > 0 else 1.0  # all costs equal: any scale is exact
-    scale = 2.0 ** math.floor(math.log2(2.0 ** 52 / (span * (size + 1))))
+    scale = 2.0 ** math.floor(math.log2(2.0 ** 47 / (span * (size + 1))))
     return shift, scale
 
 

@@ -14,8 +14,9 @@ Notes
   20,000 evaluations with Np = 100 run 199 generations after the initial one.
 
 The donor triple is drawn exactly uniformly in O(Np) (draw ranks among the remaining indices and
-step over the excluded ones), and the repair's second argsort is a scatter, so a generation is a
-handful of array operations with no Python loop over individuals.
+step over the excluded ones), the draws for many generations come in one call, and the repair's
+second argsort is a scatter, so a generation is a handful of array operations with no Python
+loop over individuals.
 """
 
 from __future__ import annotations
@@ -44,33 +45,38 @@ def rank_repair(mutant: NDArray[np.float64]) -> NDArray[np.int64]:
     >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
     [[5, 2, 1, 3, 4]]
     """
-    order = np.argsort(mutant, axis=-1, kind="stable")
+    order = np.argsort(mutant, axis=1, kind="stable")
     ranks = np.empty_like(order)
-    np.put_along_axis(ranks, order, np.broadcast_to(np.arange(mutant.shape[-1]), order.shape), axis=-1)
+    ranks[np.arange(len(mutant))[:, None], order] = np.arange(mutant.shape[1])
     return ranks
 
 
-def distinct_donors(rng: np.random.Generator, size: int) -> NDArray[np.int64]:
+def distinct_donors(rng: np.random.Generator, size: int, generations: int | None = None) -> NDArray[np.int64]:
     """For every target i in range(size), three distinct indices r1, r2, r3, none equal to i.
 
     Uniform over ordered triples: r1 is uniform over the size - 1 others, r2 over the size - 2
     left, r3 over the size - 3 left; each draw is a rank among the allowed indices, mapped by
-    stepping over the excluded (sorted) indices.
+    stepping over the excluded (sorted) indices. With ``generations`` the draws for that many
+    generations come at once, shape (generations, size, 3); otherwise shape (size, 3).
     """
     if size < 4:
         raise ValueError(f"DE/rand/1 needs a population of at least 4, got {size}")
+    shape = (size,) if generations is None else (generations, size)
     target = np.arange(size)
-    r1 = rng.integers(0, size - 1, size)
+    r1 = rng.integers(0, size - 1, shape)
     r1 += r1 >= target
     lo, hi = np.minimum(target, r1), np.maximum(target, r1)
-    r2 = rng.integers(0, size - 2, size)
+    r2 = rng.integers(0, size - 2, shape)
     r2 += r2 >= lo
     r2 += r2 >= hi
-    excluded = np.sort(np.stack([target, r1, r2]), axis=0)
-    r3 = rng.integers(0, size - 3, size)
+    excluded = np.sort(np.stack([np.broadcast_to(target, shape), r1, r2]), axis=0)
+    r3 = rng.integers(0, size - 3, shape)
     for row in excluded:
         r3 += r3 >= row
-    return np.stack([r1, r2, r3], axis=1)
+    return np.stack([r1, r2, r3], axis=-1)
+
+
+_GENERATION_BLOCK = 512  # random draws are made for this many generations at a time
 
 
 def run_paper_de(problem: AssignmentProblem, rng: np.random.Generator, config: DEConfig = DEConfig()) -> SolveResult:
@@ -79,27 +85,32 @@ def run_paper_de(problem: AssignmentProblem, rng: np.random.Generator, config: D
     n_pop, size = config.population, sq.size
     if problem.budget < n_pop:
         raise ValueError(f"budget {problem.budget} is smaller than the population {n_pop}")
+    flat_costs = sq.costs.ravel()
+    offsets = np.arange(size) * size  # fitness = sum of flat_costs[offsets + perm]
     population = np.argsort(rng.random((n_pop, size)), axis=1)
-    fitness = sq.fitness(population)
+    fitness = flat_costs[offsets + population].sum(axis=1)
     nfe = n_pop
     best = int(np.argmin(fitness))
     best_cost, best_perm, nfe_to_best = float(fitness[best]), population[best].copy(), best + 1
     history = [(nfe, best_cost)]
-    while nfe + n_pop <= problem.budget:
-        donors = distinct_donors(rng, n_pop)
-        mutant = population[donors[:, 2]] + config.scale_factor * (population[donors[:, 0]] - population[donors[:, 1]])
-        mutant = rank_repair(mutant)
-        take = rng.random(n_pop) < config.crossover
-        trial = np.where(take[:, None], mutant, population)
-        trial_fitness = sq.fitness(trial)
-        better = trial_fitness < fitness
-        population[better] = trial[better]
-        fitness[better] = trial_fitness[better]
-        leader = int(np.argmin(trial_fitness))
-        if trial_fitness[leader] < best_cost:
-            best_cost, best_perm, nfe_to_best = float(trial_fitness[leader]), trial[leader].copy(), nfe + leader + 1
-        nfe += n_pop
-        history.append((nfe, best_cost))
+    generations = (problem.budget - n_pop) // n_pop
+    for block in range(0, generations, _GENERATION_BLOCK):
+        count = min(_GENERATION_BLOCK, generations - block)
+        donors_block = distinct_donors(rng, n_pop, count)
+        take_block = rng.random((count, n_pop)) < config.crossover
+        for donors, take in zip(donors_block, take_block):
+            picked = population[donors]  # (Np, 3, size)
+            mutant = picked[:, 2] + config.scale_factor * (picked[:, 0] - picked[:, 1])
+            trial = np.where(take[:, None], rank_repair(mutant), population)
+            trial_fitness = flat_costs[offsets + trial].sum(axis=1)
+            better = trial_fitness < fitness
+            population[better] = trial[better]
+            fitness[better] = trial_fitness[better]
+            leader = int(np.argmin(trial_fitness))
+            if trial_fitness[leader] < best_cost:
+                best_cost, best_perm, nfe_to_best = float(trial_fitness[leader]), trial[leader].copy(), nfe + leader + 1
+            nfe += n_pop
+            history.append((nfe, best_cost))
     return heuristic_result(problem, sq, best_perm, nfe, nfe_to_best, history)
 
 

@@ -1,0 +1,88 @@
+"""paper-de: the shipped implementation vs a plain vectorised numpy reading of Algorithm 1,
+timed side by side in one process, and their success-rate distributions compared.
+
+    python benchmarks/bench_paper_de.py
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import allocbench  # noqa: E402
+from allocbench.metrics import wilson_interval  # noqa: E402
+from allocbench.solvers.base import AssignmentProblem  # noqa: E402
+from allocbench.solvers.encoding import square  # noqa: E402
+from allocbench.solvers.paper_de import run_paper_de  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def plain_paper_de(problem: AssignmentProblem, rng: np.random.Generator, n_pop=100, f=0.5, cr=0.9):
+    """Algorithm 1 read literally, vectorised the obvious way: donors from a shuffled row per
+    target (argsort of a random Np x Np matrix, target excluded) and the repair as a double argsort."""
+    sq = square(problem)
+    pop = np.argsort(rng.random((n_pop, sq.size)), axis=1)
+    fit = sq.fitness(pop)
+    nfe, best = n_pop, fit.min()
+    while nfe + n_pop <= problem.budget:
+        keys = rng.random((n_pop, n_pop))
+        np.fill_diagonal(keys, np.inf)
+        r1, r2, r3 = np.argsort(keys, axis=1)[:, :3].T
+        mutant = np.argsort(np.argsort(pop[r3] + f * (pop[r1] - pop[r2]), axis=1, kind="stable"), axis=1)
+        trial = np.where((rng.random(n_pop) < cr)[:, None], mutant, pop)
+        trial_fit = sq.fitness(trial)
+        better = trial_fit < fit
+        pop[better], fit[better] = trial[better], trial_fit[better]
+        best = min(best, trial_fit.min())
+        nfe += n_pop
+    return best
+
+
+def timed_runs(function, problem, seeds):
+    start = time.perf_counter()
+    costs = [function(problem, np.random.default_rng(s)) for s in seeds]
+    return time.perf_counter() - start, np.array(costs)
+
+
+def main() -> None:
+    inst = allocbench.load_instance(ROOT / "instances" / "paper" / "simple-r5.json")
+    costs = allocbench.cost_matrix(inst, "fast")
+    problem = AssignmentProblem(costs)
+    optimum = allocbench.solve(costs, "lsa").cost
+    shipped = lambda p, r: run_paper_de(p, r).cost  # noqa: E731
+    seeds = range(30)
+    timed_runs(shipped, problem, range(2)), timed_runs(plain_paper_de, problem, range(2))  # warm up
+    rounds = [(timed_runs(shipped, problem, seeds)[0], timed_runs(plain_paper_de, problem, seeds)[0]) for _ in range(3)]
+    fast, plain = min(r[0] for r in rounds), min(r[1] for r in rounds)
+    print(f"30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 3 rounds:")
+    print(f"  shipped paper-de   {fast:.3f} s")
+    print(f"  plain numpy        {plain:.3f} s")
+    print(f"  ratio shipped / plain = {fast / plain:.2f} (target <= 0.5)")
+
+    hard = allocbench.cost_matrix(allocbench.load_instance(ROOT / "instances" / "paper" / "complex-two-zones.json"), "fast")
+    problem = AssignmentProblem(hard)
+    optimum = allocbench.solve(hard, "lsa").cost
+    many = range(1000, 1400)
+    _, a = timed_runs(shipped, problem, many)
+    _, b = timed_runs(plain_paper_de, problem, many)
+    wins_a, wins_b = int((a <= optimum * (1 + 1e-9)).sum()), int((b <= optimum * (1 + 1e-9)).sum())
+    lo_a, hi_a = wilson_interval(wins_a, len(a))
+    lo_b, hi_b = wilson_interval(wins_b, len(b))
+    table = np.array([[wins_a, len(a) - wins_a], [wins_b, len(b) - wins_b]])
+    print(f"\npaper complex case, two zones, fast model: success over {len(a)} seeds each "
+          "(the two implementations draw different random streams):")
+    print(f"  shipped  {wins_a / len(a):.3f}  [{lo_a:.3f}, {hi_a:.3f}]")
+    print(f"  plain    {wins_b / len(b):.3f}  [{lo_b:.3f}, {hi_b:.3f}]")
+    print(f"  Fisher exact test p = {stats.fisher_exact(table)[1]:.3f};  "
+          f"KS test on final costs p = {stats.ks_2samp(a, b).pvalue:.3f}")
+
+
+if __name__ == "__main__":
+    main()
