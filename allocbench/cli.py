@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     scale = sub.add_parser("scaling", help="success rate and gap of each heuristic against n (the scaling study)")
     scale.add_argument("--sizes", nargs="+", type=int, default=[10, 20, 50, 100, 200])
     scale.add_argument("--instances-per-size", type=int, default=3, dest="per_size")
-    scale.add_argument("--runs", type=int, default=5)
+    scale.add_argument("--runs", type=int, default=10, help="runs per heuristic (default %(default)s)")
     scale.add_argument("--solvers", nargs="+")
     scale.add_argument("--seed", type=int, default=0)
     scale.add_argument("--out", default="reports/scaling")

@@ -179,8 +179,11 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
                            & (results["solver"] == heuristic)]
             optimum = float(summary.loc[(summary["instance"] == name) & (summary["model"] == ref.model),
                                         "optimum"].min()) if (name, ref.model) in matrices else math.nan
-            paper_success = (sum(v <= optimum * (1 + 1e-8) for v in ref.values) / len(ref.values)
+            # the paper prints 4 decimals: a figure within 5e-5 of the optimum "is" the optimum
+            paper_success = (sum(abs(v - optimum) <= 5e-5 for v in ref.values) / len(ref.values)
                              if ref.values and math.isfinite(optimum) else math.nan)
+            paper_below = (sum(v < optimum - 5e-5 for v in ref.values) / len(ref.values)
+                           if ref.values and math.isfinite(optimum) else math.nan)
             stated = {k: getattr(ref, k) for k in ("best", "mean", "median", "worst", "variance")}
             recomputed = ({"best": min(ref.values), "mean": float(np.mean(ref.values)),
                            "median": float(np.median(ref.values)), "worst": max(ref.values),
@@ -196,7 +199,7 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
                 paper_best_gap=relative_gap(ref.best, optimum) if ref.best is not None else math.nan,
                 paper_best_below_optimum=bool(ref.best is not None and math.isfinite(optimum)
                                               and ref.best < optimum * (1 - 1e-9)),
-                paper_success_rate=paper_success,
+                paper_success_rate=paper_success, paper_below_optimum_rate=paper_below,
                 ours_runs=len(runs),
                 ours_success_rate=float(cell["success_rate"].iloc[0]) if len(cell) else math.nan,
                 ours_ci_low=float(cell["success_ci_low"].iloc[0]) if len(cell) else math.nan,

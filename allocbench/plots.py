@@ -57,8 +57,14 @@ def convergence(runs_by_solver: dict[str, list[list[list[float]]]], optimum: flo
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     grid = np.linspace(0, budget, 201)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    shown: list[float] = []
     for k, (solver, histories) in enumerate(sorted(runs_by_solver.items())):
         color = colors[k % len(colors)]
+        if all(len(h) <= 1 for h in histories):  # a one-shot rule (greedy): a reference line
+            value = min((h[0][1] for h in histories if h), default=np.nan)
+            if np.isfinite(value):
+                ax.axhline(value, color=color, ls=":", lw=1.2, label=f"{solver} (one evaluation): {value:.4f}")
+            continue
         curves = []
         for history in histories:
             if not history:
@@ -74,16 +80,15 @@ def convergence(runs_by_solver: dict[str, list[list[list[float]]]], optimum: flo
                 warnings.simplefilter("ignore", RuntimeWarning)
                 median = np.nanmedian(np.array(curves), axis=0)
             ax.plot(grid, median, color=color, lw=1.8, label=f"{solver} (median)")
+            shown.extend(median[np.isfinite(median)].tolist())
+    if shown:  # frame the iterative solvers; a far-off reference line is still named in the legend
+        low = min(min(shown), optimum if np.isfinite(optimum) else min(shown))
+        high = max(shown)
+        pad = 0.05 * (high - low) or 0.05 * abs(high) or 1.0
+        ax.set_ylim(low - pad, high + pad)
     if np.isfinite(optimum):
         ax.axhline(optimum, color="black", ls="--", lw=1, label=f"proven optimum {optimum:.4f}")
-    ax.set_xlabel("cost evaluations", fontsize=8)
-    ax.set_ylabel("best total flight distance", fontsize=8)
-    ax.set_title(title, fontsize=9)
-    ax.tick_params(labelsize=7)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _finish(fig, ax, path, title, "cost evaluations", "best total flight distance")
 
 
 def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: str, xlabel: str, ylabel: str,
@@ -97,6 +102,11 @@ def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: s
         ax.set_yscale("symlog", linthresh=1e-4)
     if logx:
         ax.set_xscale("log")
+    _finish(fig, ax, path, title, xlabel, ylabel)
+
+
+def _finish(fig, ax, path: Path, title: str, xlabel: str, ylabel: str) -> None:
+    plt = _pyplot()
     ax.set_xlabel(xlabel, fontsize=8)
     ax.set_ylabel(ylabel, fontsize=8)
     ax.set_title(title, fontsize=9)

@@ -124,7 +124,9 @@ def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[s
     if not tables.reference.empty:
         out += ["## The paper's experiments against proven optima", "",
                 "The paper's \"global optimal\" is the best of its 30 DE runs; ours is proven. "
-                "`paper at opt` counts the paper's per-run figures that equal our optimum.", ""]
+                "`paper at opt` is the share of the paper's per-run figures that equal our optimum (to the 4 "
+                "decimals printed), `paper below opt` the share below it, which no assignment can reach "
+                "under our model.", ""]
         ref = tables.reference.copy()
         ref["ours_ci"] = [_ci(pd.Series(dict(success_rate=r["ours_success_rate"], success_ci_low=r["ours_ci_low"],
                                              success_ci_high=r["ours_ci_high"]))) if r["ours_runs"] else "-"
@@ -134,6 +136,7 @@ def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[s
             "optimum": ("proven optimum", ".4f"), "paper_best": ("paper best", ".4f"),
             "paper_best_gap": ("paper best vs optimum", "%"), "paper_mean": ("paper mean", ".4f"),
             "paper_worst": ("paper worst", ".4f"), "paper_success_rate": ("paper at opt", "%1"),
+            "paper_below_optimum_rate": ("paper below opt", "%1"),
             "ours_ci": ("our paper-de success [95% CI]", ""), "ours_gap_mean": ("our mean gap", "%"),
             "ours_gap_max": ("our max gap", "%"), "ours_best": ("our best", ".4f"),
             "ours_mean": ("our mean", ".4f"), "ours_worst": ("our worst", ".4f")}))
@@ -178,7 +181,8 @@ def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[s
                 "`allocation loss` is the exact flight length of the fast model's optimal assignment over the "
                 "exact optimum: how much choosing with Eq. (9) misleads the allocation. `fast inflation` is the "
                 "fast model's optimum over the exact optimum. `pairs over` is the share of UAV-task pairs whose "
-                "fast distance exceeds the exact one.", ""]
+                "fast distance exceeds the exact one. A different assignment with 0% loss is a tie: the fast "
+                "model's choice is another assignment of the same exact length.", ""]
         out.append(markdown_table(tables.model_error, {
             "instance": ("instance", ""), "n_zones": ("zones", ""), "exact_optimum": ("exact optimum", ".4f"),
             "exact_cost_of_fast_choice": ("exact length of fast choice", ".4f"),
