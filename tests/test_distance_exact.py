@@ -122,6 +122,33 @@ def test_enclosed_point_is_unreachable():
     assert costs[0, 1] == pytest.approx(10.0) and math.isfinite(costs[1, 0])
 
 
+def test_point_where_two_zones_cross_is_a_valid_start():
+    # (75, y) lies on both boundaries; it may leave along either circle away from the other
+    centers, radii = [(0, 0), (150, 0)], [100, 100]
+    y = math.sqrt(100 ** 2 - 75 ** 2)
+    on_corner = exact((75, y), (75, -200), centers, radii)
+    just_outside = exact((75, y + 1e-7), (75, -200), centers, radii)
+    assert on_corner == pytest.approx(just_outside, rel=1e-8)
+    assert exact((75, -200), (75, y), centers, radii) == pytest.approx(on_corner, rel=1e-12)
+
+
+@pytest.mark.parametrize("extra", [((0, 0), 100), ((10, 5), 50), ((0, 0), 100 - 1e-9)],
+                         ids=["duplicate", "nested", "nested-internally-tangent"])
+def test_duplicate_or_nested_zones_change_nothing(extra):
+    uavs, tasks = np.array([[-300.0, 10], [0, 150]]), np.array([[250.0, -40], [0, -300], [-300, 10]])
+    one = exact_matrix(uavs, tasks, np.array([[0.0, 0.0]]), np.array([100.0]))
+    two = exact_matrix(uavs, tasks, np.array([[0.0, 0.0], extra[0]]), np.array([100.0, extra[1]]))
+    assert np.allclose(one, two, rtol=1e-12, atol=1e-9)
+    assert one[0, 2] == 0.0  # UAV and task at the same place
+
+
+def test_scale_invariance():
+    uavs, tasks = np.array([[-300.0, 10], [0, 150]]), np.array([[250.0, -40], [0, -300]])
+    centers, radii = np.array([[0.0, 0.0], [160.0, -30.0]]), np.array([100.0, 70.0])
+    base = exact_matrix(uavs, tasks, centers, radii)
+    assert np.allclose(exact_matrix(uavs * 1e4, tasks * 1e4, centers * 1e4, radii * 1e4) / 1e4, base, rtol=1e-12)
+
+
 def test_straight_line_when_nothing_blocks():
     rng = np.random.default_rng(3)
     uavs, tasks = rng.uniform(0, 100, (8, 2)), rng.uniform(0, 100, (7, 2))
@@ -266,3 +293,23 @@ def test_overlapping_unequal_zones_between_polygon_bounds():
     outer = polygon_path(a, b, [_polygon(c, r, 128, True) for c, r in zip(centers, radii)])
     assert inner <= value <= outer
     assert (outer - inner) / value < 1e-3
+
+
+def test_many_overlapping_zones_between_polygon_bounds():
+    rng = np.random.default_rng(2026)
+    centers = rng.uniform(-250, 250, (7, 2))
+    radii = rng.uniform(40, 110, 7)
+    outer_r = radii / math.cos(math.pi / 32)
+    checked = 0
+    while checked < 8:
+        a, b = rng.uniform(-450, 450, (2, 2))
+        if (np.hypot(*(np.array([a, b])[:, None, :] - centers[None]).transpose(2, 0, 1)) <= outer_r * 1.001).any():
+            continue
+        value = exact(a, b, centers, radii)
+        inner = polygon_path(a, b, [_polygon(c, r, 32, False) for c, r in zip(centers, radii)])
+        outer = polygon_path(a, b, [_polygon(c, r, 32, True) for c, r in zip(centers, radii)])
+        if np.isfinite(value):
+            assert inner <= value * (1 + 1e-9) and value <= outer * (1 + 1e-9)
+        else:
+            assert math.isinf(outer)
+        checked += 1

@@ -135,8 +135,11 @@ class ZoneGraph:
         reach = np.full(np.shape(angle), np.inf)
         for mid, half in zip(mids, halves):
             rel = np.mod(angle - mid + math.pi, TWO_PI) - math.pi   # in [-pi, pi)
-            inside = np.abs(rel) < half
+            # A point on the interval's edge (where the circles cross) is outside the other disc;
+            # rounding must not put it inside, nor wrap its zero distance to the edge to 2 pi.
+            inside = np.abs(rel) < half - ANGLE_TOL
             hit = _wrap(direction * (mid - angle) - half)
+            hit = np.where(hit > TWO_PI - ANGLE_TOL, 0.0, hit)
             reach = np.minimum(reach, np.where(inside, 0.0, hit))
         return reach
 
