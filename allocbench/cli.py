@@ -31,6 +31,7 @@ def _add_budget(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argparse tree of every verb; usage errors raise UsageError instead of exiting."""
     parser = _Parser(prog="allocbench", description="Benchmark multi-UAV task-allocation heuristics "
                                                     "against proven optima.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)

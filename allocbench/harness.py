@@ -72,6 +72,7 @@ def derive_seed(root_seed: int, instance: str, model: str, solver: str, repetiti
 
 def run_key(instance_hash: str, model: str, solver: str, repetition: int, seed: int, budget: int,
             time_limit_s: float | None) -> str:
+    """The store key of a run: everything that determines its result."""
     text = json.dumps([instance_hash, model, solver, repetition, seed, budget, time_limit_s])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -103,6 +104,7 @@ def unreachable_problem(instance: Instance, model: str, costs: NDArray[np.float6
 
 
 def file_hash(path: str | Path) -> str:
+    """Short content hash of an instance file (an edited file is a new instance to the store)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
@@ -225,6 +227,7 @@ def execute_all(specs: list[RunSpec], store: ResultStore, workers: int = 1, sche
 
 
 def default_workers() -> int:
+    """One worker process per CPU."""
     return max(1, os.cpu_count() or 1)
 
 
@@ -241,6 +244,7 @@ def stderr_progress(prefix: str = "allocbench") -> Callable[[int, int], None]:
 
 
 def default_solvers() -> list[str]:
+    """Every registered solver; `run` limits the MILP ones by size."""
     return list(SOLVERS)
 
 
@@ -264,6 +268,8 @@ class SweepConfig:
 
 @dataclass
 class SweepOutcome:
+    """What a sweep did: where its report is, how many runs it executed, and what went wrong."""
+
     report: Path
     executed: int
     total: int

@@ -42,6 +42,7 @@ SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "succe
 
 
 def relative_gap(cost: float, optimum: float) -> float:
+    """(cost - optimum) / |optimum|; 0 or inf when the optimum is 0, NaN without an optimum."""
     if not (math.isfinite(cost) and math.isfinite(optimum)):
         return math.nan if not math.isfinite(optimum) else math.inf
     if optimum == 0:

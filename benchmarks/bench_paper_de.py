@@ -61,7 +61,7 @@ def main() -> None:
     timed_runs(shipped, problem, range(2)), timed_runs(plain_paper_de, problem, range(2))  # warm up
     rounds = [(timed_runs(shipped, problem, seeds)[0], timed_runs(plain_paper_de, problem, seeds)[0]) for _ in range(3)]
     fast, plain = min(r[0] for r in rounds), min(r[1] for r in rounds)
-    print(f"30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 3 rounds:")
+    print("30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 3 rounds:")
     print(f"  shipped paper-de   {fast:.3f} s")
     print(f"  plain numpy        {plain:.3f} s")
     print(f"  ratio shipped / plain = {fast / plain:.2f} (target <= 0.5)")

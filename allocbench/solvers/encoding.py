@@ -38,6 +38,7 @@ class SquareProblem:
 
 
 def square(problem: AssignmentProblem) -> SquareProblem:
+    """Pad ``problem`` to a square, finite matrix for permutation search (see SquareProblem)."""
     costs = problem.costs
     n_uavs, n_tasks = costs.shape
     size = max(n_uavs, n_tasks)

@@ -38,6 +38,8 @@ from .encoding import heuristic_result, square
 
 @dataclass(frozen=True)
 class MemeticConfig:
+    """memetic-de's parameters: population, p-best share, JADE adaptation rate and start means."""
+
     population: int = 20
     p_best: float = 0.2
     adapt_rate: float = 0.1
@@ -121,6 +123,7 @@ def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.
 
 def run_memetic_de(problem: AssignmentProblem, rng: np.random.Generator,
                    config: MemeticConfig = MemeticConfig()) -> SolveResult:
+    """Run memetic-de until the entry budget (budget x size cost entries) is spent."""
     sq = square(problem)
     size = sq.size
     budget = EntryBudget(problem.budget, size)
