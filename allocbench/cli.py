@@ -163,7 +163,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from .harness import SweepConfig, run_sweep, stderr_progress
+    from .harness import SchedulerError, SweepConfig, run_sweep, stderr_progress
     if args.runs < 1:
         raise UsageError("--runs: must be at least 1")
     if args.models:
@@ -187,6 +187,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                             progress=stderr_progress())
     except FileNotFoundError as exc:
         raise UsageError(f"--instances: {exc}") from None
+    except SchedulerError as exc:
+        raise UsageError(str(exc)) from None
     print(f"allocbench: {outcome.executed} new runs ({outcome.total - outcome.executed} kept from the store); "
           f"report: {outcome.report}", file=sys.stderr)
     for problem in outcome.problems:

@@ -205,9 +205,20 @@ def _local_results(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any
             yield future.result()
 
 
+class SchedulerError(RuntimeError):
+    """The Dask scheduler cannot be used (not installed, or not reachable)."""
+
+
 def _dask_results(specs: list[RunSpec], scheduler: str) -> Iterator[dict[str, Any]]:
-    from distributed import Client, as_completed
-    with Client(scheduler) as client:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise SchedulerError("--scheduler needs dask.distributed: pip install 'allocbench[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerError(f"--scheduler: cannot connect to {scheduler}: {exc}") from None
+    with client:
         futures = client.map(execute, specs, pure=False)
         for future in as_completed(futures):
             yield future.result()
@@ -302,5 +313,8 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
                milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler)
     report = write_outputs(out, tables, plan.instances, plan.matrices, cfg, command, plots=config.plots)
+    with ResultStore(out / "store.sqlite") as store:  # every sweep over this store leaves its provenance
+        provenance = json.loads((out / "provenance.json").read_text())
+        store.set_meta(f"sweep {provenance['utc']}", provenance)
     return SweepOutcome(report=report, executed=executed, total=len(plan.specs), errors=plan.errors,
                         problems=tables.problems)

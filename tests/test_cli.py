@@ -92,12 +92,20 @@ def test_matrix_csv_default(write_instance):
     (["solve", "BAD", "--solver", "no_such_module:fn"], r"cannot import module 'no_such_module'"),
     (["run"], r"the following arguments are required: --instances"),
     (["frobnicate"], r"invalid choice: 'frobnicate'"),
+    (["run", "--instances", "DIR", "--scheduler", "bogus://nowhere", "--out", "OUT"],
+     r"--scheduler: cannot connect to bogus://nowhere: unknown address scheme"),
+    (["run", "--instances", "NOWHERE"], r"--instances: .*NOWHERE: no such directory"),
+    (["run", "--instances", "DIR", "--runs", "0"], r"--runs: must be at least 1"),
     (["solve", "BROKEN"], r"broken\.json: uavs\[1\]: expected a number"),
 ])
-def test_bad_usage_is_one_line_exit_2(write_instance, args, pattern):
+def test_bad_usage_is_one_line_exit_2(write_instance, tmp_path, args, pattern):
     good = write_instance(simple_doc(), "good.json")
     broken = write_instance(simple_doc(uavs=[[0, 0], [0, "a"]]), "broken.json")
-    args = [{"BAD": good, "BROKEN": broken}.get(a, a) for a in args]
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    (folder / "one.json").write_text(json.dumps(simple_doc()))
+    args = [{"BAD": good, "BROKEN": broken, "DIR": folder, "OUT": tmp_path / "out",
+             "NOWHERE": tmp_path / "NOWHERE"}.get(a, a) for a in args]
     assert_one_line_error(cli(*args), pattern)
 
 
