@@ -43,7 +43,7 @@ class Reference:
     variance: float | None = None
     runs: int | None = None
     values: tuple[float, ...] | None = None
-    solution: tuple[int, ...] | None = None  # 1-based task of UAV 1, UAV 2, ... as printed
+    solution: tuple[int | None, ...] | None = None  # 1-based task of UAV 1, UAV 2, ... (None: idle)
 
 
 @dataclass(frozen=True)
@@ -299,10 +299,15 @@ def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tas
         if len(raw) != n_uavs:
             raise check.fail(f"{where}.solution", f"has {len(raw)} entries, expected one per UAV ({n_uavs})")
         for i, task in enumerate(raw):
+            if task is None and n_uavs > n_tasks:
+                continue  # a UAV left without a task
             if isinstance(task, bool) or not isinstance(task, int) or not 1 <= task <= n_tasks:
                 raise check.fail(f"{where}.solution[{i}]", f"expected a 1-based task number in 1..{n_tasks}")
             if task in raw[:i]:
                 raise check.fail(f"{where}.solution[{i}]", f"task {task} is assigned twice")
+        if sum(task is not None for task in raw) != min(n_uavs, n_tasks):
+            raise check.fail(f"{where}.solution", f"serves {sum(t is not None for t in raw)} pairs, "
+                                                 f"expected {min(n_uavs, n_tasks)}")
         solution = tuple(raw)
     return Reference(source=entry["source"], model=entry["model"], runs=runs, values=values,
                      solution=solution, **numbers)

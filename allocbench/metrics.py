@@ -224,24 +224,26 @@ def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str,
         for ref in inst.reference:
             if ref.solution is None:
                 continue
-            tasks = [t - 1 for t in ref.solution]
+            pairs = [(i, t - 1) for i, t in enumerate(ref.solution) if t is not None]
+            uav_rows, tasks = [i for i, _ in pairs], [j for _, j in pairs]
             crossings, entered, implied = [], 0, None
             if not inst.is_matrix and inst.n_zones:
                 counts = crossing_counts(inst.uavs, inst.tasks, inst.zone_centers, inst.zone_radii)
-                crossings = [f"UAV {i + 1}->task {j + 1} ({counts[i, j]})" for i, j in enumerate(tasks) if counts[i, j]]
-                entered = int(sum(counts[i, j] for i, j in enumerate(tasks)))
+                crossings = [f"UAV {i + 1}->task {j + 1} ({counts[i, j]})" for i, j in pairs if counts[i, j]]
+                entered = int(sum(counts[i, j] for i, j in pairs))
                 radii = inst.zone_radii
                 if ref.best is not None and np.allclose(radii, radii[0]):
-                    straight = float(euclidean_matrix(inst.uavs, inst.tasks)[np.arange(len(tasks)), tasks].sum())
+                    straight = float(euclidean_matrix(inst.uavs, inst.tasks)[uav_rows, tasks].sum())
                     ratio = (ref.best - straight) / ((math.pi - 2) * radii[0])
                     implied = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-3 else None
             for model in ("euclidean", "fast", "exact", "matrix"):
                 costs = matrices.get((name, model))
                 if costs is None:
                     continue
-                value = float(costs[np.arange(len(tasks)), tasks].sum())
+                value = float(costs[uav_rows, tasks].sum())
                 matches = None if ref.best is None else bool(abs(value - ref.best) <= 1e-4 + 1e-8 * abs(ref.best))
-                rows.append(dict(instance=name, source=ref.source, solution=" ".join(map(str, ref.solution)),
+                rows.append(dict(instance=name, source=ref.source,
+                                 solution=" ".join("-" if t is None else str(t) for t in ref.solution),
                                  model=model, reported_model=ref.model, rescored=value, reported=ref.best,
                                  matches=matches, flights_entering_zones="; ".join(crossings) or "none",
                                  zone_entries=entered, implied_entries=implied))

@@ -102,3 +102,12 @@ def test_instance_arrays_are_read_only():
     with pytest.raises(ValueError):
         inst.uavs[0, 0] = 1.0
     assert isinstance(inst.uavs, np.ndarray)
+
+
+def test_reference_solution_may_leave_uavs_idle_when_they_outnumber_tasks(write_instance):
+    doc = simple_doc(uavs=[[0, 0], [0, 10], [0, 20]],
+                     reference=[{"source": "p", "model": "fast", "solution": [2, None, 1]}])
+    assert load_instance(write_instance(doc)).reference[0].solution == (2, None, 1)
+    doc["reference"][0]["solution"] = [2, None, None]
+    with pytest.raises(InstanceError, match=r"reference\[0\]\.solution: serves 1 pairs, expected 2"):
+        load_instance(write_instance(doc))
