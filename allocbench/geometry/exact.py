@@ -37,7 +37,7 @@ from .segments import JOIN_RTOL, SAFE_RTOL, segment_free, touching_pairs
 
 TWO_PI = 2.0 * math.pi
 ANGLE_TOL = 1e-12
-_ROW_CHUNK = 256
+_DIST_BLOCK = 1 << 22  # graph distances held at once (entry nodes x graph nodes)
 
 
 @dataclass(frozen=True)
@@ -298,33 +298,33 @@ class ZoneGraph:
             out[np.ix_(rows, cols)] = np.where(ok, np.minimum(block, cost), block)
 
     def _add_graph_paths(self, out: NDArray[np.float64], su: _Slots, st: _Slots) -> None:
-        """UAV entry -> shortest path in the bitangent graph -> task exit, as a min-plus product."""
+        """UAV entry -> shortest path in the bitangent graph -> task exit, as a min-plus product.
+
+        ``reach[u, y]`` is the least cost from UAV u to exit node y. Dijkstra runs from blocks of
+        entry nodes (one multi-source pass per block), so at most _DIST_BLOCK distances are held.
+        """
         entry_nodes = np.unique(su.node[su.node >= 0])
         exit_nodes = np.unique(st.node[st.node >= 0])
         if len(entry_nodes) == 0 or len(exit_nodes) == 0:
             return
-        between = shortest_path(self.graph, method="D", directed=False, indices=entry_nodes)[:, exit_nodes]
         entry_pos = np.searchsorted(entry_nodes, np.maximum(su.node, 0))
-        exit_pos = np.searchsorted(exit_nodes, np.maximum(st.node, 0))
-        entry_pos = np.minimum(entry_pos, len(entry_nodes) - 1)
-        exit_pos = np.minimum(exit_pos, len(exit_nodes) - 1)
-        n_uavs = out.shape[0]
-        for lo in range(0, n_uavs, _ROW_CHUNK):
-            hi = min(n_uavs, lo + _ROW_CHUNK)
-            reach_exit = np.full((hi - lo, len(exit_nodes)), np.inf)
+        exit_pos = np.minimum(np.searchsorted(exit_nodes, np.maximum(st.node, 0)), len(exit_nodes) - 1)
+        reach = np.full((out.shape[0], len(exit_nodes)), np.inf)
+        block = max(1, _DIST_BLOCK // max(1, self.n_nodes))
+        for lo in range(0, len(entry_nodes), block):
+            hi = min(len(entry_nodes), lo + block)
+            between = shortest_path(self.graph, method="D", directed=False,
+                                    indices=entry_nodes[lo:hi])[:, exit_nodes]
             for s in range(len(su.circle)):
-                cost = su.node_cost[s, lo:hi]
-                rows = np.flatnonzero(np.isfinite(cost))
+                rows = np.flatnonzero(np.isfinite(su.node_cost[s]) & (entry_pos[s] >= lo) & (entry_pos[s] < hi))
                 if len(rows):
-                    cand = cost[rows, None] + between[entry_pos[s, lo:hi][rows]]
-                    reach_exit[rows] = np.minimum(reach_exit[rows], cand)
-            block = out[lo:hi]
-            for s in range(len(st.circle)):
-                cost = st.node_cost[s]
-                cols = np.flatnonzero(np.isfinite(cost))
-                if len(cols):
-                    cand = reach_exit[:, exit_pos[s, cols]] + cost[None, cols]
-                    block[:, cols] = np.minimum(block[:, cols], cand)
+                    cand = su.node_cost[s, rows, None] + between[entry_pos[s, rows] - lo]
+                    reach[rows] = np.minimum(reach[rows], cand)
+        for s in range(len(st.circle)):
+            cols = np.flatnonzero(np.isfinite(st.node_cost[s]))
+            if len(cols):
+                cand = reach[:, exit_pos[s, cols]] + st.node_cost[s, cols][None, :]
+                out[:, cols] = np.minimum(out[:, cols], cand)
 
     # -- one path ---------------------------------------------------------------------------
     def path(self, start: NDArray[np.float64], end: NDArray[np.float64]) -> list[Piece] | None:
