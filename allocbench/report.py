@@ -87,9 +87,20 @@ def _paper_sentences(reference: pd.DataFrame) -> list[str]:
         elif r["paper_best"] is not None and not math.isnan(r["paper_best"]):
             verdict = ("equals the proven optimum" if abs(r["paper_best_gap"]) <= 1e-8
                        else f"is {100 * r['paper_best_gap']:.4f}% above the proven optimum {r['optimum']:.4f}")
-            lines.append(f"- **{r['instance']}** ({r['model']}): the paper's best {r['paper_best']:.4f} {verdict}; "
-                         f"our paper-de reaches the optimum in {100 * r['ours_success_rate']:.1f}% of "
-                         f"{r['ours_runs']} runs (mean gap {100 * r['ours_gap_mean']:.4f}%).")
+            line = (f"- **{r['instance']}** ({r['model']}): the paper's best {r['paper_best']:.4f} {verdict}; "
+                    f"our paper-de reaches the optimum in {100 * r['ours_success_rate']:.1f}% of "
+                    f"{r['ours_runs']} runs (mean gap {100 * r['ours_gap_mean']:.4f}%).")
+            paper_mean = r["paper_mean"]
+            if paper_mean is not None and not math.isnan(paper_mean) and r["ours_runs"]:
+                paper_gap = (paper_mean - r["optimum"]) / abs(r["optimum"])
+                relation = "better than" if r["ours_mean"] < paper_mean else "no better than"
+                line += (f" Our runs of the algorithm as the paper describes it average {r['ours_mean']:.4f}, "
+                         f"{relation} the paper's reported mean {paper_mean:.4f} (mean gap "
+                         f"{100 * r['ours_gap_mean']:.4f}% against {100 * paper_gap:.4f}%).")
+                if r["model"] != "euclidean":
+                    line += (" With zones this compares like with like only if the paper counted crossings "
+                             "as the design does; its simple-case figures show it did not (below).")
+            lines.append(line)
     return lines
 
 
