@@ -312,7 +312,7 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
     cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
                milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler)
-    report = write_outputs(out, tables, plan.instances, plan.matrices, cfg, command, plots=config.plots)
+    report = write_outputs(out, tables, plan.instances, cfg, command, plots=config.plots)
     with ResultStore(out / "store.sqlite") as store:  # every sweep over this store leaves its provenance
         provenance = json.loads((out / "provenance.json").read_text())
         store.set_meta(f"sweep {provenance['utc']}", provenance)

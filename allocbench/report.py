@@ -104,7 +104,7 @@ def _paper_sentences(reference: pd.DataFrame) -> list[str]:
     return lines
 
 
-def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[str, Any], command: str,
+def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                     plot_files: dict[str, list[str]]) -> str:
     """The whole report.md text from precomputed tables (no computing here beyond formatting)."""
     out = ["# allocbench report", "",
@@ -232,9 +232,8 @@ def render_markdown(tables: Tables, instances: dict[str, Instance], prov: dict[s
     return "\n".join(out)
 
 
-def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
-                  matrices: dict[tuple[str, str], np.ndarray], config: dict[str, Any], command: str,
-                  plots: bool = True) -> Path:
+def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], config: dict[str, Any],
+                  command: str, plots: bool = True) -> Path:
     """Write results.csv, summary.csv, report.md, provenance.json and plots/ into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     tables.results.to_csv(out_dir / "results.csv", index=False)
@@ -244,7 +243,7 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
     if plots:
         plot_files = _draw(out_dir, tables, instances)
-    (out_dir / "report.md").write_text(render_markdown(tables, instances, prov, command, plot_files))
+    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, plot_files))
     return out_dir / "report.md"
 
 

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Protocol
 
 import numpy as np
@@ -139,12 +138,3 @@ def is_complete_assignment(costs: NDArray[np.float64], assignment: tuple[int | N
     used = [j for j in assignment if j is not None]
     return (all(0 <= j < n_tasks for j in used) and len(set(used)) == len(used)
             and len(used) == min(n_uavs, n_tasks))
-
-
-def timed(solver_name: str, function: Solver, problem: AssignmentProblem,
-          rng: np.random.Generator) -> SolveResult:
-    """Run ``function`` and stamp the result with the solver's name and wall time."""
-    start = time.perf_counter()
-    result = function(problem, rng)
-    elapsed = time.perf_counter() - start
-    return replace(result, solver=solver_name, wall_time_s=result.wall_time_s or elapsed)
