@@ -53,6 +53,8 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
     >>> sol.assignment, sol.cost, sol.proven
     ((1, 0), 3.0, True)
     """
+    if int(budget) < 1:
+        raise ValueError(f"budget must be at least 1 evaluation, got {budget}")
     matrix = check_cost_matrix(costs)
     spec = resolve_solver(solver)
     problem = AssignmentProblem(matrix, budget=int(budget), time_limit_s=time_limit_s)

@@ -166,6 +166,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from .harness import SchedulerError, SweepConfig, run_sweep, stderr_progress
     if args.runs < 1:
         raise UsageError("--runs: must be at least 1")
+    if args.budget < 1:
+        raise UsageError("--budget: must be at least 1")
     if args.models:
         from .instance import ALL_MODELS
         for model in args.models:

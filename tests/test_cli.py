@@ -96,6 +96,9 @@ def test_matrix_csv_default(write_instance):
      r"--scheduler: cannot connect to bogus://nowhere: unknown address scheme"),
     (["run", "--instances", "NOWHERE"], r"--instances: .*NOWHERE: no such directory"),
     (["run", "--instances", "DIR", "--runs", "0"], r"--runs: must be at least 1"),
+    (["run", "--instances", "DIR", "--budget", "0"], r"--budget: must be at least 1"),
+    (["solve", "BAD", "--solver", "paper-de", "--budget", "50"], r"budget 50 is smaller than the population 100"),
+    (["solve", "BAD", "--solver", "random-search", "--budget", "0"], r"budget must be at least 1 evaluation"),
     (["solve", "BROKEN"], r"broken\.json: uavs\[1\]: expected a number"),
 ])
 def test_bad_usage_is_one_line_exit_2(write_instance, tmp_path, args, pattern):
@@ -189,10 +192,11 @@ def test_generate_is_seeded_and_records_its_parameters(tmp_path):
                           r"invalid choice: 'spiral'")
 
 
-def test_matrix_start_up_does_not_import_heavy_packages():
+@pytest.mark.parametrize("verb", ["matrix", "solve"])
+def test_matrix_and_solve_start_up_without_heavy_packages(verb):
     code = ("import sys, io, contextlib\n"
             "from allocbench.cli import main\n"
-            f"with contextlib.redirect_stdout(io.StringIO()): main(['matrix', r'{PAPER / 'simple-r5.json'}'])\n"
+            f"with contextlib.redirect_stdout(io.StringIO()): main(['{verb}', r'{PAPER / 'simple-r5.json'}'])\n"
             "heavy = [m for m in ('cvxpy', 'ortools', 'matplotlib', 'pandas', 'distributed') if m in sys.modules]\n"
             "print(heavy)\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
