@@ -34,8 +34,10 @@ def provenance(config: dict[str, Any]) -> dict[str, Any]:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
                                 timeout=5).stdout.strip() or None
         if commit:
-            dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                                        capture_output=True, text=True, timeout=5).stdout.strip())
+            # dirty means the code differs from the commit; regenerated outputs do not count
+            dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                         "../pyproject.toml"], cwd=here, capture_output=True, text=True,
+                                        timeout=5).stdout.strip())
     except (OSError, subprocess.SubprocessError):
         pass
     return dict(allocbench=__version__, commit=commit, dirty=dirty, python=platform.python_version(),
