@@ -64,10 +64,17 @@ def test_infeasible_is_a_clear_error(solver):
     ([[1, -INF]], r"-inf at \[0, 1\]"),
     ([[]], "must be 2-D and non-empty"),
     ([1, 2, 3], "must be 2-D and non-empty"),
+    ([[1, 2], [3]], "must be a rectangular 2-D array of numbers"),
+    ([[1, "x"]], "must be a rectangular 2-D array of numbers"),
 ])
 def test_bad_matrices_rejected(costs, match):
     with pytest.raises(ValueError, match=match):
         check_cost_matrix(costs)
+
+
+def test_none_means_forbidden_like_inf():
+    result = allocbench.solve([[None, 2.0], [1.0, 5.0]], solver="lsa")
+    assert result.assignment == (1, 0) and result.cost == 3.0 and result.proven
 
 
 def brute_force(costs):

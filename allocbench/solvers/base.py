@@ -95,8 +95,17 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
 
 
 def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
-    """Validate a cost matrix: 2-D, non-empty, no NaN or -inf, and a complete assignment exists."""
-    array = np.asarray(costs, dtype=float)
+    """Validate a cost matrix: 2-D, non-empty, no NaN or -inf, and a complete assignment exists.
+
+    ``None`` entries (JSON ``null``) mean a forbidden pair, like ``inf``.
+    """
+    try:
+        if not isinstance(costs, np.ndarray):
+            costs = np.array(costs, dtype=object)
+            costs[np.equal(costs, None)] = np.inf
+        array = np.asarray(costs, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("cost matrix must be a rectangular 2-D array of numbers") from None
     if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
         raise ValueError(f"cost matrix must be 2-D and non-empty, got shape {array.shape}")
     if np.isnan(array).any():
