@@ -292,7 +292,7 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
               progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
     """Plan, execute (resuming from the store), analyse and render one sweep."""
     from .metrics import analyse
-    from .report import write_outputs
+    from .report import provenance, write_outputs
     solvers = list(config.solvers) if config.solvers else default_solvers()
     plan = plan_runs(find_instance_files(config.instances), solvers, config.runs, config.seed,
                      models=list(config.models) if config.models else None, budget=config.budget,
@@ -312,9 +312,9 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
     cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
                milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler)
-    report = write_outputs(out, tables, plan.instances, cfg, command, plots=config.plots)
+    prov = provenance(cfg)
+    report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots)
     with ResultStore(out / "store.sqlite") as store:  # every sweep over this store leaves its provenance
-        provenance = json.loads((out / "provenance.json").read_text())
-        store.set_meta(f"sweep {provenance['utc']}", provenance)
+        store.set_meta(f"sweep {prov['utc']}", prov)
     return SweepOutcome(report=report, executed=executed, total=len(plan.specs), errors=plan.errors,
                         problems=tables.problems)

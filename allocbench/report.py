@@ -234,13 +234,13 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     return "\n".join(out)
 
 
-def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], config: dict[str, Any],
+def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], prov: dict[str, Any],
                   command: str, plots: bool = True) -> Path:
-    """Write results.csv, summary.csv, report.md, provenance.json and plots/ into ``out_dir``."""
+    """Write results.csv, summary.csv, report.md, provenance.json (``prov``, see :func:`provenance`)
+    and plots/ into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     tables.results.to_csv(out_dir / "results.csv", index=False)
     tables.summary.to_csv(out_dir / "summary.csv", index=False)
-    prov = provenance(config)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
     plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
     if plots:
