@@ -83,7 +83,7 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
     (a negative alternating cycle exists) or not a complete assignment."""
     costs = np.asarray(costs, dtype=float)
     if costs.shape[0] > costs.shape[1]:
-        sigma_t = [None] * costs.shape[1]
+        sigma_t: list[int | None] = [None] * costs.shape[1]
         for i, j in enumerate(assignment):
             if j is not None and 0 <= j < costs.shape[1]:
                 sigma_t[j] = i

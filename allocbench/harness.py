@@ -307,7 +307,7 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
     tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes)
     milp_limit = config.milp_max_pairs
     if milp_limit is None:
-        limits = [SOLVERS[s].max_pairs_in_run for s in solvers if s in SOLVERS and SOLVERS[s].max_pairs_in_run]
+        limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
         milp_limit = min(limits) if limits else None
     cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,

@@ -115,7 +115,7 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
         low, high = wilson_interval(int(success.sum()), len(cell))
         gaps = cell["gap"].to_numpy(float)
         kind = cell["kind"].iloc[0]
-        inst = instances.get(name)
+        inst = instances.get(str(name))
         rows.append(dict(
             instance=name, model=model, solver=solver, runs=len(cell), success_rate=success.mean(),
             success_ci_low=low, success_ci_high=high,

@@ -6,6 +6,7 @@ import json
 import math
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -21,7 +22,7 @@ GAP_SLACK = 1e-4
 OPTIMUM_RTOL = 1e-9
 
 
-def _sweep(config: dict, out: str | None) -> pd.DataFrame:
+def _sweep(config: dict[str, Any], out: str | None) -> pd.DataFrame:
     with tempfile.TemporaryDirectory() as scratch:
         target = out or scratch
         run_sweep(SweepConfig(instances=config["instances"], out=target, solvers=tuple(config["solvers"]),
@@ -33,7 +34,7 @@ def _sweep(config: dict, out: str | None) -> pd.DataFrame:
 def write_baseline(path: str | Path, instances: str, solvers: list[str] | None, runs: int, seed: int = 0,
                    budget: int = 20_000) -> Path:
     """Run the quality suite once and record its optima and per-cell quality as the baseline."""
-    config = {"instances": instances, "solvers": solvers or ["lsa", "paper-de", "memetic-de", "greedy"],
+    config: dict[str, Any] = {"instances": instances, "solvers": solvers or ["lsa", "paper-de", "memetic-de", "greedy"],
               "runs": runs, "seed": seed, "budget": budget}
     summary = _sweep(config, None)
     cells = summary[["instance", "model", "solver", "kind", "optimum", "success_rate", "gap_mean"]]

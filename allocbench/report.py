@@ -22,7 +22,7 @@ def provenance(config: dict[str, Any]) -> dict[str, Any]:
     from importlib.metadata import PackageNotFoundError, version
 
     from . import __version__
-    libs = {}
+    libs: dict[str, str | None] = {}
     for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools", "matplotlib"):
         try:
             libs[lib] = version(lib)

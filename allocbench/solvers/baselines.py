@@ -15,7 +15,7 @@ _CHUNK = 2048
 def random_search(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """Evaluate ``budget`` uniform random permutations and keep the best."""
     sq = square(problem)
-    best_cost, best_perm, nfe_to_best, nfe = np.inf, None, 0, 0
+    best_cost, best_perm, nfe_to_best, nfe = np.inf, np.arange(sq.size), 0, 0
     history: list[tuple[int, float]] = []
     while nfe < problem.budget:
         count = min(_CHUNK, problem.budget - nfe)

@@ -155,7 +155,7 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
     start = time.perf_counter()
     model, x, rows, cols = build_cvxpy_model(problem)
     built = time.perf_counter()
-    options = {"output_flag": False}
+    options: dict[str, bool | float] = {"output_flag": False}
     if problem.time_limit_s is not None:
         options["time_limit"] = float(problem.time_limit_s)
     try:
