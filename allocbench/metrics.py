@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from .instance import Instance
+from .solvers.base import assignment_cost
 
 
 @dataclass
@@ -224,8 +225,8 @@ def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str,
         for ref in inst.reference:
             if ref.solution is None:
                 continue
-            pairs = [(i, t - 1) for i, t in enumerate(ref.solution) if t is not None]
-            uav_rows, tasks = [i for i, _ in pairs], [j for _, j in pairs]
+            assignment = tuple(None if t is None else t - 1 for t in ref.solution)
+            pairs = [(i, j) for i, j in enumerate(assignment) if j is not None]
             crossings, entered, implied = [], 0, None
             if not inst.is_matrix and inst.n_zones:
                 counts = crossing_counts(inst.uavs, inst.tasks, inst.zone_centers, inst.zone_radii)
@@ -233,14 +234,14 @@ def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str,
                 entered = int(sum(counts[i, j] for i, j in pairs))
                 radii = inst.zone_radii
                 if ref.best is not None and np.allclose(radii, radii[0]):
-                    straight = float(euclidean_matrix(inst.uavs, inst.tasks)[uav_rows, tasks].sum())
+                    straight = assignment_cost(euclidean_matrix(inst.uavs, inst.tasks), assignment)
                     ratio = (ref.best - straight) / ((math.pi - 2) * radii[0])
                     implied = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-3 else None
             for model in ("euclidean", "fast", "exact", "matrix"):
                 costs = matrices.get((name, model))
                 if costs is None:
                     continue
-                value = float(costs[uav_rows, tasks].sum())
+                value = assignment_cost(costs, assignment)
                 matches = None if ref.best is None else bool(abs(value - ref.best) <= 1e-4 + 1e-8 * abs(ref.best))
                 rows.append(dict(instance=name, source=ref.source,
                                  solution=" ".join("-" if t is None else str(t) for t in ref.solution),
@@ -262,11 +263,9 @@ def model_error(instances: dict[str, Instance], results: pd.DataFrame,
         exact_assign = optimal_assignment(results, name, "exact")
         if fast is None or exact is None or fast_assign is None or exact_assign is None:
             continue
-        rows_f = [i for i, j in enumerate(fast_assign) if j is not None]
-        rows_e = [i for i, j in enumerate(exact_assign) if j is not None]
-        exact_of_fast = float(exact[rows_f, [fast_assign[i] for i in rows_f]].sum())
-        exact_opt = float(exact[rows_e, [exact_assign[i] for i in rows_e]].sum())
-        fast_opt = float(fast[rows_f, [fast_assign[i] for i in rows_f]].sum())
+        exact_of_fast = assignment_cost(exact, fast_assign)
+        exact_opt = assignment_cost(exact, exact_assign)
+        fast_opt = assignment_cost(fast, fast_assign)
         rows.append(dict(instance=name, n_zones=inst.n_zones, exact_optimum=exact_opt, fast_optimum=fast_opt,
                          exact_cost_of_fast_choice=exact_of_fast,
                          allocation_loss=relative_gap(exact_of_fast, exact_opt),
