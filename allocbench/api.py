@@ -1,30 +1,54 @@
-"""The Python API the CLI wraps: solve a cost matrix with any solver and certify the answer."""
+"""The Python API the CLI wraps: solve a cost matrix with any solver, count its work, certify the answer."""
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .certificate import certify
-from .solvers import DEFAULT_BUDGET, AssignmentProblem, SolveResult, resolve_solver
-from .solvers.base import assignment_cost, check_cost_matrix, is_complete_assignment
+from .problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment, as_task_array
+from .solvers import DEFAULT_BUDGET, SolveResult, SolverSpec, resolve_solver
+from .solvers.base import assignment_cost, check_cost_matrix
+
+FAILED_STATUSES = ("error", "crashed", "timeout", "infeasible", "unavailable")
 
 
-def _as_result(value: Any, problem: AssignmentProblem) -> SolveResult:
-    """User solvers may return a SolveResult or just the assignment (task of each UAV)."""
+def _returned_assignment(value: Any, n_uavs: int) -> tuple[tuple[int | None, ...] | None, str, str]:
+    """(assignment or None, the solver's status, the solver's message) from what a solver returned."""
+    if value is None:
+        return None, "", ""
     if isinstance(value, SolveResult):
-        return value
-    assignment = tuple(None if j is None else int(j) for j in value)
-    return SolveResult(assignment=assignment, cost=assignment_cost(problem.costs, assignment), status="feasible")
+        return tuple(value.assignment), value.status, value.message
+    return as_assignment(as_task_array(value, n_uavs)), "", ""
+
+
+def _complete(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> str:
+    """Why ``assignment`` is not a complete assignment of ``costs`` ('' when it is)."""
+    try:
+        tasks = as_task_array(assignment, costs.shape[0])
+    except ValueError as exc:
+        return str(exc)
+    used = tasks[tasks >= 0]
+    if (used >= costs.shape[1]).any():
+        return f"task {int(used[used >= costs.shape[1]][0])} does not exist"
+    if len(np.unique(used)) != len(used):
+        return "a task is given to two UAVs"
+    if len(used) != min(costs.shape):
+        return f"it serves {len(used)} pairs, expected {min(costs.shape)}"
+    return ""
 
 
 def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator | None = None,
           budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None) -> SolveResult:
     """Solve the assignment problem ``costs`` (n_uavs x n_tasks, inf = forbidden) and certify it.
+
+    The solver sees a :class:`allocbench.problem.Problem` whose ``evaluate`` the harness counts;
+    ``nfe``, ``nfe_to_best`` and ``history`` come from that count, never from the solver, and the
+    reported assignment is the best one the solver evaluated (or returned, counted once more).
 
     Parameters
     ----------
@@ -32,19 +56,20 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
         Cost matrix; when n_uavs >= n_tasks every task gets one UAV, else every UAV one task.
     solver : str or callable
         A registry name (``allocbench solvers`` lists them), ``package.module:callable``, or a
-        callable ``solver(problem, rng)`` returning a SolveResult or an assignment sequence.
+        callable ``solver(problem, rng)`` returning an assignment, a SolveResult, or None (then the
+        best assignment it evaluated is its result).
     seed : int, Generator or None
         Normalised with ``numpy.random.default_rng``.
     budget : int
         Cost evaluations a heuristic may spend (default 20,000 = Np 100 x G 200, as in the paper).
     time_limit_s : float, optional
-        Wall-time limit passed to the MILP solvers.
+        Wall-time limit: passed to the MILP solvers; a heuristic is stopped at its next evaluation.
 
     Returns
     -------
     SolveResult
-        ``proven`` is True only when the dual certificate of :mod:`allocbench.certificate`,
-        computed from the costs and the assignment alone, verifies.
+        ``cost`` is recomputed from ``costs``; ``proven`` is True only when the dual certificate of
+        :mod:`allocbench.certificate`, computed from the costs and the assignment alone, verifies.
 
     Examples
     --------
@@ -57,24 +82,79 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
         raise ValueError(f"budget must be at least 1 evaluation, got {budget}")
     matrix = check_cost_matrix(costs)
     spec = resolve_solver(solver)
-    problem = AssignmentProblem(matrix, budget=int(budget), time_limit_s=time_limit_s)
+    problem = Problem(matrix, budget=int(budget), time_limit_s=time_limit_s)
     rng = np.random.default_rng(seed)
+    seed_value = int(seed) if isinstance(seed, (int, np.integer)) else None
     start = time.perf_counter()
-    result = _as_result(spec.function(problem, rng), problem)
+    stopped = ""
+    value: Any = None
+    try:
+        value = spec.function(problem, rng)
+    except BudgetExhausted as exc:  # the problem stopped the solver: a clean end of the run
+        stopped = str(exc)
+        if isinstance(exc, TimeLimitReached):
+            stopped = f"time_limit: {stopped}"
     elapsed = time.perf_counter() - start
-    seed_value = seed if isinstance(seed, (int, np.integer)) else None
-    result = replace(result, solver=spec.name, wall_time_s=elapsed, seed=seed_value)
-    if result.nfe > problem.budget and spec.kind == "heuristic":
-        return replace(result, status="error", proven=False,
-                       message=f"solver used {result.nfe} evaluations, over the budget of {problem.budget}")
-    if not is_complete_assignment(matrix, result.assignment):
-        status = result.status if result.status in ("infeasible", "time_limit", "error", "unavailable") else "error"
-        return replace(result, status=status, proven=False,
-                       message=result.message or "the solver returned an incomplete assignment")
-    cost = assignment_cost(matrix, result.assignment)
-    if not np.isfinite(cost):
-        return replace(result, cost=cost, status="infeasible", proven=False,
-                       message="the assignment uses a forbidden pair")
-    certificate = certify(matrix, result.assignment)
-    return replace(result, cost=cost, proven=certificate.proven,
-                   message="; ".join(m for m in (result.message, certificate.message) if m))
+    return finish(matrix, spec, problem, value, elapsed, seed_value, stopped)
+
+
+def _failed(spec: SolverSpec, problem: Problem, status: str, message: str, elapsed: float,
+            seed: int | None) -> SolveResult:
+    log = problem._log
+    return SolveResult(assignment=(None,) * problem.n_uavs, cost=math.inf, status=status, message=message,
+                       nfe=log.nfe, wall_time_s=elapsed, solver=spec.name, seed=seed, read_costs=log.read_costs)
+
+
+def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, value: Any, elapsed: float,
+           seed: int | None, stopped: str = "") -> SolveResult:
+    """Turn what a solver returned into a checked result: re-scored, counted, certified."""
+    log = problem._log
+    try:
+        returned, claimed_status, claimed_message = _returned_assignment(value, problem.n_uavs)
+    except ValueError as exc:
+        return _failed(spec, problem, "error", f"the solver returned a malformed assignment: {exc}", elapsed, seed)
+    if returned is not None and (why := _complete(matrix, returned)):
+        if spec.kind == "exact" and claimed_status in FAILED_STATUSES + ("time_limit",):
+            return _failed(spec, problem, claimed_status, claimed_message or why, elapsed, seed)
+        return _failed(spec, problem, "error", f"the solver returned an invalid assignment: {why}", elapsed, seed)
+    messages = [m for m in (claimed_message, stopped.removeprefix("time_limit: ")) if m]
+    if spec.kind == "exact":
+        if returned is None:
+            return _failed(spec, problem, claimed_status or "error",
+                           claimed_message or "the solver returned no assignment", elapsed, seed)
+        assignment, status = returned, claimed_status or "feasible"
+        nfe = nfe_to_best = 0
+        history: tuple[tuple[int, float], ...] = ()
+    else:
+        if returned is not None:
+            cost = assignment_cost(matrix, returned)
+            if math.isfinite(cost) and cost < log.best_cost - 1e-12 * max(1.0, abs(cost)):
+                # a result the solver never evaluated through the problem: the harness counts it
+                if problem.remaining >= 1 - log.tolerance:
+                    problem.evaluate(returned)
+                else:
+                    messages.append("it returned an assignment better than any it evaluated with no budget left "
+                                    "to count it; the best counted one is reported")
+        if log.best_tasks is None:
+            return _failed(spec, problem, "error", "; ".join(messages + ["the solver evaluated no assignment"]),
+                           elapsed, seed)
+        assignment = as_assignment(log.best_tasks)
+        status = "time_limit" if stopped.startswith("time_limit") else "feasible"
+        nfe = log.nfe
+        nfe_to_best = int(math.ceil(log.nfe_to_best - log.tolerance)) if log.nfe_to_best else 0
+        history = tuple(log.history)
+        if log.history and log.history[-1][0] < nfe:
+            history += ((nfe, log.best_cost),)
+    cost = assignment_cost(matrix, assignment)
+    if not math.isfinite(cost):
+        return SolveResult(assignment=assignment, cost=cost, status="infeasible", nfe=nfe, nfe_to_best=nfe_to_best,
+                           wall_time_s=elapsed, history=history, solver=spec.name, seed=seed,
+                           message="; ".join(messages + ["the assignment uses a forbidden pair"]),
+                           read_costs=log.read_costs)
+    start = time.perf_counter()
+    certificate = certify(matrix, assignment)
+    certificate_s = time.perf_counter() - start
+    return SolveResult(assignment=assignment, cost=cost, status=status, proven=certificate.proven, nfe=nfe,
+                       nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history, solver=spec.name, seed=seed,
+                       message="; ".join(messages + [certificate.message]), read_costs=log.read_costs,
+                       certificate_s=certificate_s)

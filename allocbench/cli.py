@@ -1,16 +1,22 @@
-"""The `allocbench` command line: run, solve, matrix, generate, check, solvers (a thin layer over the API)."""
+"""The `allocbench` command line: run, solve, matrix, generate, check, solvers, scaling (a thin layer over the API)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import shlex
 import sys
-from typing import Any, NoReturn
+from pathlib import Path
+from typing import Any, Callable, NoReturn
 
 EXIT_BAD_INPUT = 2
 EXIT_QUALITY = 1
+PROVE_MAX_PAIRS = 4_000_000  # `solve` shows the optimum beside a heuristic up to 2000 x 2000 (LSA is fast there)
+MODELS_HELP = "euclidean, fast, exact (coordinate instances) or matrix (matrix-only instances)"
+JOIN_HELP = ("Zones whose gap is smaller than 1e-9 of the sum of their radii count as touching: no path passes "
+             "between them. Use --clearance (or the instance's clearance field) for a real safety margin.")
 
 
 class UsageError(Exception):
@@ -19,78 +25,190 @@ class UsageError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
+        if "invalid choice" in message:
+            import re
+            from .solvers import did_you_mean
+            found = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+            if found:
+                choices = [c.strip(" '") for c in found.group(2).split(",")]
+                message += did_you_mean(found.group(1), choices).replace("; ", " - ", 1)
         raise UsageError(message)
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Show defaults, but not a meaningless 'default: None' or 'default: False'."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default in (None, False) or action.default == argparse.SUPPRESS:
+            return action.help or ""
+        return super()._get_help_string(action)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
+    return value
+
+
+def _int_at_least(low: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {value}")
+        return value
+    parse.__name__ = f"integer >= {low}"
+    return parse
+
+
+def _clearance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a distance, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite distance >= 0, got {text!r}")
+    return value
 
 
 def _add_budget(parser: argparse.ArgumentParser) -> None:
     from .solvers.base import DEFAULT_BUDGET
-    parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
-                        help="cost evaluations per heuristic run (default %(default)s = Np 100 x G 200)")
-    parser.add_argument("--time-limit", type=float, default=30.0, dest="time_limit",
-                        help="seconds allowed to each MILP solve (default %(default)s)")
+    parser.add_argument("--budget", type=_int_at_least(1), default=DEFAULT_BUDGET,
+                        help="cost evaluations per heuristic run, counted by the harness (Np 100 x G 200)")
+    parser.add_argument("--time-limit", type=_positive_float, default=30.0, dest="time_limit",
+                        help="seconds allowed to each run: MILPs stop at it, heuristics are stopped at their next "
+                             "evaluation, and a run still going at 1.5 x this + 5 s is killed")
+
+
+def _add_clearance(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--clearance", type=_clearance,
+                        help="safety margin added to every zone's radius, by every model (default: the "
+                             "instance's clearance field, else 0)")
+
+
+def _solver_help() -> str:
+    from .solvers import SOLVERS
+    return ", ".join(SOLVERS)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse tree of every verb; usage errors raise UsageError instead of exiting."""
+    from . import __version__
     parser = _Parser(prog="allocbench", description="Benchmark multi-UAV task-allocation heuristics "
-                                                    "against proven optima.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+                                                    "against proven optima.", formatter_class=_Help)
+    parser.add_argument("--version", action="version", version=f"allocbench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    solvers = _solver_help()
 
-    run = sub.add_parser("run", help="run instances x models x solvers x seeds and write a report")
+    run = sub.add_parser("run", help="run instances x models x solvers x seeds and write a report",
+                         formatter_class=_Help, description="The main job. Resumes from the store in --out: "
+                         "finished runs made by the same code are kept, never repeated.")
     run.add_argument("--instances", required=True, help="folder of *.json instance files (searched recursively)")
-    run.add_argument("--models", nargs="+", help="distance models to evaluate (default: each instance's own)")
-    run.add_argument("--solvers", nargs="+", help="solver names or package.module:callable (default: all)")
-    run.add_argument("--runs", type=int, default=30, help="runs per heuristic (default %(default)s, as in the paper)")
-    run.add_argument("--seed", type=int, default=0, help="root seed (default %(default)s)")
-    run.add_argument("--out", default="reports/latest", help="output folder (default %(default)s)")
-    run.add_argument("--workers", type=int, default=0, help="local processes (default: one per CPU)")
+    run.add_argument("--models", nargs="+", metavar="MODEL",
+                     help=f"distance models to evaluate: {MODELS_HELP} (default: each instance's own)")
+    run.add_argument("--solvers", nargs="+", metavar="SOLVER",
+                     help=f"solvers: {solvers}, or package.module:callable (default: all registered)")
+    run.add_argument("--runs", type=_int_at_least(1), default=30, help="runs per heuristic (as in the paper)")
+    run.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed of every run's seed")
+    run.add_argument("--out", default="reports/latest", help="output folder (report, CSVs, plots, store)")
+    run.add_argument("--workers", type=_int_at_least(0), default=0,
+                     help="local worker processes (default 0: one per CPU; capped at the CPUs available)")
     run.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port) instead of local processes")
-    run.add_argument("--milp-max-pairs", type=int, dest="milp_max_pairs",
+    run.add_argument("--milp-max-pairs", type=_int_at_least(1), dest="milp_max_pairs",
                      help="run the MILP cross-checks only up to this many UAV x task pairs (default 10000)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    run.add_argument("--fresh", action="store_true", help="ignore the store: run everything again")
+    run.add_argument("--rerun-failed", action="store_true", dest="rerun_failed",
+                     help="rerun the stored runs that failed (error, crashed, timeout, ...)")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
     _add_budget(run)
+    _add_clearance(run)
 
-    solve = sub.add_parser("solve", help="solve one instance with one solver")
-    solve.add_argument("file")
-    solve.add_argument("--model", help="distance model (default: exact, or matrix for a matrix-only instance)")
-    solve.add_argument("--solver", default="lsa", help="solver name or package.module:callable (default lsa)")
-    solve.add_argument("--seed", type=int, default=0)
+    solve = sub.add_parser("solve", help="solve one instance with one solver", formatter_class=_Help)
+    solve.add_argument("file", help="instance file (*.json)")
+    solve.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact, or matrix)")
+    solve.add_argument("--solver", default="lsa", help=f"solver: {solvers}, or package.module:callable")
+    solve.add_argument("--seed", type=_int_at_least(0), default=0, help="the run's seed")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
     _add_budget(solve)
+    _add_clearance(solve)
 
-    matrix = sub.add_parser("matrix", help="print an instance's cost matrix")
-    matrix.add_argument("file")
-    matrix.add_argument("--model", help="distance model (default: exact, or matrix for a matrix-only instance)")
+    matrix = sub.add_parser("matrix", help="print an instance's cost matrix", formatter_class=_Help,
+                            epilog=JOIN_HELP)
+    matrix.add_argument("file", help="instance file (*.json)")
+    matrix.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact, or matrix)")
     matrix.add_argument("--json", action="store_true", help="JSON with null for unreachable pairs (default CSV)")
+    _add_clearance(matrix)
 
-    gen = sub.add_parser("generate", help="write seeded random instance files")
-    gen.add_argument("--family", required=True, choices=["uniform", "corridor"])
-    gen.add_argument("--n-uavs", type=int, required=True, dest="n_uavs")
-    gen.add_argument("--n-tasks", type=int, required=True, dest="n_tasks")
-    gen.add_argument("--zones", type=int, default=0)
-    gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--count", type=int, default=1)
-    gen.add_argument("--out", required=True)
+    gen = sub.add_parser("generate", help="write seeded random instance files", formatter_class=_Help)
+    gen.add_argument("--family", required=True, choices=["uniform", "corridor"], help="layout family")
+    gen.add_argument("--n-uavs", type=_int_at_least(1), required=True, dest="n_uavs", help="UAVs per instance")
+    gen.add_argument("--n-tasks", type=_int_at_least(1), required=True, dest="n_tasks", help="tasks per instance")
+    gen.add_argument("--zones", type=_int_at_least(0), default=0, help="no-fly zones per instance")
+    gen.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed of the family")
+    gen.add_argument("--count", type=_int_at_least(1), default=1, help="instances to write")
+    gen.add_argument("--out", required=True, help="folder to write into")
 
-    check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed")
+    check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed",
+                           formatter_class=_Help)
     check.add_argument("--baseline", required=True, help="baseline JSON (see --write)")
     check.add_argument("--write", action="store_true", help="record a new baseline instead of checking")
     check.add_argument("--instances", help="with --write: the instance folder of the quality suite")
-    check.add_argument("--solvers", nargs="+", help="with --write: solvers to guard")
-    check.add_argument("--runs", type=int, default=10, help="with --write: runs per heuristic (default %(default)s)")
+    check.add_argument("--solvers", nargs="+", metavar="SOLVER",
+                       help=f"with --write: registered solvers to guard ({solvers})")
+    check.add_argument("--runs", type=_int_at_least(1), default=10, help="with --write: runs per heuristic")
     check.add_argument("--out", help="where the re-run writes its report (default: a temporary folder)")
+    check.add_argument("--quiet", action="store_true", help="no progress output")
 
-    sub.add_parser("solvers", help="list every solver with its kind and parameters")
-    scale = sub.add_parser("scaling", help="success rate and gap of each heuristic against n (the scaling study)")
-    scale.add_argument("--sizes", nargs="+", type=int, default=[10, 20, 50, 100, 200])
-    scale.add_argument("--instances-per-size", type=int, default=3, dest="per_size")
-    scale.add_argument("--runs", type=int, default=10, help="runs per heuristic (default %(default)s)")
-    scale.add_argument("--solvers", nargs="+")
-    scale.add_argument("--seed", type=int, default=0)
-    scale.add_argument("--out", default="reports/scaling")
-    scale.add_argument("--workers", type=int, default=0)
+    sub.add_parser("solvers", help="list every solver with its kind, parameters and accounting",
+                   formatter_class=_Help)
+    scale = sub.add_parser("scaling", help="success rate and gap of each heuristic against n (the scaling study)",
+                           formatter_class=_Help)
+    scale.add_argument("--sizes", nargs="+", type=_int_at_least(2), default=[10, 20, 50, 100, 200],
+                       help="values of n (UAVs = tasks)")
+    scale.add_argument("--instances-per-size", type=_int_at_least(1), default=3, dest="per_size",
+                       help="generated instances per size")
+    scale.add_argument("--runs", type=_int_at_least(1), default=10, help="runs per heuristic")
+    scale.add_argument("--solvers", nargs="+", metavar="SOLVER", help=f"solvers ({solvers}; default: lsa and "
+                                                                      "every heuristic)")
+    scale.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed")
+    scale.add_argument("--out", default="reports/latest-scaling", help="output folder")
+    scale.add_argument("--workers", type=_int_at_least(0), default=0, help="local processes (0: one per CPU)")
+    scale.add_argument("--quiet", action="store_true", help="no progress output")
     _add_budget(scale)
     return parser
+
+
+def progress_for(quiet: bool, label: str = "allocbench") -> Callable[[int, int], None] | None:
+    """A bar with percentage, rate and ETA on a terminal (tqdm); one line at intervals otherwise."""
+    if quiet:
+        return None
+    from .harness import stderr_progress
+    if not sys.stderr.isatty():
+        return stderr_progress(label)
+    from tqdm import tqdm
+    state: dict[str, Any] = {}
+
+    def report(done: int, total: int) -> None:
+        bar = state.get("bar")
+        if bar is None or bar.total != total:
+            if bar is not None:
+                bar.close()
+            bar = state["bar"] = tqdm(total=total, unit="run", desc=label, file=sys.stderr, dynamic_ncols=True)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+    return report
+
+
+def _say(quiet: bool) -> Callable[[str], None]:
+    return (lambda text: None) if quiet else (lambda text: print(f"allocbench: {text}", file=sys.stderr, flush=True))
 
 
 def _default_model(instance: Any, model: str | None) -> str:
@@ -107,13 +225,19 @@ def _load(path: str) -> Any:
         raise UsageError(str(exc)) from None
 
 
-def _matrix_for(instance: Any, model: str) -> Any:
-    from .distance import cost_matrix
+def _check_model(model: str, where: str) -> None:
     from .instance import ALL_MODELS
+    from .solvers import did_you_mean
     if model not in ALL_MODELS:
-        raise UsageError(f"{instance.path}: --model: unknown model {model!r} (expected one of {', '.join(ALL_MODELS)})")
+        raise UsageError(f"{where}: unknown model {model!r}{did_you_mean(model, ALL_MODELS)} "
+                         f"(expected one of {', '.join(ALL_MODELS)})")
+
+
+def _matrix_for(instance: Any, model: str, clearance: float | None) -> Any:
+    from .distance import cost_matrix
+    _check_model(model, f"{instance.path}: --model")
     try:
-        return cost_matrix(instance, model)
+        return cost_matrix(instance, model, clearance=clearance)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -121,7 +245,7 @@ def _matrix_for(instance: Any, model: str) -> Any:
 def cmd_matrix(args: argparse.Namespace) -> int:
     instance = _load(args.file)
     model = _default_model(instance, args.model)
-    costs = _matrix_for(instance, model)
+    costs = _matrix_for(instance, model, args.clearance)
     if args.json:
         rows = [[float(x) if math.isfinite(x) else None for x in row] for row in costs.tolist()]
         json.dump({"instance": instance.name, "model": model, "matrix": rows}, sys.stdout)
@@ -132,12 +256,23 @@ def cmd_matrix(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_solve(args: argparse.Namespace) -> int:
+def _optimum_beside(costs: Any, result: Any) -> float | None:
+    """The proven optimum to show beside a result: its own cost if proven, else LSA's when small enough."""
+    if result.proven:
+        return float(result.cost)
+    if costs.size > PROVE_MAX_PAIRS:
+        return None
     from .api import solve
+    reference = solve(costs, solver="lsa")
+    return float(reference.cost) if reference.proven else None
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .api import FAILED_STATUSES, solve
     from .harness import unreachable_problem
     instance = _load(args.file)
     model = _default_model(instance, args.model)
-    costs = _matrix_for(instance, model)
+    costs = _matrix_for(instance, model, args.clearance)
     problem = unreachable_problem(instance, model, costs)
     if problem:
         raise UsageError(problem)
@@ -145,34 +280,58 @@ def cmd_solve(args: argparse.Namespace) -> int:
         result = solve(costs, solver=args.solver, seed=args.seed, budget=args.budget, time_limit_s=args.time_limit)
     except ValueError as exc:
         raise UsageError(f"{instance.path}: {exc}") from None
+    optimum = _optimum_beside(costs, result) if math.isfinite(result.cost) else None
+    gap = None
+    if optimum is not None:
+        gap = (result.cost - optimum) / abs(optimum) if optimum else (0.0 if result.cost == 0 else math.inf)
     if args.json:
         json.dump({"instance": instance.name, "model": model, "solver": result.solver,
                    "cost": result.cost if math.isfinite(result.cost) else None,
                    "assignment": list(result.assignment), "proven": result.proven, "nfe": result.nfe,
-                   "seconds": result.wall_time_s, "seed": args.seed}, sys.stdout)
+                   "seconds": result.wall_time_s, "seed": args.seed, "optimum": optimum,
+                   "gap": gap if gap is not None and math.isfinite(gap) else None, "status": result.status},
+                  sys.stdout)
         sys.stdout.write("\n")
     else:
         shown = " ".join("-" if j is None else str(j + 1) for j in result.assignment)
+        beside = ""
+        if optimum is not None and not result.proven:
+            beside = f"; proven optimum {optimum:.6f}, gap {100 * gap:.4f}%"
         print(f"{instance.name} [{model}] {result.solver}: cost {result.cost:.6f} "
-              f"({'proven optimal' if result.proven else 'not proven optimal'}), status {result.status}")
+              f"({'proven optimal' if result.proven else 'not proven optimal'}{beside}), status {result.status}")
         print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")
-        print(f"evaluations {result.nfe}, best found at {result.nfe_to_best}, {result.wall_time_s:.3f} s")
+        print(f"evaluations {result.nfe} (counted by the harness), best found at {result.nfe_to_best}, "
+              f"{result.wall_time_s:.3f} s")
         if result.message:
             print(result.message)
-    return 0 if result.status not in ("error", "infeasible", "unavailable") else EXIT_QUALITY
+    return EXIT_QUALITY if result.status in FAILED_STATUSES else 0
+
+
+def _check_out(out: str) -> None:
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out: {out} is a file, not a folder")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"--out: cannot write into {probe}")
+
+
+def _workers(requested: int) -> int:
+    from .workers import available_cpus
+    cpus = available_cpus()
+    if requested > cpus:
+        print(f"allocbench: --workers {requested} capped at the {cpus} CPUs available", file=sys.stderr)
+    return min(requested, cpus) if requested else 0
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from .harness import SchedulerError, SweepConfig, run_sweep, stderr_progress
-    if args.runs < 1:
-        raise UsageError("--runs: must be at least 1")
-    if args.budget < 1:
-        raise UsageError("--budget: must be at least 1")
-    if args.models:
-        from .instance import ALL_MODELS
-        for model in args.models:
-            if model not in ALL_MODELS:
-                raise UsageError(f"--models: unknown model {model!r} (expected one of {', '.join(ALL_MODELS)})")
+    from .harness import (NoInstancesError, SchedulerError, SweepConfig, SweepInterrupted, interrupts_stop_the_sweep,
+                          run_sweep)
+    from .store import StoreError
+    for model in args.models or []:
+        _check_model(model, "--models")
     if args.solvers:
         from .solvers import resolve_solver
         for name in args.solvers:
@@ -180,32 +339,51 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                 resolve_solver(name)
             except ValueError as exc:
                 raise UsageError(f"--solvers: {exc}") from None
+    _check_out(args.out)
     config = SweepConfig(instances=args.instances, out=args.out, models=tuple(args.models) if args.models else None,
                          solvers=tuple(args.solvers) if args.solvers else None, runs=args.runs, seed=args.seed,
                          budget=args.budget, time_limit_s=args.time_limit, milp_max_pairs=args.milp_max_pairs,
-                         workers=args.workers, scheduler=args.scheduler, plots=not args.no_plots)
+                         workers=_workers(args.workers), scheduler=args.scheduler, plots=not args.no_plots,
+                         fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance)
     try:
-        outcome = run_sweep(config, command="allocbench " + " ".join(shlex.quote(a) for a in argv),
-                            progress=stderr_progress())
+        with interrupts_stop_the_sweep():
+            outcome = run_sweep(config, command="allocbench " + " ".join(shlex.quote(a) for a in argv),
+                                progress=progress_for(args.quiet), say=_say(args.quiet))
+    except SweepInterrupted as exc:
+        stored = f"{exc.stored} runs are stored in {exc.store}" if exc.store else "no run had started"
+        print(f"allocbench: interrupted ({exc}): {stored}; run the same command to resume", file=sys.stderr)
+        return exc.exit_code
     except FileNotFoundError as exc:
         raise UsageError(f"--instances: {exc}") from None
-    except SchedulerError as exc:
+    except (SchedulerError, StoreError, NoInstancesError) as exc:
         raise UsageError(str(exc)) from None
-    print(f"allocbench: {outcome.executed} new runs ({outcome.total - outcome.executed} kept from the store); "
+    for note in outcome.set_aside:
+        print(f"allocbench: {note}", file=sys.stderr)
+    print(f"allocbench: {outcome.executed} new runs ({outcome.kept} kept from the store); "
           f"report: {outcome.report}", file=sys.stderr)
     for problem in outcome.problems:
         print(f"allocbench: cross-check failed: {problem}", file=sys.stderr)
+    if outcome.failed_runs:
+        print(f"allocbench: {outcome.failed_runs} runs failed (see Failures in {outcome.report}):", file=sys.stderr)
+        for line in outcome.failures[:10]:
+            print(f"allocbench:   {line}", file=sys.stderr)
+        if len(outcome.failures) > 10:
+            print(f"allocbench:   ... and {len(outcome.failures) - 10} more solver x cell pairs", file=sys.stderr)
     if outcome.errors:
         return EXIT_BAD_INPUT
-    return EXIT_QUALITY if outcome.problems else 0
+    return EXIT_QUALITY if outcome.problems or outcome.failed_runs else 0
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from .generate import write_family
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out: {args.out} is a file, not a folder")
     try:
         paths = write_family(args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write into {args.out}: {exc.strerror or exc}") from None
     for path in paths:
         print(path)
     return 0
@@ -214,24 +392,34 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_solvers(args: argparse.Namespace) -> int:
     from .solvers import SOLVERS
     width = max(len(name) for name in SOLVERS)
+    pad = " " * (width + 13)
     for spec in SOLVERS.values():
         params = ", ".join(f"{k}={v}" for k, v in spec.params.items()) or "-"
         limit = f"; run uses it up to {spec.max_pairs_in_run} pairs" if spec.max_pairs_in_run else ""
-        print(f"{spec.name:<{width}}  {spec.kind:<9}  {spec.summary}{limit}\n{'':<{width}}  {'':<9}  params: {params}")
+        print(f"{spec.name:<{width}}  {spec.kind:<9}  {spec.summary}{limit}\n{pad}params: {params}\n"
+              f"{pad}accounting: {spec.accounting}")
     return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     from .quality import check_baseline, write_baseline
+    progress = progress_for(args.quiet, "allocbench check")
     if args.write:
         if not args.instances:
             raise UsageError("check --write: --instances is required")
-        path = write_baseline(args.baseline, args.instances, args.solvers, args.runs)
+        if Path(args.baseline).is_dir():
+            raise UsageError(f"--baseline: {args.baseline} is a folder; give the baseline file to write")
+        try:
+            path = write_baseline(args.baseline, args.instances, args.solvers, args.runs, progress=progress)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        except OSError as exc:
+            raise UsageError(f"--baseline: cannot write {args.baseline}: {exc.strerror or exc}") from None
         print(f"allocbench: baseline written to {path}", file=sys.stderr)
         return 0
     try:
-        regressions = check_baseline(args.baseline, args.out)
-    except (OSError, ValueError, KeyError) as exc:
+        regressions = check_baseline(args.baseline, args.out, progress=progress)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"{args.baseline}: {exc}") from None
     for line in regressions:
         print(f"allocbench: regression: {line}", file=sys.stderr)
@@ -240,10 +428,21 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
+    from .harness import SweepInterrupted, interrupts_stop_the_sweep
     from .scaling import run_scaling
-    report = run_scaling(sizes=args.sizes, per_size=args.per_size, runs=args.runs, solvers=args.solvers,
-                         seed=args.seed, out=args.out, budget=args.budget, workers=args.workers,
-                         command="allocbench " + " ".join(shlex.quote(a) for a in argv))
+    _check_out(args.out)
+    try:
+        with interrupts_stop_the_sweep():
+            report = run_scaling(sizes=args.sizes, per_size=args.per_size, runs=args.runs, solvers=args.solvers,
+                                 seed=args.seed, out=args.out, budget=args.budget, workers=_workers(args.workers),
+                                 time_limit_s=args.time_limit,
+                                 command="allocbench " + " ".join(shlex.quote(a) for a in argv),
+                                 progress=progress_for(args.quiet, "allocbench scaling"), say=_say(args.quiet))
+    except SweepInterrupted as exc:
+        print(f"allocbench: interrupted ({exc}); run the same command to resume", file=sys.stderr)
+        return exc.exit_code
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     print(f"allocbench: report: {report}", file=sys.stderr)
     return 0
 
@@ -261,8 +460,13 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"allocbench: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader went away (`allocbench matrix ... | head`): stop quietly, as a SIGPIPE'd tool would
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
-        print("allocbench: error: interrupted (finished runs are kept in the store)", file=sys.stderr)
+        print("allocbench: interrupted", file=sys.stderr)
         return 130
 
 

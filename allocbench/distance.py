@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .instance import GEOMETRIC_MODELS, MATRIX_MODEL, Instance
+from .instance import GEOMETRIC_MODELS, MATRIX_MODEL, Instance, point_inside
 
 
-def cost_matrix(instance: Instance, model: str = "exact") -> NDArray[np.float64]:
+def cost_matrix(instance: Instance, model: str = "exact", clearance: float | None = None) -> NDArray[np.float64]:
     """The n_uavs x n_tasks flight-distance matrix of ``instance`` under ``model``.
 
     Parameters
@@ -28,15 +28,24 @@ def cost_matrix(instance: Instance, model: str = "exact") -> NDArray[np.float64]
     if instance.is_matrix:
         if model != MATRIX_MODEL:
             raise ValueError(f"{instance.path}: model: a matrix-only instance has only model 'matrix', not {model!r}")
+        if clearance:
+            raise ValueError(f"{instance.path}: clearance: has no meaning for a matrix-only instance")
         return np.array(instance.costs, dtype=float)
+    margin = instance.clearance if clearance is None else float(clearance)
+    radii = instance.zone_radii + margin
+    if margin:
+        for field, points in (("uavs", instance.uavs), ("tasks", instance.tasks)):
+            problem = point_inside(points, instance.zone_centers, instance.zone_radii, margin)
+            if problem:
+                raise ValueError(f"{instance.path}: {field}[{problem[0]}]: {problem[1]}")
     if model == "euclidean":
         from .geometry.straight import euclidean_matrix
         return euclidean_matrix(instance.uavs, instance.tasks)
     if model == "fast":
         from .geometry.straight import fast_matrix
-        return fast_matrix(instance.uavs, instance.tasks, instance.zone_centers, instance.zone_radii)
+        return fast_matrix(instance.uavs, instance.tasks, instance.zone_centers, radii)
     if model == "exact":
         from .geometry.exact import exact_matrix
-        return exact_matrix(instance.uavs, instance.tasks, instance.zone_centers, instance.zone_radii)
+        return exact_matrix(instance.uavs, instance.tasks, instance.zone_centers, radii)
     raise ValueError(f"{instance.path}: model: unknown model {model!r} "
                      f"(expected one of {', '.join(GEOMETRIC_MODELS)})")

@@ -1,14 +1,18 @@
 """The harness: plan (instance x model x solver x repetition) runs, derive their seeds, execute them
-in local processes or on a Dask cluster, and keep every finished run in the store."""
+in supervised local processes or on a Dask cluster, and keep every finished run in the store."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import zlib
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -18,20 +22,23 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .api import FAILED_STATUSES
 from .distance import cost_matrix
+from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
 from .solvers import DEFAULT_BUDGET, SOLVERS, resolve_solver
 from .solvers.base import InfeasibleError, check_cost_matrix
-from .store import ResultStore
+from .store import ResultStore, StoreError
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One picklable unit of work; ``costs`` travels with it so workers never rebuild geometry."""
+    """One picklable unit of work. Its matrix travels separately, once per worker (``matrix_key``)."""
 
     run_key: str
     instance: str
     instance_hash: str
+    matrix_key: str
     path: str
     model: str
     solver: str
@@ -40,7 +47,8 @@ class RunSpec:
     seed: int
     budget: int
     time_limit_s: float | None
-    costs: NDArray[np.float64] = field(repr=False, compare=False)
+    code_id: str
+    params: dict[str, Any] = field(default_factory=dict, compare=False)
 
 
 @dataclass
@@ -53,6 +61,8 @@ class Plan:
     notes: list[str] = field(default_factory=list)
     instances: dict[str, Instance] = field(default_factory=dict)
     matrices: dict[tuple[str, str], NDArray[np.float64]] = field(default_factory=dict)
+    by_hash: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    files: int = 0
 
 
 def _name_key(text: str) -> int:
@@ -70,21 +80,47 @@ def derive_seed(root_seed: int, instance: str, model: str, solver: str, repetiti
     return int(sequence.generate_state(1, dtype=np.uint32)[0])
 
 
-def run_key(instance_hash: str, model: str, solver: str, repetition: int, seed: int, budget: int,
-            time_limit_s: float | None) -> str:
-    """The store key of a run: everything that determines its result."""
-    text = json.dumps([instance_hash, model, solver, repetition, seed, budget, time_limit_s])
+def run_key(instance_hash: str, matrix_hash: str, model: str, solver: str, repetition: int, seed: int,
+            budget: int, time_limit_s: float | None, params: dict[str, Any] | None = None) -> str:
+    """The store key of a run: the data and settings that determine its result. The code that makes
+    it is stored beside the key (``code_id``) and must match too before a stored run is reused."""
+    text = json.dumps([instance_hash, matrix_hash, model, solver, repetition, seed, budget, time_limit_s,
+                       params or {}], sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
+def matrix_hash(costs: NDArray[np.float64]) -> str:
+    """Content hash of a cost matrix (shape and every bit of every entry)."""
+    data = np.ascontiguousarray(costs, dtype=np.float64)
+    return hashlib.sha256(repr(data.shape).encode() + data.tobytes()).hexdigest()[:16]
+
+
+OUTPUT_MARKER = b'"allocbench_output"'
+
+
+def is_output_file(path: Path) -> bool:
+    """allocbench's own JSON outputs (provenance, baselines) carry a marker in their first bytes."""
+    try:
+        with path.open("rb") as handle:
+            return OUTPUT_MARKER in handle.read(256)
+    except OSError:
+        return False
+
+
 def find_instance_files(directory: str | Path) -> list[Path]:
-    """Every ``*.json`` below ``directory`` (recursively), in a stable order."""
+    """Every ``*.json`` instance below ``directory`` (recursively), in a stable order.
+
+    Output folders below it (those holding a ``store.sqlite``) and allocbench's own JSON outputs are
+    passed over, so ``--out`` inside ``--instances`` never feeds a report back in as an instance.
+    """
     root = Path(directory)
     if root.is_file():
         return [root]
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such directory")
-    return sorted(p for p in root.rglob("*.json") if p.is_file())
+    outputs = {p.parent for p in root.rglob("store.sqlite") if p.parent != root}
+    return sorted(p for p in root.rglob("*.json") if p.is_file() and not is_output_file(p)
+                  and not any(parent in outputs for parent in p.parents))
 
 
 def unreachable_problem(instance: Instance, model: str, costs: NDArray[np.float64]) -> str | None:
@@ -110,11 +146,14 @@ def file_hash(path: str | Path) -> str:
 
 def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: int,
               models: list[str] | None = None, budget: int = DEFAULT_BUDGET,
-              time_limit_s: float | None = None, milp_max_pairs: int | None = None) -> Plan:
+              time_limit_s: float | None = None, milp_max_pairs: int | None = None,
+              clearance: float | None = None) -> Plan:
     """Load instances, build their matrices once per model, and list the runs to do."""
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
+    identities = {spec.name: code_identity(spec) for spec in specs}
     for path in files:
+        plan.files += 1
         try:
             instance = load_instance(path)
         except InstanceError as exc:
@@ -130,12 +169,19 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
         if models is not None and not wanted:
             plan.notes.append(f"{instance.name}: none of its models {list(instance.models)} was requested")
         for model in wanted:
-            costs = cost_matrix(instance, model)
+            try:
+                costs = cost_matrix(instance, model, clearance=clearance)
+            except ValueError as exc:  # e.g. a point within the clearance of a zone
+                plan.errors.append(str(exc))
+                continue
             problem = unreachable_problem(instance, model, costs)
             if problem:
                 plan.errors.append(problem)
                 continue
+            costs.setflags(write=False)
             plan.matrices[(instance.name, model)] = costs
+            key = matrix_hash(costs)
+            plan.by_hash[key] = costs
             pairs = costs.shape[0] * costs.shape[1]
             for spec in specs:
                 limit = spec.max_pairs_in_run if milp_max_pairs is None else milp_max_pairs
@@ -148,10 +194,11 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                 for rep in range(runs if spec.kind == "heuristic" and not spec.deterministic else 1):
                     seed = derive_seed(root_seed, instance.name, model, spec.name, rep)
                     plan.specs.append(RunSpec(
-                        run_key=run_key(digest, model, spec.name, rep, seed, budget, time_limit_s),
-                        instance=instance.name, instance_hash=digest, path=str(path), model=model,
+                        run_key=run_key(digest, key, model, spec.name, rep, seed, budget, time_limit_s,
+                                        spec.params),
+                        instance=instance.name, instance_hash=digest, matrix_key=key, path=str(path), model=model,
                         solver=spec.name, kind=spec.kind, repetition=rep, seed=seed, budget=budget,
-                        time_limit_s=time_limit_s, costs=costs))
+                        time_limit_s=time_limit_s, code_id=identities[spec.name], params=dict(spec.params)))
     return plan
 
 
@@ -161,96 +208,256 @@ _WARMED: set[str] = set()
 def _warm_up(solver: str) -> None:
     """Solve a 2 x 2 problem once per process and solver, so lazy imports (scipy.optimize, cvxpy,
     OR-Tools) are not charged to the first timed run."""
-    if solver in _WARMED:
-        return
+    if solver in _WARMED or solver not in SOLVERS or not SOLVERS[solver].builtin:
+        return  # a user's callable is never called behind its back
     _WARMED.add(solver)
+    import warnings
     from .api import solve
     try:
-        solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200, time_limit_s=10.0)
     except Exception:  # noqa: BLE001 - the real run will record whatever goes wrong
         pass
 
 
-def execute(spec: RunSpec) -> dict[str, Any]:
-    """Run one unit and flatten it to a record; an exception becomes ``status="error"`` data."""
+def _base_record(spec: RunSpec) -> dict[str, Any]:
+    commit, dirty = git_state()
+    from . import __version__
+    return dict(run_key=spec.run_key, instance=spec.instance, instance_hash=spec.instance_hash,
+                matrix_hash=spec.matrix_key, path=spec.path, model=spec.model, solver=spec.solver, kind=spec.kind,
+                repetition=spec.repetition, seed=spec.seed, budget=spec.budget, time_limit_s=spec.time_limit_s,
+                code_id=spec.code_id, params=spec.params, version=__version__, commit_id=commit, dirty=dirty)
+
+
+def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> dict[str, Any]:
+    """The record of a run that produced no result (the worker died, was killed, or raised)."""
+    return {**_base_record(spec), **dict(
+        cost=float("inf"), assignment=[], status=status, proven=False, nfe=0, nfe_to_best=0, seconds=seconds,
+        message=message, history=[], read_costs=False,
+        finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
+
+
+def execute(spec: RunSpec, costs: NDArray[np.float64]) -> dict[str, Any]:
+    """Run one unit and flatten it to a record; an exception becomes a failed run, recorded as data."""
     from .api import solve
     _warm_up(spec.solver)
-    base = dict(run_key=spec.run_key, instance=spec.instance, instance_hash=spec.instance_hash,
-                path=spec.path, model=spec.model, solver=spec.solver, kind=spec.kind,
-                repetition=spec.repetition, seed=spec.seed, budget=spec.budget,
-                time_limit_s=spec.time_limit_s)
     start = time.perf_counter()
     try:
-        result = solve(spec.costs, solver=spec.solver, seed=spec.seed, budget=spec.budget,
-                       time_limit_s=spec.time_limit_s)
-        body = dict(cost=float(result.cost), assignment=list(result.assignment), status=result.status,
-                    proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
-                    seconds=float(result.wall_time_s), message=result.message,
-                    history=[list(point) for point in result.history])
-    except Exception as exc:  # failures are data: the sweep goes on
-        body = dict(cost=float("inf"), assignment=[], status="error", proven=False, nfe=0, nfe_to_best=0,
-                    seconds=time.perf_counter() - start, message=f"{type(exc).__name__}: {exc}", history=[])
-    body["finished_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    return {**base, **body}
+        with _warnings_recorded() as caught:
+            result = solve(costs, solver=spec.solver, seed=spec.seed, budget=spec.budget,
+                           time_limit_s=spec.time_limit_s)
+    except (SystemExit, KeyboardInterrupt) as exc:  # a solver must not end the sweep
+        what = f"called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else "raised KeyboardInterrupt"
+        return failed_record(spec, "crashed", f"the solver {what}", time.perf_counter() - start)
+    except Exception as exc:  # noqa: BLE001 - failures are data: the sweep goes on
+        return failed_record(spec, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
+    message = "; ".join([result.message, *caught] if caught else [result.message])
+    return {**_base_record(spec), **dict(
+        cost=float(result.cost), assignment=list(result.assignment), status=result.status,
+        proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
+        seconds=float(result.wall_time_s), message=message, history=[list(point) for point in result.history],
+        read_costs=bool(result.read_costs), finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
 
 
-def _local_results(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]]:
-    if workers <= 1 or len(specs) <= 1:
-        yield from map(execute, specs)
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(execute, spec) for spec in specs]
-        for future in as_completed(futures):
-            yield future.result()
+@contextlib.contextmanager
+def _warnings_recorded() -> Iterator[list[str]]:
+    """Warnings a solver raises (cvxpy's "Solution may be inaccurate", numpy overflow) become part
+    of the run's message instead of raw text on stderr."""
+    import warnings
+    caught: list[str] = []
+    with warnings.catch_warnings(record=True) as records:
+        warnings.simplefilter("always")
+        yield caught
+    seen = []
+    for w in records:
+        text = f"warning: {w.category.__name__}: {str(w.message).strip().splitlines()[0] if str(w.message).strip() else ''}"
+        if text not in seen:
+            seen.append(text)
+    caught.extend(seen)
+
+
+def kill_after(spec: RunSpec) -> float | None:
+    """Seconds after which a run that has not stopped by itself is killed (None: no limit).
+
+    Solvers are told the limit (MILPs stop, heuristics are stopped at their next evaluation), so
+    this only catches a run that ignores it; the slack covers model building and imports."""
+    return None if spec.time_limit_s is None else 1.5 * spec.time_limit_s + 5.0
 
 
 class SchedulerError(RuntimeError):
-    """The Dask scheduler cannot be used (not installed, or not reachable)."""
+    """The Dask scheduler cannot be used (not installed, not reachable, or lost)."""
 
 
-def _dask_results(specs: list[RunSpec], scheduler: str) -> Iterator[dict[str, Any]]:
+def _dask_client(scheduler: str) -> Any:
+    """Connect now, so a bad address is one clear line before any run starts."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise SchedulerError("--scheduler needs dask.distributed: pip install 'allocbench[dask]'") from None
     try:
-        client = Client(scheduler, timeout="10s")
+        return Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise SchedulerError(f"--scheduler: cannot connect to {scheduler}: {exc}") from None
+
+
+def _dask_results(specs: list[RunSpec], matrices: dict[str, NDArray[np.float64]],
+                  client: Any) -> Iterator[dict[str, Any]]:
+    from distributed import as_completed
     with client:
-        futures = client.map(execute, specs, pure=False)
+        needed = sorted({spec.matrix_key for spec in specs})
+        shared = {key: client.scatter(matrices[key], broadcast=False, hash=False) for key in needed}
+        futures = {client.submit(execute, spec, shared[spec.matrix_key], pure=False): spec for spec in specs}
         for future in as_completed(futures):
-            yield future.result()
+            spec = futures[future]
+            try:
+                yield future.result()
+            except Exception as exc:  # noqa: BLE001 - a worker lost while running this spec
+                yield failed_record(spec, "crashed", f"the Dask task failed: {type(exc).__name__}: {exc}", 0.0)
 
 
-def execute_all(specs: list[RunSpec], store: ResultStore, workers: int = 1, scheduler: str | None = None,
-                progress: Callable[[int, int], None] | None = None) -> int:
-    """Run every spec not yet in the store; each record is saved the moment it arrives."""
-    done = store.finished_keys()
-    pending = [spec for spec in specs if spec.run_key not in done]
-    results = _dask_results(pending, scheduler) if scheduler else _local_results(pending, workers)
-    for count, record in enumerate(results, 1):
-        store.add(record)
-        if progress:
-            progress(count, len(pending))
-    return len(pending)
+class SweepInterrupted(Exception):
+    """SIGINT or SIGTERM during a sweep; ``stored`` runs are kept in ``store``."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        self.stored: int | None = None
+        self.store: Path | None = None
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+
+@contextlib.contextmanager
+def interrupts_stop_the_sweep() -> Iterator[None]:
+    """The first SIGINT or SIGTERM raises SweepInterrupted (work stops, finished runs stay); a
+    second one exits at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    watched = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.getsignal(sig) for sig in watched}
+
+    def first(signum: int, frame: Any) -> None:
+        for sig in watched:
+            signal.signal(sig, lambda again, _frame: os._exit(128 + again))
+        raise SweepInterrupted(signum)
+    for sig in watched:
+        signal.signal(sig, first)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM while a run is written, so a stored run is whole or absent."""
+    watched = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, watched)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, watched)
+
+
+@dataclass
+class Execution:
+    """What executing a plan did: runs executed, runs kept from the store, and runs set aside."""
+
+    executed: int = 0
+    kept: int = 0
+    set_aside: list[str] = field(default_factory=list)
+
+
+def split_pending(specs: list[RunSpec], stored: dict[str, tuple[str, str]], fresh: bool = False,
+                  rerun_failed: bool = False) -> tuple[list[RunSpec], Execution]:
+    """Which specs must run: new ones, and stored ones made by other code, or failed (with
+    ``rerun_failed``), or all of them (``fresh``). The rest are kept as stored."""
+    pending, outcome = [], Execution()
+    changed: Counter[str] = Counter()
+    failed = fresh_count = 0
+    for spec in specs:
+        found = stored.get(spec.run_key)
+        if found is None:
+            pending.append(spec)
+        elif fresh:
+            fresh_count += 1
+            pending.append(spec)
+        elif found[0] != spec.code_id:
+            changed[spec.solver] += 1
+            pending.append(spec)
+        elif rerun_failed and found[1] in FAILED_STATUSES:
+            failed += 1
+            pending.append(spec)
+        else:
+            outcome.kept += 1
+    if fresh_count:
+        outcome.set_aside.append(f"{fresh_count} stored runs ignored (--fresh)")
+    for solver, count in sorted(changed.items()):
+        outcome.set_aside.append(f"{count} stored runs of {solver} set aside: made by other code "
+                                 "(allocbench version, solver source or parameters differ)")
+    if failed:
+        outcome.set_aside.append(f"{failed} failed runs rerun (--rerun-failed)")
+    return pending, outcome
+
+
+def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, NDArray[np.float64]],
+                workers: int = 1, scheduler: str | None = None,
+                progress: Callable[[int, int], None] | None = None, fresh: bool = False,
+                rerun_failed: bool = False) -> Execution:
+    """Run every spec the store cannot supply; each record is saved the moment it arrives."""
+    pending, outcome = split_pending(specs, store.index(), fresh, rerun_failed)
+    if scheduler:
+        results = _dask_results(pending, matrices, _dask_client(scheduler))
+    else:
+        from .workers import WorkerPool
+        results = WorkerPool(workers, matrices, execute, failed_record, kill_after).map(pending)
+    try:
+        for count, record in enumerate(results, 1):
+            with _signals_deferred():
+                store.add(record)
+            outcome.executed = count
+            if progress:
+                progress(count, len(pending))
+    except OSError as exc:
+        if scheduler and type(exc).__name__ in ("CommClosedError", "StreamClosedError"):
+            raise SchedulerError(f"--scheduler: lost the connection to {scheduler} ({exc}); finished runs are "
+                                 "kept, run the same command to resume") from None
+        raise
+    finally:
+        close = getattr(results, "close", None)
+        if close:
+            close()
+    return outcome
 
 
 def default_workers() -> int:
-    """One worker process per CPU."""
-    return max(1, os.cpu_count() or 1)
+    """One worker process per CPU this process may use."""
+    from .workers import available_cpus
+    return available_cpus()
 
 
-def stderr_progress(prefix: str = "allocbench") -> Callable[[int, int], None]:
-    """A progress callback printing at most every two seconds (and at the end) to stderr."""
+def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0) -> Callable[[int, int], None]:
+    """A progress callback for a log (not a terminal): one line at most every ``interval_s`` seconds
+    and at the end, with percentage, rate and estimated time left."""
     state = {"last": 0.0, "start": time.perf_counter()}
 
     def report(done: int, total: int) -> None:
         now = time.perf_counter()
-        if done == total or now - state["last"] >= 2.0:
+        if total and (done == total or now - state["last"] >= interval_s):
             state["last"] = now
-            print(f"{prefix}: {done}/{total} runs done ({now - state['start']:.0f} s)", file=sys.stderr, flush=True)
+            elapsed = now - state["start"]
+            rate = done / elapsed if elapsed > 0 else 0.0
+            eta = f", about {(total - done) / rate:.0f} s left" if rate > 0 and done < total else ""
+            print(f"{prefix}: {done}/{total} runs ({100 * done / total:.0f}%), {rate:.1f} runs/s, "
+                  f"{elapsed:.0f} s{eta}", file=sys.stderr, flush=True)
     return report
 
 
@@ -275,6 +482,9 @@ class SweepConfig:
     workers: int = 0  # 0: one per CPU
     scheduler: str | None = None
     plots: bool = True
+    fresh: bool = False
+    rerun_failed: bool = False
+    clearance: float | None = None  # None: each instance's own clearance field
 
 
 @dataclass
@@ -286,35 +496,108 @@ class SweepOutcome:
     total: int
     errors: list[str]
     problems: list[str]
+    failures: list[str] = field(default_factory=list)
+    failed_runs: int = 0
+    kept: int = 0
+    set_aside: list[str] = field(default_factory=list)
+
+
+class NoInstancesError(ValueError):
+    """The --instances folder holds no instance file."""
+
+
+@contextlib.contextmanager
+def output_lock(out: Path) -> Iterator[None]:
+    """One sweep at a time per output folder: a second one refuses at once."""
+    import fcntl
+    out.mkdir(parents=True, exist_ok=True)
+    lock = out / ".allocbench.lock"
+    handle = lock.open("a+")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise StoreError(f"{out}: another allocbench run ({holder}) is using this output folder; wait for "
+                             "it or choose another --out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        yield
+    finally:
+        handle.close()
 
 
 def run_sweep(config: SweepConfig, command: str = "allocbench run",
-              progress: Callable[[int, int], None] | None = None) -> SweepOutcome:
-    """Plan, execute (resuming from the store), analyse and render one sweep."""
+              progress: Callable[[int, int], None] | None = None,
+              say: Callable[[str], None] | None = None) -> SweepOutcome:
+    """Plan, execute (resuming from the store), analyse and render one sweep.
+
+    Raises SweepInterrupted on SIGINT/SIGTERM (inside :func:`interrupts_stop_the_sweep`), with the
+    number of runs stored; NoInstancesError when there is nothing to run; StoreError for a damaged
+    store or a busy output folder.
+    """
+    from .identity import provenance
     from .metrics import analyse
-    from .report import provenance, write_outputs
+    from .report import write_outputs
+    say = say or (lambda text: None)
     solvers = list(config.solvers) if config.solvers else default_solvers()
-    plan = plan_runs(find_instance_files(config.instances), solvers, config.runs, config.seed,
-                     models=list(config.models) if config.models else None, budget=config.budget,
-                     time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs)
-    for error in plan.errors:
-        print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
+    files = find_instance_files(config.instances)
+    if not files:
+        raise NoInstancesError(f"--instances: {config.instances} holds no instance files (*.json)")
     out = Path(config.out)
-    with ResultStore(out / "store.sqlite") as store:
-        executed = execute_all(plan.specs, store, workers=config.workers or default_workers(),
-                               scheduler=config.scheduler, progress=progress)
-        records = store.records({spec.run_key for spec in plan.specs})
-    tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes)
-    milp_limit = config.milp_max_pairs
-    if milp_limit is None:
-        limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
-        milp_limit = min(limits) if limits else None
-    cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
-               seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
-               milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler)
-    prov = provenance(cfg)
-    report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots)
-    with ResultStore(out / "store.sqlite") as store:  # every sweep over this store leaves its provenance
-        store.set_meta(f"sweep {prov['utc']}", prov)
-    return SweepOutcome(report=report, executed=executed, total=len(plan.specs), errors=plan.errors,
-                        problems=tables.problems)
+    store_path = out / "store.sqlite"
+    with output_lock(out):
+        try:
+            plan = plan_runs(files, solvers, config.runs, config.seed,
+                             models=list(config.models) if config.models else None, budget=config.budget,
+                             time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
+                             clearance=config.clearance)
+            for error in plan.errors:
+                print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
+            if config.fresh:
+                _set_damaged_store_aside(store_path)
+            with ResultStore(store_path) as store:
+                execution = execute_all(plan.specs, store, plan.by_hash,
+                                        workers=config.workers or default_workers(), scheduler=config.scheduler,
+                                        progress=progress, fresh=config.fresh, rerun_failed=config.rerun_failed)
+                execution.set_aside[:0] = store.notes
+                records = store.records({spec.run_key: spec.code_id for spec in plan.specs})
+        except SweepInterrupted as exc:
+            exc.store = store_path
+            try:
+                with ResultStore(store_path) as store:
+                    exc.stored = store.count()
+            except StoreError:
+                exc.stored = 0
+            raise
+        say(f"writing the report to {out} ...")
+        tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes)
+        milp_limit = config.milp_max_pairs
+        if milp_limit is None:
+            limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
+            milp_limit = min(limits) if limits else None
+        cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
+                   seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
+                   milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler,
+                   clearance=config.clearance)
+        prov = provenance(cfg)
+        report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots)
+        with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
+            store.set_meta(f"sweep {prov['utc']}", prov)
+    return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
+                        problems=tables.problems, failures=tables.failure_lines, failed_runs=tables.failed_runs,
+                        kept=execution.kept, set_aside=execution.set_aside)
+
+
+def _set_damaged_store_aside(path: Path) -> None:
+    """With --fresh, a store that cannot be opened is renamed, not fatal."""
+    if not path.exists():
+        return
+    try:
+        ResultStore(path).close()
+    except StoreError:
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+        path.rename(path.with_name(f"{path.name}.damaged-{stamp}"))

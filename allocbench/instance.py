@@ -17,9 +17,13 @@ ALL_MODELS = GEOMETRIC_MODELS + (MATRIX_MODEL,)
 
 # A point closer to a zone's centre than radius * (1 - INSIDE_RTOL) is strictly inside it.
 INSIDE_RTOL = 1e-9
+# Coordinates and radii beyond this magnitude would overflow squared distances in float64.
+MAX_COORDINATE = 1e100
+# Matrix-only costs beyond this magnitude could overflow a float64 total.
+MAX_COST = 1e290
 
 _TOP_KEYS = {"name", "description", "uavs", "tasks", "zones", "models", "reference", "costs",
-             "generator"}
+             "generator", "clearance"}
 _ZONE_KEYS = {"center", "radius"}
 _REFERENCE_KEYS = {"source", "model", "best", "mean", "median", "worst", "variance", "runs",
                    "values", "solution"}
@@ -61,6 +65,7 @@ class Instance:
     reference: tuple[Reference, ...] = ()
     costs: NDArray[np.float64] | None = None  # matrix-only instance; inf = forbidden pair
     generator: dict[str, Any] = field(default_factory=dict)
+    clearance: float = 0.0  # safety margin added to every zone's radius by every model
 
     @property
     def n_uavs(self) -> int:
@@ -77,6 +82,15 @@ class Instance:
     @property
     def is_matrix(self) -> bool:
         return self.costs is not None
+
+
+def _shown(value: Any, limit: int = 60) -> str:
+    """A short JSON rendering of a bad value for a one-line message."""
+    try:
+        text = json.dumps(value)
+    except (ValueError, RecursionError):
+        text = type(value).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _reject_constant(token: str) -> float:
@@ -97,12 +111,18 @@ class _Checker:
     def fail(self, where: str, problem: str) -> InstanceError:
         return InstanceError(f"{self.path}: {where}: {problem}" if where else f"{self.path}: {problem}")
 
-    def number(self, value: Any, where: str) -> float:
+    def number(self, value: Any, where: str, limit: float | None = None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(where, f"expected a number, got {json.dumps(value)}")
-        if not math.isfinite(value):
+            raise self.fail(where, f"expected a number, got {_shown(value)}")
+        try:
+            number = float(value)
+        except OverflowError:
+            raise self.fail(where, "number too large for a float64") from None
+        if not math.isfinite(number):
             raise self.fail(where, "not a finite number")
-        return float(value)
+        if limit is not None and abs(number) > limit:
+            raise self.fail(where, f"{number:.3g} is outside the supported range +-{limit:.0e}")
+        return number
 
     def points(self, value: Any, where: str) -> NDArray[np.float64]:
         if not isinstance(value, list):
@@ -116,8 +136,8 @@ class _Checker:
 
     def point(self, value: Any, where: str) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(where, f"expected [x, y], got {json.dumps(value)}")
-        return self.number(value[0], where), self.number(value[1], where)
+            raise self.fail(where, f"expected [x, y], got {_shown(value)}")
+        return (self.number(value[0], where, MAX_COORDINATE), self.number(value[1], where, MAX_COORDINATE))
 
     def keys(self, obj: Any, allowed: set[str], where: str) -> None:
         if not isinstance(obj, dict):
@@ -139,16 +159,25 @@ def load_instance(path: str | Path) -> Instance:
     path = Path(path)
     shown = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
         raise InstanceError(f"{shown}: cannot read file: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InstanceError(f"{shown}: not UTF-8 text (byte {exc.start} is 0x{raw[exc.start]:02x})") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:
         raise InstanceError(f"{shown}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise InstanceError(f"{shown}: invalid JSON: nested too deeply") from None
     except ValueError as exc:
         raise InstanceError(f"{shown}: invalid JSON: {exc}") from None
-    return parse_instance(data, shown, default_name=path.stem)
+    try:
+        return parse_instance(data, shown, default_name=path.stem)
+    except RecursionError:
+        raise InstanceError(f"{shown}: a value is nested too deeply") from None
 
 
 def parse_instance(data: Any, path: str = "<instance>", default_name: str = "instance") -> Instance:
@@ -164,6 +193,11 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
     generator = data.get("generator", {})
     if not isinstance(generator, dict):
         raise check.fail("generator", "expected a JSON object")
+    clearance = check.number(data.get("clearance", 0), "clearance", MAX_COORDINATE)
+    if clearance < 0:
+        raise check.fail("clearance", f"must be >= 0, got {data['clearance']}")
+    if clearance and "costs" in data:
+        raise check.fail("clearance", "has no meaning for a matrix-only instance (costs)")
 
     if "costs" in data:
         for key in ("uavs", "tasks", "zones"):
@@ -182,8 +216,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
         uavs = check.points(data["uavs"], "uavs")
         tasks = check.points(data["tasks"], "tasks")
         centers, radii = _parse_zones(check, data.get("zones", []))
-        _check_outside(check, uavs, "uavs", centers, radii)
-        _check_outside(check, tasks, "tasks", centers, radii)
+        _check_outside(check, uavs, "uavs", centers, radii, clearance)
+        _check_outside(check, tasks, "tasks", centers, radii, clearance)
         allowed_models = GEOMETRIC_MODELS
 
     models = _parse_models(check, data.get("models"), allowed_models)
@@ -198,7 +232,7 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
     return Instance(name=name, path=path, description=description, uavs=_frozen(uavs),
                     tasks=_frozen(tasks), zone_centers=_frozen(centers), zone_radii=_frozen(radii),
                     models=models, reference=reference,
-                    costs=None if costs is None else _frozen(costs), generator=generator)
+                    costs=None if costs is None else _frozen(costs), generator=generator, clearance=clearance)
 
 
 def _as_list(check: _Checker, value: Any, where: str) -> list[Any]:
@@ -220,7 +254,7 @@ def _parse_costs(check: _Checker, value: Any) -> NDArray[np.float64]:
             width = len(row)
         elif len(row) != width:
             raise check.fail(f"costs[{i}]", f"has {len(row)} entries, expected {width} like costs[0]")
-        out.append([math.inf if entry is None else check.number(entry, f"costs[{i}][{j}]")
+        out.append([math.inf if entry is None else check.number(entry, f"costs[{i}][{j}]", MAX_COST)
                     for j, entry in enumerate(row)])
     costs = np.array(out, dtype=float)
     n_uavs, n_tasks = costs.shape
@@ -245,22 +279,33 @@ def _parse_zones(check: _Checker, value: Any) -> tuple[NDArray[np.float64], NDAr
             if key not in zone:
                 raise check.fail(f"{where}.{key}", "missing required key")
         centers[k] = check.point(zone["center"], f"{where}.center")
-        radii[k] = check.number(zone["radius"], f"{where}.radius")
+        radii[k] = check.number(zone["radius"], f"{where}.radius", MAX_COORDINATE)
         if radii[k] <= 0:
             raise check.fail(f"{where}.radius", f"must be > 0, got {zone['radius']}")
     return centers, radii
 
 
 def _check_outside(check: _Checker, points: NDArray[np.float64], where: str,
-                   centers: NDArray[np.float64], radii: NDArray[np.float64]) -> None:
+                   centers: NDArray[np.float64], radii: NDArray[np.float64], clearance: float = 0.0) -> None:
+    problem = point_inside(points, centers, radii, clearance)
+    if problem:
+        raise check.fail(f"{where}[{problem[0]}]", problem[1])
+
+
+def point_inside(points: NDArray[np.float64], centers: NDArray[np.float64], radii: NDArray[np.float64],
+                 clearance: float = 0.0) -> tuple[int, str] | None:
+    """(index, why) of the first point strictly inside a zone grown by ``clearance``, or None."""
     if len(radii) == 0:
-        return
+        return None
+    grown = radii + clearance
     dist = np.hypot(points[:, None, 0] - centers[None, :, 0], points[:, None, 1] - centers[None, :, 1])
-    inside = dist < radii * (1 - INSIDE_RTOL)
-    if inside.any():
-        i, k = np.argwhere(inside)[0]
-        raise check.fail(f"{where}[{i}]", f"point {points[i].tolist()} lies strictly inside zones[{k}] "
-                                         f"(centre {centers[k].tolist()}, radius {radii[k]:g})")
+    inside = dist < grown * (1 - INSIDE_RTOL)
+    if not inside.any():
+        return None
+    i, k = np.argwhere(inside)[0]
+    within = f" or within its clearance {clearance:g}" if clearance and dist[i, k] >= radii[k] * (1 - INSIDE_RTOL) else ""
+    return int(i), (f"point {points[i].tolist()} lies strictly inside zones[{k}]{within} (centre "
+                    f"{centers[k].tolist()}, radius {radii[k]:g})")
 
 
 def _parse_models(check: _Checker, value: Any, allowed: tuple[str, ...]) -> tuple[str, ...]:

@@ -29,6 +29,18 @@ class Tables:
     histories: dict[tuple[str, str, str, int], list[list[float]]] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    failures: pd.DataFrame = field(default_factory=pd.DataFrame)
+    accounting: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+    @property
+    def failed_runs(self) -> int:
+        return int(self.failures["runs"].sum()) if not self.failures.empty else 0
+
+    @property
+    def failure_lines(self) -> list[str]:
+        """One line per failing solver x cell: how many runs failed and the first message."""
+        return [f"{r['solver']} on {r['instance']} / {r['model']}: {r['runs']} of {r['of']} runs failed "
+                f"({r['status']}): {r['message']}" for _, r in self.failures.iterrows()]
 
 
 SUCCESS_RTOL = 1e-9
@@ -36,10 +48,17 @@ AGREE_RTOL = 1e-9
 WILSON_Z = 1.959963984540054
 
 RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success", "nfe",
-                  "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment"]
+                  "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment",
+                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id"]
 SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
                    "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
-                   "n_uavs", "n_tasks", "n_zones"]
+                   "n_uavs", "n_tasks", "n_zones", "failed"]
+
+
+def is_failed(status: str, cost: float) -> bool:
+    """A run failed when it produced no usable assignment: an error status or no finite cost."""
+    from .api import FAILED_STATUSES
+    return status in FAILED_STATUSES or not math.isfinite(cost)
 
 
 def relative_gap(cost: float, optimum: float) -> float:
@@ -49,6 +68,29 @@ def relative_gap(cost: float, optimum: float) -> float:
     if optimum == 0:
         return 0.0 if cost == 0 else math.inf
     return (cost - optimum) / abs(optimum)
+
+
+def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.ndarray]) -> list[str]:
+    """Recompute every stored run's cost from the harness's own matrix (in place); a stored cost
+    that is not its assignment's cost is replaced, its proof dropped, and reported."""
+    problems = []
+    for r in records:
+        costs = matrices.get((r["instance"], r["model"]))
+        if costs is None or not r.get("assignment"):
+            continue
+        try:
+            assignment = tuple(None if j is None else int(j) for j in r["assignment"])
+            value = assignment_cost(costs, assignment)
+        except (TypeError, ValueError, IndexError):
+            value = math.nan
+        stored = r["cost"]
+        if not (math.isfinite(value) and math.isfinite(stored) and abs(value - stored) <= 1e-9 * max(1.0, abs(value))
+                or (not math.isfinite(value) and not math.isfinite(stored))):
+            problems.append(f"{r['instance']} / {r['model']}: the stored cost {stored!r} of a {r['solver']} run is "
+                            f"not the cost of its assignment ({value!r}); the run was not trusted")
+            r["cost"], r["proven"] = (value if math.isfinite(value) else math.inf), False
+            r["status"] = r["status"] if math.isfinite(value) else "error"
+    return problems
 
 
 def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
@@ -70,14 +112,18 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
         cost = r.get("cost", math.nan)
         ran = r.get("status") not in ("skipped",)
         gap = relative_gap(cost, optimum) if ran else math.nan
+        failed = ran and is_failed(r["status"], cost)
         rows.append(dict(
             instance=r["instance"], model=r["model"], solver=r["solver"], seed=r.get("seed"),
-            cost=cost, optimum=optimum, gap=gap,
-            success=bool(ran and math.isfinite(optimum) and cost <= optimum + SUCCESS_RTOL * abs(optimum)),
+            cost=cost, optimum=optimum, gap=gap if not failed else math.nan,
+            success=bool(ran and not failed and math.isfinite(optimum)
+                         and cost <= optimum + SUCCESS_RTOL * abs(optimum)),
             nfe=r.get("nfe"), nfe_to_best=r.get("nfe_to_best"), seconds=r.get("seconds"), status=r["status"],
             message=r.get("message", ""), kind=r["kind"], repetition=r.get("repetition", 0),
             proven=bool(r.get("proven", False)),
-            assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []))))
+            assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []) or []),
+            failed=failed, read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
+            run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id")))
     frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
                              ignore_index=True)
@@ -114,13 +160,16 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
     for (name, model, solver), cell in ran.groupby(["instance", "model", "solver"], sort=True):
         success = cell["success"].to_numpy(bool)
         low, high = wilson_interval(int(success.sum()), len(cell))
-        gaps = cell["gap"].to_numpy(float)
+        failed = cell["failed"].to_numpy(bool)
+        gaps = cell.loc[~failed, "gap"].to_numpy(float)  # a failed run has no gap: it is counted in `failed`
         kind = cell["kind"].iloc[0]
         inst = instances.get(str(name))
         rows.append(dict(
             instance=name, model=model, solver=solver, runs=len(cell), success_rate=success.mean(),
-            success_ci_low=low, success_ci_high=high,
-            gap_mean=float(np.mean(gaps)), gap_median=float(np.median(gaps)), gap_max=float(np.max(gaps)),
+            success_ci_low=low, success_ci_high=high, failed=int(failed.sum()),
+            gap_mean=float(np.mean(gaps)) if len(gaps) else math.nan,
+            gap_median=float(np.median(gaps)) if len(gaps) else math.nan,
+            gap_max=float(np.max(gaps)) if len(gaps) else math.nan,
             ert_nfe=(expected_running_time(success, cell["nfe"].to_numpy(float), cell["nfe_to_best"].to_numpy(float))
                      if kind == "heuristic" else math.nan),
             seconds_mean=float(cell["seconds"].mean()), kind=kind, optimum=cell["optimum"].iloc[0],
@@ -275,6 +324,36 @@ def model_error(instances: dict[str, Instance], results: pd.DataFrame,
     return pd.DataFrame(rows)
 
 
+def failure_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per solver x instance x model with a failed run: how many failed, of how many, and the first
+    message (the most common status)."""
+    columns = ["solver", "instance", "model", "runs", "of", "status", "message"]
+    ran = results[results["status"] != "skipped"]
+    rows = []
+    for (solver, name, model), cell in ran.groupby(["solver", "instance", "model"], sort=True):
+        failed = cell[cell["failed"]]
+        if failed.empty:
+            continue
+        rows.append(dict(solver=solver, instance=name, model=model, runs=len(failed), of=len(cell),
+                         status=failed["status"].mode().iloc[0], message=str(failed["message"].iloc[0])))
+    return pd.DataFrame(rows, columns=columns)
+
+
+def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per solver in the sweep: how its work is counted, and whether its runs read the matrix directly."""
+    from .solvers import SOLVERS
+    rows = []
+    for solver, cell in results[results["status"] != "skipped"].groupby("solver", sort=True):
+        spec = SOLVERS.get(str(solver))
+        read = bool(cell["read_costs"].any())
+        accounting = spec.accounting if spec else ("user callable: every evaluate() is counted by the harness"
+                                                   + ("; it read problem.costs directly, which is not counted"
+                                                      if read else ""))
+        rows.append(dict(solver=solver, kind=cell["kind"].iloc[0], accounting=accounting,
+                         reads_costs=read, declared=bool(spec.reads_costs) if spec else False))
+    return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])
+
+
 def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
     """Heuristics aggregated over the generated instances, by problem size and model."""
     generated = {name for name, inst in instances.items() if inst.generator}
@@ -297,11 +376,13 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
             matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
             notes: list[str] | None = None) -> Tables:
     """All tables of a report from the run records (computing only; rendering is report.py)."""
+    tampered = rescore(records, matrices)
     results = results_frame(records, skipped)
     summary = summary_frame(results, instances)
-    histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"]
+    histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
-    return Tables(results=results, summary=summary, problems=cross_check(results), proven=proven_by(results),
+    return Tables(results=results, summary=summary, problems=tampered + cross_check(results),
+                  proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
                   reference=reference_rows(instances, results, summary, matrices),
                   rescored=rescored_solutions(instances, matrices),
                   model_error=model_error(instances, results, matrices),

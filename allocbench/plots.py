@@ -42,7 +42,7 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
     ax.scatter(instance.uavs[:, 0], instance.uavs[:, 1], marker="^", color="black", s=22, label="UAV", zorder=3)
     ax.scatter(instance.tasks[:, 0], instance.tasks[:, 1], marker="s", color="tab:green", s=18, label="task", zorder=3)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(title or f"{instance.name}: optimal allocation ({model} model)", fontsize=9)
+    ax.set_title(plain(title or f"{instance.name}: optimal allocation ({model} model)"), fontsize=9)
     ax.legend(loc="best", fontsize=7)
     ax.tick_params(labelsize=7)
     fig.tight_layout()
@@ -105,11 +105,18 @@ def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: s
     _finish(fig, ax, path, title, xlabel, ylabel)
 
 
+def plain(text: str, limit: int = 90) -> str:
+    """Text from a file shown literally by matplotlib (no mathtext), and not too long for a title."""
+    text = text.encode("utf-8", "replace").decode("utf-8").replace("\0", "")
+    text = text if len(text) <= limit else text[: limit - 3] + "..."
+    return text.replace("$", r"\$")
+
+
 def _finish(fig, ax, path: Path, title: str, xlabel: str, ylabel: str) -> None:
     plt = _pyplot()
     ax.set_xlabel(xlabel, fontsize=8)
     ax.set_ylabel(ylabel, fontsize=8)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(plain(title), fontsize=9)
     ax.tick_params(labelsize=7)
     ax.legend(fontsize=7)
     fig.tight_layout()

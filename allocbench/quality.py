@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,23 +23,36 @@ GAP_SLACK = 1e-4
 OPTIMUM_RTOL = 1e-9
 
 
-def _sweep(config: dict[str, Any], out: str | None) -> pd.DataFrame:
+def registered_solvers(names: list[Any], where: str) -> list[str]:
+    """A baseline names registered solvers only: a data file never imports or runs code."""
+    from .solvers import SOLVERS, did_you_mean
+    for name in names:
+        if not isinstance(name, str) or name not in SOLVERS:
+            hint = did_you_mean(name, SOLVERS) if isinstance(name, str) else ""
+            raise ValueError(f"{where}: {name!r} is not a registered solver{hint}; a baseline may name only "
+                             "registered solvers (user callables come from the command line or the Python API)")
+    return list(names)
+
+
+def _sweep(config: dict[str, Any], out: str | None,
+           progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
     with tempfile.TemporaryDirectory() as scratch:
         target = out or scratch
         run_sweep(SweepConfig(instances=config["instances"], out=target, solvers=tuple(config["solvers"]),
                               runs=config["runs"], seed=config["seed"], budget=config["budget"],
-                              workers=config.get("workers", 0), plots=False))
+                              workers=config.get("workers", 0), plots=False), progress=progress)
         return pd.read_csv(Path(target) / "summary.csv")
 
 
 def write_baseline(path: str | Path, instances: str, solvers: list[str] | None, runs: int, seed: int = 0,
-                   budget: int = 20_000) -> Path:
+                   budget: int = 20_000, progress: Callable[[int, int], None] | None = None) -> Path:
     """Run the quality suite once and record its optima and per-cell quality as the baseline."""
-    config: dict[str, Any] = {"instances": instances, "solvers": solvers or ["lsa", "paper-de", "memetic-de", "greedy"],
-              "runs": runs, "seed": seed, "budget": budget}
-    summary = _sweep(config, None)
+    chosen = registered_solvers(solvers or ["lsa", "paper-de", "memetic-de", "greedy"], "--solvers")
+    config: dict[str, Any] = {"instances": instances, "solvers": chosen, "runs": runs, "seed": seed, "budget": budget}
+    summary = _sweep(config, None, progress)
     cells = summary[["instance", "model", "solver", "kind", "optimum", "success_rate", "gap_mean"]]
-    doc = {"regenerate": f"allocbench check --write --baseline {path} --instances {instances} --solvers "
+    doc = {"allocbench_output": "baseline",
+           "regenerate": f"allocbench check --write --baseline {path} --instances {instances} --solvers "
                          f"{' '.join(config['solvers'])} --runs {runs}",
            "config": config, "cells": cells.to_dict(orient="records")}
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
@@ -68,7 +82,15 @@ def compare(baseline: list[dict], current: pd.DataFrame) -> list[str]:
     return problems
 
 
-def check_baseline(path: str | Path, out: str | None = None) -> list[str]:
+def check_baseline(path: str | Path, out: str | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> list[str]:
     """Re-run the baseline's suite with its own configuration; return the regressions (empty = pass)."""
-    doc = json.loads(Path(path).read_text())
-    return compare(doc["cells"], _sweep(doc["config"], out))
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"not a baseline file: invalid JSON at line {exc.lineno} ({exc.msg})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict) or not isinstance(doc.get("cells"), list):
+        raise ValueError("not a baseline file (no config and cells); write one with check --write")
+    config = dict(doc["config"])
+    config["solvers"] = registered_solvers(list(config.get("solvers", [])), "config.solvers")
+    return compare(doc["cells"], _sweep(config, out, progress))

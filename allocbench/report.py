@@ -4,46 +4,50 @@ from __future__ import annotations
 
 import json
 import math
-import platform
-import subprocess
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from .identity import provenance  # noqa: F401 - re-exported: the report records it
 from .instance import Instance
-from .metrics import Tables
+from .metrics import SUCCESS_RTOL, Tables
 
 
-def provenance(config: dict[str, Any]) -> dict[str, Any]:
-    """Version, commit (and dirty flag), machine, library versions, UTC time and the configuration."""
-    from importlib.metadata import PackageNotFoundError, version
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+_TEXT_COLUMNS = ("instance", "solver", "message", "source", "path", "status")
 
-    from . import __version__
-    libs: dict[str, str | None] = {}
-    for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools", "matplotlib"):
-        try:
-            libs[lib] = version(lib)
-        except PackageNotFoundError:
-            libs[lib] = None
-    commit, dirty = None, None
-    try:
-        here = Path(__file__).resolve().parent
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                                timeout=5).stdout.strip() or None
-        if commit:
-            # dirty means the code differs from the commit; regenerated outputs do not count
-            dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                                         "../pyproject.toml"], cwd=here, capture_output=True, text=True,
-                                        timeout=5).stdout.strip())
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return dict(allocbench=__version__, commit=commit, dirty=dirty, python=platform.python_version(),
-                machine=f"{platform.system()} {platform.machine()}, {platform.processor() or 'cpu'}",
-                cpus=__import__("os").cpu_count(), libraries=libs,
-                utc=datetime.now(timezone.utc).isoformat(timespec="seconds"), config=config)
+
+def safe_cell(text: Any) -> Any:
+    """Text from a file must not run as a spreadsheet formula: prefix such cells with an apostrophe."""
+    if isinstance(text, str) and text.startswith(_FORMULA_START):
+        return "'" + text
+    return text
+
+
+def csv_safe(frame: pd.DataFrame) -> pd.DataFrame:
+    """A copy of ``frame`` whose text columns cannot start a formula in a spreadsheet."""
+    out = frame.copy()
+    for column in _TEXT_COLUMNS:
+        if column in out.columns and out[column].dtype == object:
+            out[column] = out[column].map(safe_cell)
+    return out
+
+
+def md_text(text: Any) -> str:
+    """Text from a file, made inert in Markdown: no HTML, no table breaks, no code spans."""
+    return (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
+            .replace("`", "'").replace("\n", " ").replace("\r", " "))
+
+
+def file_stem(name: str) -> str:
+    """A file-name-safe stem for an instance name: a short slug plus a hash of the whole name."""
+    import hashlib
+    import re
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "-", name.encode("utf-8", "replace").decode("ascii", "ignore"))
+    slug = slug.strip("-.")[:48] or "instance"
+    return f"{slug}-{hashlib.sha256(name.encode('utf-8', 'surrogatepass')).hexdigest()[:8]}"
 
 
 def _fmt(value: Any, spec: str) -> str:
@@ -57,6 +61,8 @@ def _fmt(value: Any, spec: str) -> str:
         return f"{100 * value:.3f}%"
     if spec == "%1":
         return f"{100 * value:.1f}%"
+    if isinstance(value, str):
+        return md_text(value)
     return format(value, spec) if spec else str(value)
 
 
@@ -81,7 +87,7 @@ def _paper_sentences(reference: pd.DataFrame) -> list[str]:
         if not math.isfinite(r["optimum"]):
             continue
         if r["paper_best_below_optimum"]:
-            lines.append(f"- **{r['instance']}** ({r['model']}): the paper's best {r['paper_best']:.4f} is "
+            lines.append(f"- **{md_text(r['instance'])}** ({r['model']}): the paper's best {r['paper_best']:.4f} is "
                          f"*below* the proven optimum {r['optimum']:.4f} of our {r['model']} model "
                          f"({100 * r['paper_best_gap']:+.4f}%). No assignment reaches it under this model, so "
                          "the paper's figure was computed on different data or a different distance rule; "
@@ -89,7 +95,7 @@ def _paper_sentences(reference: pd.DataFrame) -> list[str]:
         elif r["paper_best"] is not None and not math.isnan(r["paper_best"]):
             verdict = ("equals the proven optimum" if abs(r["paper_best_gap"]) <= 1e-8
                        else f"is {100 * r['paper_best_gap']:.4f}% above the proven optimum {r['optimum']:.4f}")
-            line = (f"- **{r['instance']}** ({r['model']}): the paper's best {r['paper_best']:.4f} {verdict}; "
+            line = (f"- **{md_text(r['instance'])}** ({r['model']}): the paper's best {r['paper_best']:.4f} {verdict}; "
                     f"our paper-de reaches the optimum in {100 * r['ours_success_rate']:.1f}% of "
                     f"{r['ours_runs']} runs (mean gap {100 * r['ours_gap_mean']:.4f}%).")
             paper_mean = r["paper_mean"]
@@ -116,10 +122,25 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
            f"{prov['cpus']} CPUs, {prov['utc']}. Libraries: "
            + ", ".join(f"{k} {v}" for k, v in prov["libraries"].items() if v) + ".", ""]
     cfg = prov["config"]
+    milp = (f"MILP cross-checks only up to {cfg['milp_max_pairs']} UAV x task pairs"
+            if cfg.get("milp_max_pairs") is not None else "MILP cross-checks at every size")
+    limit = (f"time limit {cfg['time_limit_s']:g} s per run" if cfg.get("time_limit_s") is not None
+             else "no time limit")
     out += [f"Runs per heuristic: {cfg.get('runs')}, root seed {cfg.get('seed')}, budget {cfg.get('budget')} "
-            f"evaluations; MILP cross-checks only up to {cfg.get('milp_max_pairs')} UAV x task pairs "
-            f"(time limit {cfg.get('time_limit_s')} s). Per-run seeds come from "
+            f"evaluations, counted by the harness; {milp}; {limit}. A run succeeds when its cost is within "
+            f"{SUCCESS_RTOL:g} (relative) of the proven optimum. Per-run seeds come from "
             "`SeedSequence(seed, spawn_key=(instance, model, solver, repetition))` and are in results.csv.", ""]
+
+    out += ["## Failures", ""]
+    if tables.failures.empty:
+        out += ["No run failed.", ""]
+    else:
+        out += [f"**{tables.failed_runs} runs failed.** A failed run has no cost: it counts against its "
+                "solver's success rate and is left out of its gaps (`failed` in summary.csv).", ""]
+        out.append(markdown_table(tables.failures, {
+            "solver": ("solver", ""), "instance": ("instance", ""), "model": ("model", ""),
+            "runs": ("failed runs", ""), "of": ("of", ""), "status": ("status", ""),
+            "message": ("first message", "")}))
 
     out += ["## Cross-checks", ""]
     if tables.problems:
@@ -131,9 +152,9 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                 "independently of every solver, and all exact solvers that ran agree on them.", ""]
     if tables.errors:
         out += ["Input errors (these files or models were skipped; the rest ran):", ""]
-        out += [f"- `{e}`" for e in tables.errors] + [""]
+        out += [f"- {md_text(e)}" for e in tables.errors] + [""]
     if tables.notes:
-        out += [f"- {n}" for n in tables.notes] + [""]
+        out += [f"- {md_text(n)}" for n in tables.notes] + [""]
 
     if not tables.reference.empty:
         out += ["## The paper's experiments against proven optima", "",
@@ -157,7 +178,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out += _paper_sentences(tables.reference) + [""]
         for _, r in tables.reference.iterrows():
             if r.get("paper_inconsistencies"):
-                out.append(f"- **{r['instance']}**: the paper's summary rows disagree with its own per-run values "
+                out.append(f"- **{md_text(r['instance'])}**: the paper's summary rows disagree with its own per-run values "
                            f"({r['paper_inconsistencies']}).")
         out.append("")
     if not tables.rescored.empty:
@@ -175,7 +196,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                 continue
             row = claimed.iloc[0]
             others = [m for m, hit in zip(group["model"], group["matches"]) if hit is not None and bool(hit)]
-            line = (f"- **{name}**: the paper reports {row['reported']:.4f} for [{solution}] under its "
+            line = (f"- **{md_text(name)}**: the paper reports {row['reported']:.4f} for [{solution}] under its "
                     f"{row['reported_model']} model; under ours that assignment scores {row['rescored']:.4f} "
                     f"({row['rescored'] - row['reported']:+.4f}).")
             implied = row["implied_entries"]
@@ -212,6 +233,18 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success", "%1"),
             "gap_mean": ("mean gap", "%"), "gap_median": ("median of medians", "%"), "gap_max": ("max gap", "%"),
             "seconds_mean": ("mean s", ".4f")}))
+    if not tables.accounting.empty:
+        out += ["## How each solver's work is counted", "",
+                "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
+                "no solver reports its own evaluations. Solvers marked *reads the matrix* also look at the cost "
+                "matrix directly; what they charge for that is their declared accounting, so compare them "
+                "with their wall time beside their evaluations.", ""]
+        frame = tables.accounting.copy()
+        frame["reads"] = ["yes (declared)" if r["reads_costs"] and r["declared"] else
+                          "yes (undeclared: not counted)" if r["reads_costs"] else "no"
+                          for _, r in frame.iterrows()]
+        out.append(markdown_table(frame, {"solver": ("solver", ""), "kind": ("kind", ""),
+                                          "reads": ("reads the matrix", ""), "accounting": ("accounting", "")}))
     out += ["## Which solvers proved each optimum", ""]
     out.append(markdown_table(tables.proven, {
         "instance": ("instance", ""), "model": ("model", ""), "optimum": ("optimum", ".6f"),
@@ -221,16 +254,16 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     summary["success"] = [_ci(r) for _, r in summary.iterrows()]
     out.append(markdown_table(summary, {
         "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "runs": ("runs", ""),
-        "success": ("success [95% CI]", ""), "gap_mean": ("mean gap", "%"), "gap_max": ("max gap", "%"),
-        "ert_nfe": ("ERT (evals)", ".0f"), "seconds_mean": ("mean s", ".4f")}))
+        "success": ("success [95% CI]", ""), "failed": ("failed", ""), "gap_mean": ("mean gap", "%"),
+        "gap_max": ("max gap", "%"), "ert_nfe": ("ERT (evals)", ".0f"), "seconds_mean": ("mean s", ".4f")}))
     if plot_files.get("maps"):
         out += ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
                 "(exact model where the instance has it).", ""]
-        out += [f"![{Path(p).stem}]({p})" for p in plot_files["maps"]] + [""]
+        out += [f"![map]({p})" for p in plot_files["maps"]] + [""]
     if plot_files.get("convergence"):
         out += ["## Convergence", "", "Best-so-far cost of every heuristic run (faint), their median (bold) "
                 "and the proven optimum (dashed).", ""]
-        out += [f"![{Path(p).stem}]({p})" for p in plot_files["convergence"]] + [""]
+        out += [f"![convergence]({p})" for p in plot_files["convergence"]] + [""]
     return "\n".join(out)
 
 
@@ -239,8 +272,8 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     """Write results.csv, summary.csv, report.md, provenance.json (``prov``, see :func:`provenance`)
     and plots/ into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    tables.results.to_csv(out_dir / "results.csv", index=False)
-    tables.summary.to_csv(out_dir / "summary.csv", index=False)
+    csv_safe(tables.results).to_csv(out_dir / "results.csv", index=False)
+    csv_safe(tables.summary).to_csv(out_dir / "summary.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
     plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
     if plots:
@@ -265,7 +298,7 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict
         if not inst.is_matrix:
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
-                target = folder / f"map-{name}.png"
+                target = folder / f"map-{file_stem(name)}.png"
                 plots.allocation_map(inst, assignment, model, target)
                 files["maps"].append(f"plots/{target.name}")
         cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")]
@@ -276,7 +309,7 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict
             key = (name, model, row["solver"], int(row["repetition"]))
             histories.setdefault(row["solver"], []).append(tables.histories.get(key, []))
         budget = max((h[-1][0] for hs in histories.values() for h in hs if h), default=1)
-        target = folder / f"convergence-{name}.png"
+        target = folder / f"convergence-{file_stem(name)}.png"
         plots.convergence(histories, float(cell["optimum"].iloc[0]), target,
                           f"{name} ({model} model): best-so-far cost", budget)
         files["convergence"].append(f"plots/{target.name}")

@@ -1,15 +1,21 @@
-"""The result store: one SQLite row per finished run, so an interrupted sweep resumes without loss."""
+"""The result store: one SQLite row per finished run, keyed by what determines it and tagged with the
+code that made it, so an interrupted sweep resumes without loss and a changed solver is never reused."""
 
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-COLUMNS = ("run_key", "instance", "instance_hash", "path", "model", "solver", "kind", "repetition", "seed",
-           "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe", "nfe_to_best",
-           "seconds", "message", "history", "finished_utc")
+COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
+           "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
+           "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
+           "commit_id", "dirty", "read_costs")
+_JSON = ("assignment", "history", "params")
+_NUMBERS = ("cost", "seconds", "time_limit_s")
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (
@@ -19,14 +25,53 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
 """
 
 
+class StoreError(RuntimeError):
+    """The store file cannot be used (damaged, or not an allocbench store)."""
+
+
+def _number(value: float | None) -> Any:
+    """SQLite has no NaN or inf: keep them as text so they round-trip."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else repr(value)
+
+
 class ResultStore:
-    """Append-only store of run records keyed by ``run_key`` (see :func:`harness.run_key`)."""
+    """Store of run records keyed by ``run_key`` (see :func:`harness.run_key`).
+
+    WAL journal with ``synchronous=NORMAL``: each run is its own committed transaction, which
+    survives kill -9 of the process (it is in the OS's hands once committed) without an fsync per run.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        self.notes: list[str] = []
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(self.path)
-        self._db.executescript(_SCHEMA)
+        try:
+            self._db = sqlite3.connect(self.path, timeout=1.0)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._migrate()
+            self._db.executescript(_SCHEMA)
+            self._db.execute("SELECT count(*) FROM runs").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
+
+    def damaged(self, exc: Exception) -> StoreError:
+        return StoreError(f"{self.path}: the result store is damaged or not an allocbench store ({exc}); "
+                          "move it away to start afresh, or rerun with --fresh to set it aside")
+
+    def _migrate(self) -> None:
+        """A store written before runs carried their code identity is set aside whole, never reused."""
+        columns = [row[1] for row in self._db.execute("PRAGMA table_info(runs)")]
+        if columns and "code_id" not in columns:
+            stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+            count = self._db.execute("SELECT count(*) FROM runs").fetchone()[0]
+            self._db.execute(f"ALTER TABLE runs RENAME TO runs_without_code_identity_{stamp}")
+            self._db.commit()
+            self.notes.append(f"set aside {count} stored runs written by an allocbench that did not record "
+                              "the code that made them")
 
     def close(self) -> None:
         self._db.close()
@@ -37,29 +82,57 @@ class ResultStore:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def finished_keys(self) -> set[str]:
-        return {row[0] for row in self._db.execute("SELECT run_key FROM runs")}
+    def index(self) -> dict[str, tuple[str, str]]:
+        """run_key -> (code_id, status) of every stored run."""
+        try:
+            return {key: (code, status) for key, code, status in
+                    self._db.execute("SELECT run_key, code_id, status FROM runs")}
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
 
     def add(self, record: dict[str, Any]) -> None:
-        """Insert one finished run and commit at once (a crash loses at most the run in flight)."""
-        values = [json.dumps(record[c]) if c in ("assignment", "history") else record[c] for c in COLUMNS]
-        self._db.execute(f"INSERT OR REPLACE INTO runs VALUES ({', '.join('?' for _ in COLUMNS)})", values)
-        self._db.commit()
+        """Insert (or replace) one finished run and commit at once."""
+        values = [json.dumps(record.get(c)) if c in _JSON else
+                  _number(record.get(c)) if c in _NUMBERS else record.get(c) for c in COLUMNS]
+        try:
+            self._db.execute(f"INSERT OR REPLACE INTO runs VALUES ({', '.join('?' for _ in COLUMNS)})", values)
+            self._db.commit()
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
 
-    def records(self, keys: set[str] | None = None) -> list[dict[str, Any]]:
-        """All stored runs (or those whose key is in ``keys``), with JSON fields decoded."""
-        cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs ORDER BY rowid")
+    def records(self, wanted: dict[str, str] | None = None) -> list[dict[str, Any]]:
+        """Stored runs (those whose key is in ``wanted`` with the code identity it maps to), decoded."""
         out = []
-        for row in cursor:
-            record = dict(zip(COLUMNS, row))
-            if keys is not None and record["run_key"] not in keys:
-                continue
-            record["assignment"] = json.loads(record["assignment"])
-            record["history"] = json.loads(record["history"])
-            record["proven"] = bool(record["proven"])
-            out.append(record)
+        try:
+            cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs ORDER BY rowid")
+            for row in cursor:
+                record = dict(zip(COLUMNS, row))
+                if wanted is not None and wanted.get(record["run_key"]) != record["code_id"]:
+                    continue
+                for column in _JSON:
+                    record[column] = json.loads(record[column]) if record[column] is not None else None
+                for column in _NUMBERS:
+                    if record[column] is not None:
+                        record[column] = float(record[column])
+                record["proven"] = bool(record["proven"])
+                record["read_costs"] = bool(record["read_costs"])
+                out.append(record)
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
+        except (ValueError, TypeError) as exc:
+            raise StoreError(f"{self.path}: a stored run cannot be read ({exc}); the store was edited or "
+                             "damaged: move it away, or rerun with --fresh") from None
         return out
 
+    def count(self) -> int:
+        try:
+            return int(self._db.execute("SELECT count(*) FROM runs").fetchone()[0])
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
+
     def set_meta(self, key: str, value: Any) -> None:
-        self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
-        self._db.commit()
+        try:
+            self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
+            self._db.commit()
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None

@@ -45,8 +45,9 @@ def test_solve_json_proven_and_equal_across_exact_solvers(write_instance, solver
     proc = cli("solve", path, "--solver", solver, "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert set(out) == {"instance", "model", "solver", "cost", "assignment", "proven", "nfe", "seconds", "seed"}
-    assert out["proven"] is True and out["solver"] == solver
+    assert set(out) == {"instance", "model", "solver", "cost", "assignment", "proven", "nfe", "seconds", "seed",
+                        "optimum", "gap", "status"}
+    assert out["proven"] is True and out["solver"] == solver and out["gap"] == 0.0 and out["optimum"] == out["cost"]
     reference = json.loads(cli("solve", path, "--solver", "lsa", "--json").stdout)
     assert out["cost"] == pytest.approx(reference["cost"], rel=1e-12)
     assert len(out["assignment"]) == len(doc.get("uavs", doc.get("costs")))
@@ -98,7 +99,7 @@ def test_matrix_csv_default(write_instance):
     (["run", "--instances", "DIR", "--runs", "0"], r"--runs: must be at least 1"),
     (["run", "--instances", "DIR", "--budget", "0"], r"--budget: must be at least 1"),
     (["solve", "BAD", "--solver", "paper-de", "--budget", "50"], r"budget 50 is smaller than the population 100"),
-    (["solve", "BAD", "--solver", "random-search", "--budget", "0"], r"budget must be at least 1 evaluation"),
+    (["solve", "BAD", "--solver", "random-search", "--budget", "0"], r"--budget: must be at least 1, got 0"),
     (["solve", "BROKEN"], r"broken\.json: uavs\[1\]: expected a number"),
 ])
 def test_bad_usage_is_one_line_exit_2(write_instance, tmp_path, args, pattern):

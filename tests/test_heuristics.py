@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 import allocbench
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import AssignmentProblem, assignment_cost
-from allocbench.solvers.encoding import square
 from allocbench.solvers.memetic_de import EntryBudget, two_exchange
 from allocbench.solvers.paper_de import DEConfig, distinct_donors, rank_repair, run_paper_de
 
@@ -22,7 +21,7 @@ PAPER_D = np.array([[9, 5, 3, 2, 3], [3, 5, 6, 7, 2], [3, 2, 8, 9, 6], [4, 1, 3,
 def test_paper_fitness_example_is_22():
     # Section IV.A(6): x = [3 5 1 4 2] (1-based) on the 5 x 5 matrix D has fitness 3 + 2 + 3 + 7 + 7 = 22
     x = np.array([3, 5, 1, 4, 2]) - 1
-    assert square(AssignmentProblem(PAPER_D)).fitness(x[None])[0] == 22
+    assert AssignmentProblem(PAPER_D).evaluate(x) == 22
     assert assignment_cost(PAPER_D, tuple(int(j) for j in x)) == 22
 
 
@@ -64,12 +63,13 @@ def test_donors_are_uniform():
 
 def test_paper_de_counts_evaluations_like_algorithm_1():
     costs = np.random.default_rng(3).uniform(0, 10, (10, 10))
-    result = run_paper_de(AssignmentProblem(costs, budget=20_000), np.random.default_rng(0))
-    assert result.nfe == 20_000                       # 100 initial + 199 generations of 100
-    assert len(result.history) == 200
-    assert 1 <= result.nfe_to_best <= result.nfe
-    assert result.history[-1][1] == pytest.approx(result.cost)
-    assert all(b[1] <= a[1] for a, b in zip(result.history, result.history[1:]))
+    problem = AssignmentProblem(costs, budget=20_000)
+    run_paper_de(problem, np.random.default_rng(0))
+    assert problem.evaluations == 20_000              # 100 initial + 199 generations of 100, counted by the problem
+    result = allocbench.solve(costs, solver="paper-de", seed=0)
+    assert result.nfe == 20_000 and 1 <= result.nfe_to_best <= result.nfe
+    assert result.history[-1] == (20_000, pytest.approx(result.cost))
+    assert all(b[1] < a[1] and b[0] > a[0] for a, b in zip(result.history[:-2], result.history[1:-1]))
 
 
 def test_paper_de_population_must_fit_the_budget():
@@ -166,3 +166,4 @@ def test_user_callable_solver_through_the_api():
         return out
     result = allocbench.solve([[1.0, 2.0], [1.0, 5.0]], solver=first_free)
     assert result.assignment == (0, 1) and result.cost == 6.0 and not result.proven
+    assert result.nfe == 1 and result.read_costs  # the harness counted its one result and saw it read costs

@@ -26,7 +26,8 @@ def report(tmp_path_factory):
 def test_cross_checks_come_first_and_pass(report):
     text = (report / "report.md").read_text()
     sections = [line for line in text.splitlines() if line.startswith("## ")]
-    assert sections[0] == "## Cross-checks"
+    assert sections[:2] == ["## Failures", "## Cross-checks"]  # failures first, then the proofs
+    assert "No run failed." in text
     assert "All 6 instance x model optima are proven" in text  # 2 instances x 3 models
 
 
@@ -46,9 +47,10 @@ def test_model_error_and_plots(report):
     assert "## What the paper's fast model costs" in text
     row = next(line for line in text.splitlines() if line.startswith("| paper-complex-one-zone | 1 |"))
     assert "50166.7989" in row and "51061.4671" in row
-    for name in ("map-paper-simple-r5.png", "convergence-paper-complex-one-zone.png"):
-        assert (report / "plots" / name).stat().st_size > 1000
-        assert f"plots/{name}" in text
+    for stem in ("map-paper-simple-r5-", "convergence-paper-complex-one-zone-"):
+        (found,) = (report / "plots").glob(f"{stem}*.png")  # a safe slug plus a hash of the name
+        assert found.stat().st_size > 1000
+        assert f"plots/{found.name}" in text
 
 
 def test_csv_outputs_agree_with_each_other(report):

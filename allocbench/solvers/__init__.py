@@ -9,6 +9,9 @@ from . import baselines, exact, memetic_de, paper_de  # noqa: F401 - importing r
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
                    SolverSpec, register)
 
+USER_ACCOUNTING = ("user callable: every evaluate() is counted by the harness; reads of problem.costs are "
+                   "detected and marked, not counted")
+
 __all__ = ["DEFAULT_BUDGET", "SOLVERS", "AssignmentProblem", "InfeasibleError", "SolveResult", "Solver",
            "SolverSpec", "register", "resolve_solver"]
 
@@ -20,7 +23,7 @@ def resolve_solver(solver: str | Any) -> SolverSpec:
     """
     if callable(solver):
         name = getattr(solver, "__name__", type(solver).__name__)
-        return SolverSpec(name, "heuristic", solver, "user callable")
+        return SolverSpec(name, "heuristic", solver, "user callable", accounting=USER_ACCOUNTING, builtin=False)
     if not isinstance(solver, str):
         raise ValueError(f"solver must be a name or a callable, got {type(solver).__name__}")
     if solver in SOLVERS:
@@ -30,10 +33,22 @@ def resolve_solver(solver: str | Any) -> SolverSpec:
         try:
             module = importlib.import_module(module_name)
         except ImportError as exc:
-            raise ValueError(f"solver {solver!r}: cannot import module {module_name!r}: {exc}") from None
+            hint = (f"; is the folder holding {module_name.split('.')[0]} on PYTHONPATH? "
+                    "(e.g. PYTHONPATH=. allocbench ...)" if isinstance(exc, ModuleNotFoundError) else "")
+            raise ValueError(f"solver {solver!r}: cannot import module {module_name!r}: {exc}{hint}") from None
+        except Exception as exc:  # noqa: BLE001 - a user module that fails while importing
+            raise ValueError(f"solver {solver!r}: importing {module_name!r} failed: "
+                             f"{type(exc).__name__}: {exc}") from None
         function = getattr(module, attribute, None)
         if not callable(function):
             raise ValueError(f"solver {solver!r}: {module_name} has no callable {attribute!r}")
-        return SolverSpec(solver, "heuristic", function, "user callable")
-    raise ValueError(f"unknown solver {solver!r} (known: {', '.join(SOLVERS)}; "
+        return SolverSpec(solver, "heuristic", function, "user callable", accounting=USER_ACCOUNTING, builtin=False)
+    raise ValueError(f"unknown solver {solver!r}{did_you_mean(solver, SOLVERS)} (known: {', '.join(SOLVERS)}; "
                      "or give package.module:callable)")
+
+
+def did_you_mean(word: str, choices: Any) -> str:
+    """'; did you mean X?' for the closest of ``choices``, or ''."""
+    import difflib
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -8,36 +8,16 @@ from typing import Any, Callable, Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
+from ..problem import DEFAULT_BUDGET, Problem
 
+# Costs above this in magnitude could overflow a float64 total of up to 10^8 pairs.
+MAX_ABS_COST = 1e300
 
 class InfeasibleError(ValueError):
     """No complete assignment exists (some task, or UAV, cannot be served)."""
 
 
-@dataclass(frozen=True)
-class AssignmentProblem:
-    """A linear assignment problem: ``costs[i, j]`` is UAV i flying to task j; inf = forbidden.
-
-    If ``n_uavs >= n_tasks`` every task gets exactly one UAV, otherwise every UAV gets one task.
-    ``budget`` bounds a heuristic's cost evaluations; ``time_limit_s`` bounds an exact solver.
-    """
-
-    costs: NDArray[np.float64]
-    budget: int = DEFAULT_BUDGET
-    time_limit_s: float | None = None
-
-    @property
-    def n_uavs(self) -> int:
-        return int(self.costs.shape[0])
-
-    @property
-    def n_tasks(self) -> int:
-        return int(self.costs.shape[1])
-
-    @property
-    def n_pairs(self) -> int:
-        return min(self.n_uavs, self.n_tasks)
+AssignmentProblem = Problem  # the name of the first release
 
 
 @dataclass(frozen=True)
@@ -46,7 +26,7 @@ class SolveResult:
 
     assignment: tuple[int | None, ...]
     cost: float
-    status: str  # optimal | feasible | infeasible | time_limit | error | unavailable
+    status: str  # optimal | feasible | time_limit | infeasible | error | crashed | timeout | unavailable
     proven: bool = False
     nfe: int = 0
     nfe_to_best: int = 0
@@ -55,20 +35,27 @@ class SolveResult:
     history: tuple[tuple[int, float], ...] = ()  # best-so-far (evaluations, cost)
     solver: str = ""
     seed: int | None = None
+    read_costs: bool = False    # the solver read problem.costs outside the counted evaluate
+    certificate_s: float = 0.0  # time spent computing and checking the dual certificate
 
 
 class Solver(Protocol):
     """Any callable ``solver(problem, rng) -> SolveResult`` is a solver."""
 
-    def __call__(self, problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult: ...
+    def __call__(self, problem: Problem, rng: np.random.Generator) -> SolveResult | Any: ...
 
 
 Kind = Literal["exact", "heuristic"]
 
+COUNTED = "counted by the harness: each evaluate() is one evaluation"
+EXACT_ACCOUNTING = "exact solver: reads the matrix, no evaluation budget"
+
 
 @dataclass(frozen=True)
 class SolverSpec:
-    """A registered solver: its CLI name, kind, callable, parameters and size limit for `run`."""
+    """A registered solver: its CLI name, kind, callable, parameters, size limit for `run`, and how
+    its work is counted (``accounting``; ``reads_costs`` when it reads the matrix outside the
+    counted ``evaluate``)."""
 
     name: str
     kind: Kind
@@ -77,19 +64,30 @@ class SolverSpec:
     params: dict[str, Any] = field(default_factory=dict)
     max_pairs_in_run: int | None = None  # `run` skips larger problems by default (MILP paths)
     deterministic: bool = False          # a heuristic that ignores its seed runs once in `run`
+    accounting: str = COUNTED
+    reads_costs: bool = False
+    builtin: bool = True
 
 
 SOLVERS: dict[str, SolverSpec] = {}
 
 
 def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None = None,
-             max_pairs_in_run: int | None = None, deterministic: bool = False) -> Callable[[Solver], Solver]:
-    """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once."""
+             max_pairs_in_run: int | None = None, deterministic: bool = False,
+             accounting: str | None = None, reads_costs: bool | None = None) -> Callable[[Solver], Solver]:
+    """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once.
+
+    ``accounting`` states how the solver's work is charged; a solver that reads ``problem.costs``
+    outside ``evaluate`` must say so (``reads_costs=True``) and describe what it charges.
+    """
     def add(function: Solver) -> Solver:
         if name in SOLVERS:
             raise RuntimeError(f'Encountered a name collision "{name}"')
+        exact = kind == "exact"
         SOLVERS[name] = SolverSpec(name, kind, function, summary, dict(params or {}), max_pairs_in_run,
-                                   deterministic)
+                                   deterministic, accounting or (EXACT_ACCOUNTING if exact else COUNTED),
+                                   exact if reads_costs is None else reads_costs,
+                                   builtin=function.__module__.startswith("allocbench."))
         return function
     return add
 
@@ -115,6 +113,13 @@ def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
         i, j = np.argwhere(np.isneginf(array))[0]
         raise ValueError(f"cost matrix contains -inf at [{i}, {j}]")
     finite = np.isfinite(array)
+    too_large = finite & (np.abs(array) > MAX_ABS_COST / min(array.shape))
+    if too_large.any():
+        i, j = np.argwhere(too_large)[0]
+        raise ValueError(f"cost matrix entry [{i}, {j}] = {array[i, j]:.3g} is too large: a total of "
+                         f"{min(array.shape)} such costs would overflow float64")
+    if finite.all():
+        return array
     if array.shape[0] >= array.shape[1]:
         dead = np.flatnonzero(~finite.any(axis=0))
         if len(dead):

@@ -4,46 +4,50 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import DEFAULT_BUDGET, AssignmentProblem, SolveResult, register
-from .encoding import heuristic_result, square
+from ..problem import DEFAULT_BUDGET, Problem
+from .base import register
+from .encoding import permutations
 
 _CHUNK = 2048
 
 
 @register("random-search", "heuristic", "the best of `budget` uniformly random permutations",
           params={"budget": DEFAULT_BUDGET})
-def random_search(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
-    """Evaluate ``budget`` uniform random permutations and keep the best."""
-    sq = square(problem)
-    best_cost, best_perm, nfe_to_best, nfe = np.inf, np.arange(sq.size), 0, 0
-    history: list[tuple[int, float]] = []
+def random_search(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
+    """Evaluate ``budget`` uniform random permutations (counted by the harness) and keep the best."""
+    codec = permutations(problem)
+    best_cost, best_perm, nfe = np.inf, np.arange(codec.size), 0
     while nfe < problem.budget:
         count = min(_CHUNK, problem.budget - nfe)
-        perms = np.argsort(rng.random((count, sq.size)), axis=1)
-        fitness = sq.fitness(perms)
+        perms = np.argsort(rng.random((count, codec.size)), axis=1)
+        fitness = codec.evaluate(problem, perms)
         leader = int(np.argmin(fitness))
         if fitness[leader] < best_cost:
-            best_cost, best_perm, nfe_to_best = float(fitness[leader]), perms[leader], nfe + leader + 1
+            best_cost, best_perm = float(fitness[leader]), perms[leader]
         nfe += count
-        history.append((nfe, best_cost))
-    return heuristic_result(problem, sq, best_perm, nfe, nfe_to_best, history)
+    return codec.assignment(best_perm)
 
 
 @register("greedy", "heuristic", "cheapest remaining UAV-task pair first; deterministic, one evaluation",
-          deterministic=True)
-def greedy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+          deterministic=True, reads_costs=True,
+          accounting="reads the matrix directly to rank pairs (not counted); its result costs 1 evaluation")
+def greedy(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """Repeatedly take the cheapest pair whose UAV and task are both still free."""
-    sq = square(problem)
+    codec = permutations(problem)
     costs = problem.costs
     order = np.argsort(costs, axis=None, kind="stable")
     rows, cols = np.unravel_index(order, costs.shape)
     used_row = np.zeros(problem.n_uavs, dtype=bool)
     used_col = np.zeros(problem.n_tasks, dtype=bool)
-    perm = np.full(sq.size, -1, dtype=np.int64)
-    for i, j in zip(rows, cols):
-        if not (used_row[i] or used_col[j] or np.isinf(costs[i, j])):
+    perm = np.full(codec.size, -1, dtype=np.int64)
+    left = problem.n_pairs
+    for i, j in zip(rows.tolist(), cols.tolist()):
+        if left == 0 or np.isinf(costs[i, j]):
+            break  # sorted: everything after an inf is inf too
+        if not (used_row[i] or used_col[j]):
             perm[i], used_row[i], used_col[j] = j, True, True
+            left -= 1
     # fill the padding (and any pair greedy could not serve) with the leftover columns
-    perm[perm < 0] = np.setdiff1d(np.arange(sq.size), perm[perm >= 0])
-    cost = float(sq.fitness(perm[None])[0])
-    return heuristic_result(problem, sq, perm, 1, 1, [(1, cost)])
+    perm[perm < 0] = np.setdiff1d(np.arange(codec.size), perm[perm >= 0])
+    codec.evaluate(problem, perm[None])
+    return codec.assignment(perm)

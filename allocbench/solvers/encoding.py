@@ -1,4 +1,4 @@
-"""Permutation encoding shared by the heuristics: square padding, forbidden-pair penalty, decoding."""
+"""Permutation encoding shared by the heuristics: permutations of a square size, decoded to assignments."""
 
 from __future__ import annotations
 
@@ -7,55 +7,48 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .base import AssignmentProblem, SolveResult, assignment_cost
+from ..problem import Problem, as_assignment
 
 
 @dataclass(frozen=True)
-class SquareProblem:
-    """A square, finite version of a problem that permutations of range(size) can search.
+class Permutations:
+    """Permutations of ``range(size)``, ``size = max(n_uavs, n_tasks)``, as assignments of a problem.
 
-    Rectangular problems are padded with zero-cost dummy rows or columns (a UAV matched to a dummy
-    task stays idle). Forbidden pairs cost ``penalty`` each, which exceeds any feasible total, so
-    a heuristic prefers every feasible assignment to any infeasible one.
+    ``perm[i]`` is the task of (possibly dummy) UAV i; a task index ``>= n_tasks`` is a dummy task,
+    so that UAV stays idle, and rows ``>= n_uavs`` are dummy UAVs. Every permutation therefore
+    decodes to a complete assignment, and evaluating one costs exactly one counted evaluation.
     """
 
-    costs: NDArray[np.float64]  # (size, size), finite
     n_uavs: int
     n_tasks: int
-    penalty: float
 
     @property
     def size(self) -> int:
-        return int(self.costs.shape[0])
+        return max(self.n_uavs, self.n_tasks)
 
-    def fitness(self, perms: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Costs of a batch of permutations (rows): the paper's lookup into the distance matrix."""
-        return self.costs[np.arange(self.size), perms].sum(axis=-1)
+    def tasks(self, perms: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Batch of permutations (rows) -> task of each real UAV, -1 for idle."""
+        head = perms[..., : self.n_uavs]
+        return np.where(head < self.n_tasks, head, -1)
+
+    def evaluate(self, problem: Problem, perms: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Counted costs of a batch of permutations (forbidden pairs cost ``problem.penalty``)."""
+        return problem.evaluate_many(self.tasks(np.atleast_2d(perms)))
 
     def assignment(self, perm: NDArray[np.int64]) -> tuple[int | None, ...]:
-        """perm[i] = task of (possibly dummy) UAV i -> assignment of the real UAVs."""
-        return tuple(int(j) if j < self.n_tasks else None for j in perm[: self.n_uavs])
+        return as_assignment(self.tasks(perm))
 
 
-def square(problem: AssignmentProblem) -> SquareProblem:
-    """Pad ``problem`` to a square, finite matrix for permutation search (see SquareProblem)."""
+def permutations(problem: Problem) -> Permutations:
+    return Permutations(problem.n_uavs, problem.n_tasks)
+
+
+def padded_costs(problem: Problem) -> NDArray[np.float64]:
+    """The square, finite matrix a permutation indexes (zero-cost dummies, ``penalty`` for a
+    forbidden pair). Reading it reads ``problem.costs``: only solvers that declare it may."""
     costs = problem.costs
     n_uavs, n_tasks = costs.shape
     size = max(n_uavs, n_tasks)
-    finite = np.isfinite(costs)
-    largest = float(np.abs(costs[finite]).max()) if finite.any() else 1.0
-    penalty = 1.0 + 2.0 * min(n_uavs, n_tasks) * max(largest, 1.0)
     padded = np.zeros((size, size))
-    padded[:n_uavs, :n_tasks] = np.where(finite, costs, penalty)
-    return SquareProblem(padded, n_uavs, n_tasks, penalty)
-
-
-def heuristic_result(problem: AssignmentProblem, sq: SquareProblem, perm: NDArray[np.int64], nfe: int,
-                     nfe_to_best: int, history: list[tuple[int, float]], message: str = "") -> SolveResult:
-    """Package a heuristic's best permutation, re-scored exactly on the original costs."""
-    assignment = sq.assignment(perm)
-    cost = assignment_cost(problem.costs, assignment)
-    status = "feasible" if np.isfinite(cost) else "infeasible"
-    return SolveResult(assignment=assignment, cost=cost, status=status, nfe=int(nfe),
-                       nfe_to_best=int(nfe_to_best), history=tuple((int(e), float(c)) for e, c in history),
-                       message=message)
+    padded[:n_uavs, :n_tasks] = np.where(np.isfinite(costs), costs, problem.penalty)
+    return padded

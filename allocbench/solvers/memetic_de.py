@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .base import DEFAULT_BUDGET, AssignmentProblem, SolveResult, register
-from .encoding import heuristic_result, square
+from ..problem import DEFAULT_BUDGET, Problem
+from .base import register
+from .encoding import padded_costs, permutations
 
 
 @dataclass(frozen=True)
@@ -48,18 +49,26 @@ class MemeticConfig:
 
 
 class EntryBudget:
-    """Counts cost-matrix entries read, in units where a full evaluation reads ``size`` entries."""
+    """Counts cost-matrix entries read, in units where a full evaluation reads ``size`` entries.
 
-    def __init__(self, budget_evals: int, size: int) -> None:
+    With a ``problem``, every spend is charged to the harness's count (``problem.charge``), so the
+    harness, not this tally, decides the run's evaluations; the exact integer tally only lets the
+    solver stop before it would be stopped.
+    """
+
+    def __init__(self, budget_evals: int, size: int, problem: Problem | None = None) -> None:
         self.size = size
         self.limit = budget_evals * size
         self.used = 0
+        self.problem = problem
 
     def can(self, entries: int) -> bool:
         return self.used + entries <= self.limit
 
     def spend(self, entries: int) -> None:
         self.used += entries
+        if self.problem is not None:
+            self.problem.charge(entries / self.size)
 
     @property
     def nfe(self) -> int:
@@ -121,28 +130,32 @@ def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.
     return np.sort(keys)[perm]
 
 
-def run_memetic_de(problem: AssignmentProblem, rng: np.random.Generator,
-                   config: MemeticConfig = MemeticConfig()) -> SolveResult:
-    """Run memetic-de until the entry budget (budget x size cost entries) is spent."""
-    sq = square(problem)
-    size = sq.size
-    budget = EntryBudget(problem.budget, size)
-    n_pop = config.population
-    history: list[tuple[int, float]] = []
-    best_cost, best_perm, nfe_to_best = math.inf, None, 0
+def run_memetic_de(problem: Problem, rng: np.random.Generator,
+                   config: MemeticConfig = MemeticConfig()) -> tuple[int | None, ...]:
+    """Run memetic-de until the entry budget (budget x size cost entries) is spent.
 
-    def consider(perm: NDArray[np.int64], cost: float) -> None:
-        nonlocal best_cost, best_perm, nfe_to_best
-        if cost < best_cost - 1e-12 * max(1.0, abs(cost)):
-            best_cost, best_perm, nfe_to_best = cost, perm.copy(), budget.nfe
-            history.append((budget.nfe, best_cost))
+    Each decoded trial is one counted ``problem.evaluate``; the swap deltas of its local search
+    read the matrix directly and are charged through ``problem.charge`` (4 / size each), with the
+    polished permutation logged so the harness scores it itself.
+    """
+    codec = permutations(problem)
+    costs = padded_costs(problem)
+    size = codec.size
+    budget = EntryBudget(problem.budget, size, problem)
+    n_pop = config.population
+    best_cost, best_perm = math.inf, np.arange(size)
 
     def improve(keys: NDArray[np.float64]) -> tuple[NDArray[np.float64], float] | None:
+        nonlocal best_cost, best_perm
         if not budget.can(size):
             return None
-        budget.spend(size)  # the decoded start is evaluated once in full
-        perm, cost, _ = two_exchange(sq.costs, _ranks(keys), budget)
-        consider(perm, cost)
+        start = _ranks(keys)
+        codec.evaluate(problem, start[None])  # the decoded start: one counted evaluation
+        budget.used += size  # already charged by evaluate
+        perm, cost, _ = two_exchange(costs, start, budget)
+        problem.charge(0.0, codec.tasks(perm))  # log the polished permutation (scored by the harness)
+        if cost < best_cost - 1e-12 * max(1.0, abs(cost)):
+            best_cost, best_perm = cost, perm.copy()
         return _keys_for(perm, keys), cost
 
     population, fitness = [], []
@@ -185,15 +198,15 @@ def run_memetic_de(problem: AssignmentProblem, rng: np.random.Generator,
             mu_cr = (1 - config.adapt_rate) * mu_cr + config.adapt_rate * float(np.mean(good_cr))
         if not budget.can(size):
             break
-    if best_perm is None:  # budget smaller than one evaluation: fall back to the identity
-        best_perm = np.arange(size)
-    history.append((budget.nfe, best_cost))
-    return heuristic_result(problem, sq, best_perm, budget.nfe, nfe_to_best, history)
+    return codec.assignment(best_perm)
 
 
 @register("memetic-de", "heuristic",
           "random-key DE (current-to-pbest/1, JADE-adaptive F and CR) + 2-exchange local search",
-          params={"population": 20, "p_best": 0.2, "budget": DEFAULT_BUDGET, "swap_delta_cost": "4/size"})
-def memetic_de(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+          params={"population": 20, "p_best": 0.2, "budget": DEFAULT_BUDGET, "swap_delta_cost": "4/size"},
+          reads_costs=True,
+          accounting="full evaluations counted by the harness; each swap delta of its local search reads "
+                     "4 matrix entries directly and is charged 4/n of an evaluation (declared)")
+def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """A strong permutation DE: every trial is polished to a 2-exchange local optimum."""
     return run_memetic_de(problem, rng, MemeticConfig())

@@ -26,8 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .base import DEFAULT_BUDGET, AssignmentProblem, SolveResult, register
-from .encoding import heuristic_result, square
+from ..problem import DEFAULT_BUDGET, Problem
+from .base import register
+from .encoding import permutations
 
 
 @dataclass(frozen=True)
@@ -79,20 +80,17 @@ def distinct_donors(rng: np.random.Generator, size: int, generations: int | None
 _GENERATION_BLOCK = 512  # random draws are made for this many generations at a time
 
 
-def run_paper_de(problem: AssignmentProblem, rng: np.random.Generator, config: DEConfig = DEConfig()) -> SolveResult:
-    """Run Algorithm 1 until the evaluation budget is spent."""
-    sq = square(problem)
-    n_pop, size = config.population, sq.size
+def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = DEConfig()) -> tuple[int | None, ...]:
+    """Run Algorithm 1 until the evaluation budget is spent; every fitness goes through the
+    harness-counted ``problem.evaluate_many``. Returns the best assignment found."""
+    codec = permutations(problem)
+    n_pop, size = config.population, codec.size
     if problem.budget < n_pop:
         raise ValueError(f"budget {problem.budget} is smaller than the population {n_pop}")
-    flat_costs = sq.costs.ravel()
-    offsets = np.arange(size) * size  # fitness = sum of flat_costs[offsets + perm]
     population = np.argsort(rng.random((n_pop, size)), axis=1)
-    fitness = flat_costs[offsets + population].sum(axis=1)
-    nfe = n_pop
+    fitness = codec.evaluate(problem, population)
     best = int(np.argmin(fitness))
-    best_cost, best_perm, nfe_to_best = float(fitness[best]), population[best].copy(), best + 1
-    history = [(nfe, best_cost)]
+    best_cost, best_perm = float(fitness[best]), population[best].copy()
     generations = (problem.budget - n_pop) // n_pop
     for block in range(0, generations, _GENERATION_BLOCK):
         count = min(_GENERATION_BLOCK, generations - block)
@@ -102,21 +100,19 @@ def run_paper_de(problem: AssignmentProblem, rng: np.random.Generator, config: D
             picked = population[donors]  # (Np, 3, size)
             mutant = picked[:, 2] + config.scale_factor * (picked[:, 0] - picked[:, 1])
             trial = np.where(take[:, None], rank_repair(mutant), population)
-            trial_fitness = flat_costs[offsets + trial].sum(axis=1)
+            trial_fitness = codec.evaluate(problem, trial)
             better = trial_fitness < fitness
             population[better] = trial[better]
             fitness[better] = trial_fitness[better]
             leader = int(np.argmin(trial_fitness))
             if trial_fitness[leader] < best_cost:
-                best_cost, best_perm, nfe_to_best = float(trial_fitness[leader]), trial[leader].copy(), nfe + leader + 1
-            nfe += n_pop
-            history.append((nfe, best_cost))
-    return heuristic_result(problem, sq, best_perm, nfe, nfe_to_best, history)
+                best_cost, best_perm = float(trial_fitness[leader]), trial[leader].copy()
+    return codec.assignment(best_perm)
 
 
 @register("paper-de", "heuristic",
           "the paper's permutation DE: DE/rand/1 + rank repair, whole-vector crossover, greedy selection",
           params={"population": 100, "F": 0.5, "CR": 0.9, "budget": DEFAULT_BUDGET})
-def paper_de(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+def paper_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9)."""
     return run_paper_de(problem, rng, DEConfig())

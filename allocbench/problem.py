@@ -1,0 +1,255 @@
+"""The problem a solver sees: its family, read-only data, and an `evaluate` that the harness counts.
+
+As in COCO and IOHprofiler, the problem (not the solver) counts evaluations: every call of
+:meth:`Problem.evaluate` or :meth:`Problem.evaluate_many` costs one evaluation per assignment, the
+harness keeps the best-so-far history itself, and a solver that asks for more than its budget is
+stopped by :class:`BudgetExhausted` after the last evaluation the budget allows. A solver that reads
+``costs`` directly (a greedy rule, a delta-evaluating local search) declares how it charges that
+work through :meth:`Problem.charge`; reading ``costs`` is itself recorded, so the report can mark
+runs whose solver looked at the matrix outside the counted interface.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
+FAMILIES = ("lap",)
+_RTOL = 1e-9  # fractional charges are summed in floating point: compare within this share of the budget
+
+
+class BudgetExhausted(Exception):
+    """Raised by the problem when a solver asks for evaluations beyond its budget (a clean stop)."""
+
+
+class TimeLimitReached(BudgetExhausted):
+    """Raised by the problem when the run's wall-time limit has passed (a clean stop)."""
+
+
+@dataclass
+class EvaluationLog:
+    """What the harness records of one run: evaluations used, the best so far and its history."""
+
+    budget: float
+    deadline: float | None = None          # time.perf_counter() value, or None
+    used: float = 0.0
+    best_cost: float = math.inf            # the best feasible cost seen
+    best_value: float = math.inf           # the best penalised value seen (feasible or not)
+    best_tasks: NDArray[np.int64] | None = None
+    nfe_to_best: float = 0.0
+    history: list[tuple[int, float]] = field(default_factory=list)
+    read_costs: bool = False
+    stopped: str = ""                      # why the problem stopped the solver, if it did
+
+    @property
+    def tolerance(self) -> float:
+        return _RTOL * max(1.0, self.budget)
+
+    @property
+    def nfe(self) -> int:
+        return int(math.ceil(self.used - self.tolerance)) if self.used > 0 else 0
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One instance of an assignment family as a solver sees it.
+
+    ``family`` is ``"lap"``: each UAV at most one task, each task at most one UAV, and
+    ``min(n_uavs, n_tasks)`` pairs served; minimise the total cost. An assignment is a sequence of
+    length ``n_uavs`` holding the 0-based task of each UAV, or ``-1`` (``None``) for a UAV left idle.
+
+    Parameters
+    ----------
+    costs : array_like
+        ``n_uavs x n_tasks``, ``inf`` for a forbidden pair. The solver gets a read-only view.
+    budget : int
+        Evaluations the solver may spend.
+    time_limit_s : float, optional
+        Wall time the run may take; past it the next evaluation stops the solver.
+    params : dict, optional
+        The solver's parameters for this run.
+    """
+
+    _costs: ArrayLike = field(repr=False)
+    budget: int = DEFAULT_BUDGET
+    time_limit_s: float | None = None
+    family: str = "lap"
+    params: dict[str, Any] = field(default_factory=dict)
+    _log: EvaluationLog = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+    _lookup: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+    _forbidden: NDArray[np.bool_] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+    _penalty: float = field(default=1.0, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        matrix = np.array(self._costs, dtype=float)  # a private copy: nothing a solver does reaches the caller
+        if matrix.ndim != 2:
+            raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
+        matrix.setflags(write=False)
+        n_uavs, n_tasks = matrix.shape
+        finite = np.isfinite(matrix)
+        largest = float(np.abs(matrix[finite]).max()) if finite.any() else 1.0
+        penalty = 1.0 + 2.0 * min(n_uavs, n_tasks) * max(largest, 1.0)
+        lookup = np.zeros((n_uavs, n_tasks + 1))  # column n_tasks (index -1) is "idle": it costs nothing
+        lookup[:, :n_tasks] = np.where(finite, matrix, penalty)
+        forbidden = np.zeros((n_uavs, n_tasks + 1), dtype=bool)
+        forbidden[:, :n_tasks] = ~finite
+        deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
+        for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
+                            ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
+                            ("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty)):
+            object.__setattr__(self, name, value)
+
+    # -- data --------------------------------------------------------------------------------
+    @property
+    def costs(self) -> NDArray[np.float64]:
+        """The cost matrix (read-only). Reading it is recorded: direct reads are not counted work."""
+        self._log.read_costs = True
+        view = self._costs.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def n_uavs(self) -> int:
+        return int(self._costs.shape[0])
+
+    @property
+    def n_tasks(self) -> int:
+        return int(self._costs.shape[1])
+
+    @property
+    def n_pairs(self) -> int:
+        return min(self.n_uavs, self.n_tasks)
+
+    @property
+    def penalty(self) -> float:
+        """What :meth:`evaluate` charges for each forbidden pair: more than any feasible total."""
+        return self._penalty
+
+    # -- counting ----------------------------------------------------------------------------
+    @property
+    def evaluations(self) -> float:
+        """Evaluations used so far (fractional where a solver charges part of one)."""
+        return self._log.used
+
+    @property
+    def remaining(self) -> float:
+        """Evaluations left in the budget."""
+        return max(0.0, self._log.budget - self._log.used)
+
+    def _check_clock(self) -> None:
+        log = self._log
+        if log.deadline is not None and time.perf_counter() > log.deadline:
+            log.stopped = f"stopped by the time limit of {self.time_limit_s:g} s"
+            raise TimeLimitReached(log.stopped)
+
+    def _validate(self, tasks: NDArray[np.int64]) -> None:
+        """Every row a valid assignment: tasks in range, none twice, min(n_uavs, n_tasks) served."""
+        n_tasks = self.n_tasks
+        if ((tasks < -1) | (tasks >= n_tasks)).any():
+            bad = tasks[(tasks < -1) | (tasks >= n_tasks)][0]
+            raise ValueError(f"assignment holds task {int(bad)}, outside 0..{n_tasks - 1} (or -1 for idle)")
+        served = (tasks >= 0).sum(axis=1)
+        if (served != self.n_pairs).any():
+            raise ValueError(f"an assignment serves {int(served[served != self.n_pairs][0])} pairs, "
+                             f"expected {self.n_pairs}")
+        ordered = np.sort(tasks, axis=1)
+        if ((ordered[:, 1:] == ordered[:, :-1]) & (ordered[:, 1:] >= 0)).any():
+            raise ValueError("an assignment gives one task to two UAVs")
+
+    def evaluate_many(self, assignments: ArrayLike) -> NDArray[np.float64]:
+        """Costs of a batch of assignments (rows); each row is one counted evaluation.
+
+        A forbidden pair costs :attr:`penalty`, so every infeasible row is worse than every feasible
+        one. When the batch is larger than what remains of the budget, the rows the budget allows
+        are evaluated and recorded, then :class:`BudgetExhausted` is raised.
+        """
+        tasks = np.asarray(assignments)
+        if tasks.ndim == 1:
+            tasks = tasks[None, :]
+        if tasks.ndim != 2 or tasks.shape[1] != self.n_uavs or not np.issubdtype(tasks.dtype, np.integer):
+            raise ValueError(f"assignments must be integers of shape (k, {self.n_uavs}), got "
+                             f"{tasks.dtype} {tasks.shape}")
+        self._check_clock()
+        log = self._log
+        room = int(math.floor(log.budget - log.used + log.tolerance))
+        if room <= 0:
+            log.stopped = f"stopped at the budget of {self.budget} evaluations"
+            raise BudgetExhausted(log.stopped)
+        batch = tasks[:room]
+        self._validate(batch)
+        rows = np.arange(self.n_uavs)
+        values = self._lookup[rows, batch].sum(axis=1)
+        leader = int(np.argmin(values))
+        start = log.used
+        log.used += len(batch)
+        if _improves(float(values[leader]), log.best_value):
+            self._record(batch[leader], float(values[leader]), start + leader + 1)
+        if len(batch) < len(tasks):
+            log.stopped = f"stopped at the budget of {self.budget} evaluations"
+            raise BudgetExhausted(log.stopped)
+        return values
+
+    def evaluate(self, assignment: ArrayLike) -> float:
+        """Cost of one assignment (one counted evaluation); ``None`` or -1 marks an idle UAV."""
+        return float(self.evaluate_many(as_task_array(assignment, self.n_uavs)[None, :])[0])
+
+    def charge(self, evaluations: float, assignment: ArrayLike | None = None) -> None:
+        """Declared accounting: charge ``evaluations`` (may be fractional) for work a solver did by
+        reading ``costs`` directly, and optionally log the ``assignment`` that work found (the
+        harness scores it itself; nothing the solver claims about its cost is used)."""
+        if not (evaluations >= 0 and math.isfinite(evaluations)):
+            raise ValueError(f"charge must be a finite number >= 0, got {evaluations}")
+        self._check_clock()
+        log = self._log
+        if log.used + evaluations > log.budget + log.tolerance:
+            log.stopped = f"stopped at the budget of {self.budget} evaluations"
+            raise BudgetExhausted(log.stopped)
+        log.used += evaluations
+        if assignment is not None:
+            tasks = as_task_array(assignment, self.n_uavs)
+            self._validate(tasks[None, :])
+            value = float(self._lookup[np.arange(self.n_uavs), tasks].sum())
+            if _improves(value, log.best_value):
+                self._record(tasks, value, log.used)
+
+    def _record(self, tasks: NDArray[np.int64], value: float, at: float) -> None:
+        log = self._log
+        log.best_value, log.best_tasks = value, tasks.copy()
+        if not self._forbidden[np.arange(self.n_uavs), tasks].any():
+            log.best_cost, log.nfe_to_best = value, at
+            log.history.append((int(math.ceil(at - log.tolerance)), value))
+
+
+def _improves(value: float, best: float) -> bool:
+    """A new best only by more than 1e-12 relative: equal-cost assignments differ in the last ulps."""
+    return value < best - 1e-12 * max(1.0, abs(value))
+
+
+def as_task_array(assignment: Any, n_uavs: int) -> NDArray[np.int64]:
+    """An assignment (task of each UAV, None or -1 for idle) as an int64 array; ValueError if malformed."""
+    try:
+        items = list(assignment)
+    except TypeError:
+        raise ValueError(f"an assignment must be a sequence of task indices, got {type(assignment).__name__}") from None
+    if len(items) != n_uavs:
+        raise ValueError(f"an assignment needs one entry per UAV ({n_uavs}), got {len(items)}")
+    out = np.empty(n_uavs, dtype=np.int64)
+    for i, j in enumerate(items):
+        if j is None:
+            out[i] = -1
+        elif isinstance(j, (bool, np.bool_)) or not isinstance(j, (int, np.integer)):
+            raise ValueError(f"assignment[{i}] must be a task index or None, got {j!r}")
+        else:
+            out[i] = int(j)
+    return out
+
+
+def as_assignment(tasks: NDArray[np.int64]) -> tuple[int | None, ...]:
+    """int array with -1 for idle -> tuple with None for idle."""
+    return tuple(None if j < 0 else int(j) for j in tasks)

@@ -1,0 +1,183 @@
+"""Supervised worker processes: each run executes in a child that is replaced when it dies or overruns.
+
+A solver may crash its process (``os._exit``, a segfault), exit, or hang; the parent notices through
+the process sentinel or the run's deadline, records the run as failed and starts a fresh worker, so
+the sweep always reaches its end. Each worker receives a cost matrix once and keeps the last few it
+was sent, so a matrix crosses the pipe once per (worker, instance, model), never once per run.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing
+import os
+import signal
+import time
+from collections import OrderedDict, deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+MATRICES_PER_WORKER = 3
+_POLL_S = 0.2
+
+
+def _die_with_parent() -> None:
+    """Linux: SIGKILL this process when its parent dies, so a killed sweep leaves no orphans."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
+def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]]) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what an interrupt means
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
+    cache: OrderedDict[str, NDArray[np.float64]] = OrderedDict()
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return
+        if message is None:
+            return
+        spec, matrix = message
+        if matrix is not None:
+            cache[spec.matrix_key] = matrix
+            while len(cache) > MATRICES_PER_WORKER:
+                cache.popitem(last=False)
+        cache.move_to_end(spec.matrix_key)
+        conn.send(execute(spec, cache[spec.matrix_key]))
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Connection
+    matrices: OrderedDict[str, None] = field(default_factory=OrderedDict)  # mirrors the child's cache
+    spec: Any = None
+    deadline: float | None = None
+    started: float = 0.0
+
+
+def describe_exit(code: int | None) -> str:
+    """'exited with code 7' or 'was killed by signal SIGSEGV' for a child's exit code."""
+    if code is None:
+        return "stopped"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = str(-code)
+        return f"was killed by signal {name}"
+    return f"exited with code {code}"
+
+
+class WorkerPool:
+    """Run specs in ``workers`` supervised child processes; yields one record per spec.
+
+    ``execute(spec, matrix)`` runs in the child. ``failed(spec, status, message, seconds)`` builds
+    the record of a run whose worker died (status ``crashed``) or passed its deadline (``timeout``).
+    ``kill_after(spec)`` gives the seconds after which a run is killed, or None for no limit.
+    """
+
+    def __init__(self, workers: int, matrices: dict[str, NDArray[np.float64]],
+                 execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]],
+                 failed: Callable[[Any, str, str, float], dict[str, Any]],
+                 kill_after: Callable[[Any], float | None]) -> None:
+        self.size = max(1, workers)
+        self.matrices = matrices
+        self.execute = execute
+        self.failed = failed
+        self.kill_after = kill_after
+        self._context = multiprocessing.get_context("fork")  # children inherit registered solvers
+        self._workers: list[_Worker] = []
+
+    def _start(self) -> _Worker:
+        parent, child = self._context.Pipe()
+        process = self._context.Process(target=_worker_main, args=(child, self.execute), daemon=True)
+        process.start()
+        child.close()
+        return _Worker(process, parent)
+
+    def _assign(self, worker: _Worker, spec: Any) -> None:
+        key = spec.matrix_key
+        matrix = None if key in worker.matrices else self.matrices[key]
+        worker.matrices[key] = None
+        worker.matrices.move_to_end(key)
+        while len(worker.matrices) > MATRICES_PER_WORKER:
+            worker.matrices.popitem(last=False)
+        worker.spec, worker.started = spec, time.monotonic()
+        limit = self.kill_after(spec)
+        worker.deadline = None if limit is None else worker.started + limit
+        worker.conn.send((spec, matrix))
+
+    def _replace(self, worker: _Worker) -> None:
+        self._kill(worker)
+        self._workers[self._workers.index(worker)] = self._start()
+
+    @staticmethod
+    def _kill(worker: _Worker) -> None:
+        if worker.process.is_alive():
+            worker.process.kill()
+        worker.process.join(timeout=5)
+        worker.conn.close()
+
+    def map(self, specs: list[Any]) -> Iterator[dict[str, Any]]:
+        queue = deque(specs)
+        try:
+            self._workers = [self._start() for _ in range(min(self.size, len(queue)))]
+            while True:
+                for worker in list(self._workers):
+                    if worker.spec is None and queue:
+                        spec = queue.popleft()
+                        try:
+                            self._assign(worker, spec)
+                        except OSError:  # it died between runs: a fresh worker takes the run
+                            self._replace(worker)
+                            queue.appendleft(spec)
+                busy = [w for w in self._workers if w.spec is not None]
+                if not busy:
+                    return
+                wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=_POLL_S)
+                for worker in busy:
+                    yield from self._collect(worker)
+        finally:
+            for worker in self._workers:
+                self._kill(worker)
+            self._workers = []
+
+    def _collect(self, worker: _Worker) -> Iterator[dict[str, Any]]:
+        spec = worker.spec
+        try:
+            if worker.conn.poll():
+                record = worker.conn.recv()
+                worker.spec = None
+                yield record
+                return
+        except (EOFError, OSError):
+            pass
+        elapsed = time.monotonic() - worker.started
+        if not worker.process.is_alive():
+            worker.process.join(timeout=1)
+            message = f"the solver's worker process {describe_exit(worker.process.exitcode)}"
+            self._replace(worker)
+            yield self.failed(spec, "crashed", message, elapsed)
+        elif worker.deadline is not None and time.monotonic() > worker.deadline:
+            self._replace(worker)
+            yield self.failed(spec, "timeout", f"killed after {elapsed:.0f} s: the run passed its time limit "
+                                               "without stopping", elapsed)
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (the affinity mask, not the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
