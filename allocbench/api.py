@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
+import warnings
+from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -88,14 +92,33 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
     start = time.perf_counter()
     stopped = ""
     value: Any = None
-    try:
-        value = spec.function(problem, rng)
-    except BudgetExhausted as exc:  # the problem stopped the solver: a clean end of the run
-        stopped = str(exc)
-        if isinstance(exc, TimeLimitReached):
-            stopped = f"time_limit: {stopped}"
-    elapsed = time.perf_counter() - start
-    return finish(matrix, spec, problem, value, elapsed, seed_value, stopped)
+    with warnings_recorded() as caught:
+        try:
+            value = spec.function(problem, rng)
+        except BudgetExhausted as exc:  # the problem stopped the solver: a clean end of the run
+            stopped = str(exc)
+            if isinstance(exc, TimeLimitReached):
+                stopped = f"time_limit: {stopped}"
+        elapsed = time.perf_counter() - start
+        result = finish(matrix, spec, problem, value, elapsed, seed_value, stopped)
+    if caught:
+        result = replace(result, message="; ".join(m for m in (result.message, *caught) if m))
+    return result
+
+
+@contextlib.contextmanager
+def warnings_recorded() -> Iterator[list[str]]:
+    """Warnings raised while solving (cvxpy's "Solution may be inaccurate", numpy overflow) become
+    part of the result's message instead of raw text on stderr."""
+    caught: list[str] = []
+    with warnings.catch_warnings(record=True) as records:
+        warnings.simplefilter("always")
+        yield caught
+    for w in records:
+        text = str(w.message).strip().splitlines()
+        line = f"warning: {w.category.__name__}: {text[0] if text else ''}"
+        if line not in caught:
+            caught.append(line)
 
 
 def _failed(spec: SolverSpec, problem: Problem, status: str, message: str, elapsed: float,
@@ -128,7 +151,8 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
     else:
         if returned is not None:
             cost = assignment_cost(matrix, returned)
-            if math.isfinite(cost) and cost < log.best_cost - 1e-12 * max(1.0, abs(cost)):
+            better = math.isfinite(cost) and cost < log.best_cost - 1e-12 * max(1.0, abs(cost))
+            if better or log.best_tasks is None:
                 # a result the solver never evaluated through the problem: the harness counts it
                 if problem.remaining >= 1 - log.tolerance:
                     problem.evaluate(returned)
@@ -152,9 +176,32 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
                            message="; ".join(messages + ["the assignment uses a forbidden pair"]),
                            read_costs=log.read_costs)
     start = time.perf_counter()
-    certificate = certify(matrix, assignment)
+    witness = cheaper_assignment(matrix, cost) if spec.kind == "heuristic" else None
+    if witness is not None:
+        proven, verdict = False, f"not optimal: an assignment of cost {witness:.10g} exists"
+    else:
+        certificate = certify(matrix, assignment)
+        proven, verdict = certificate.proven, certificate.message
     certificate_s = time.perf_counter() - start
-    return SolveResult(assignment=assignment, cost=cost, status=status, proven=certificate.proven, nfe=nfe,
+    return SolveResult(assignment=assignment, cost=cost, status=status, proven=proven, nfe=nfe,
                        nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history, solver=spec.name, seed=seed,
-                       message="; ".join(messages + [certificate.message]), read_costs=log.read_costs,
+                       message="; ".join(messages + [verdict]), read_costs=log.read_costs,
                        certificate_s=certificate_s)
+
+
+def cheaper_assignment(costs: NDArray[np.float64], cost: float) -> float | None:
+    """The cost of a strictly cheaper assignment than ``cost`` (scipy's LSA, re-scored here), or None.
+
+    Settles "not optimal" for a heuristic's answer at the price of one LSA solve, where the
+    Bellman-Ford certificate would need up to n rounds to find the negative cycle. "Optimal" is
+    still only ever said by the independent certificate.
+    """
+    from scipy.optimize import linear_sum_assignment
+    try:
+        rows, cols = linear_sum_assignment(costs)
+    except ValueError:
+        return None
+    witness = float(costs[rows, cols].sum())
+    if math.isfinite(witness) and witness < cost - 1e-9 * max(1.0, abs(cost)):
+        return witness
+    return None

@@ -29,9 +29,12 @@ in at most n_tasks + 1 rounds; each round is one vectorised (n_uavs x n_tasks) r
 When n_uavs > n_tasks the roles swap: we certify the transposed problem and swap (u, v) back,
 so there u_i <= 0 and u_i = 0 for every UAV left without a task.
 
-Checking is separate from computing: :func:`verify` takes any (u, v) and tests dual feasibility
-(within 1e-12 of the largest |c|), the sign conditions, and sum u + sum v = cost within 1e-9
-relative. It trusts nothing but the costs and the assignment.
+Checking is separate from computing: :func:`verify` takes any (u, v) and tests dual feasibility,
+the sign conditions, and sum u + sum v = cost within 1e-9 relative. It trusts nothing but the costs
+and the assignment. Every tolerance is a floating-point rounding bound on the very numbers a check
+combines (``ROUNDING`` times |c_ij| + |u_i| + |v_j| for a constraint), never a share of the largest
+entry, so a huge entry elsewhere in the matrix (a big-M forbidden pair) cannot hide a violated
+constraint among the small ones.
 
 References
 ----------
@@ -48,8 +51,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-FEASIBILITY_RTOL = 1e-12  # of max |c|: dual constraints may be violated by this much
-GAP_RTOL = 1e-9           # sum u + sum v must equal the cost within this relative tolerance
+ROUNDING = 16 * np.finfo(float).eps  # bound on the relative rounding of a few float64 additions
+GAP_RTOL = 1e-9                      # sum u + sum v must equal the cost within this relative tolerance
 
 
 @dataclass(frozen=True)
@@ -96,9 +99,6 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
     own = costs[np.arange(n_uavs), sigma]
     if not np.isfinite(own).all():
         return None
-    finite = np.isfinite(costs)
-    scale = max(1.0, float(np.abs(costs[finite]).max()))
-    tol = 1e-13 * scale
     weight = costs - own[:, None]  # inf stays inf: no edge
     unserved = np.ones(n_tasks, dtype=bool)
     unserved[sigma] = False
@@ -108,8 +108,15 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
     active = np.arange(n_uavs)  # rows whose edges may relax something: all, in the first round
     for _ in range(n_tasks + 1):
         # Only edges leaving a task whose potential fell last round can relax anything now.
-        candidate = (v[sigma[active]][:, None] + weight[active]).min(axis=0)
-        improve = candidate < v - tol
+        sums = v[sigma[active]][:, None] + weight[active]
+        best = sums.argmin(axis=0)
+        columns = np.arange(n_tasks)
+        candidate = sums[best, columns]
+        rows = active[best]
+        # the rounding of this very candidate, not a share of the largest entry in the matrix
+        with np.errstate(invalid="ignore"):
+            tol = ROUNDING * (np.abs(v[sigma[rows]]) + np.abs(costs[rows, columns]) + np.abs(own[rows]) + np.abs(v))
+        improve = candidate < v - np.where(np.isfinite(tol), tol, 0.0)
         if not improve.any():
             u = own - v[sigma]
             return u, v
@@ -141,18 +148,22 @@ def verify(costs: NDArray[np.float64], assignment: tuple[int | None, ...],
     if u.shape != (n_uavs,) or v.shape != (n_tasks,) or not (np.isfinite(u).all() and np.isfinite(v).all()):
         return Certificate(False, u, v, primal, float("nan"), float("inf"), "potentials have the wrong shape")
     finite = np.isfinite(costs)
-    scale = max(1.0, float(np.abs(costs[finite]).max()))
-    slack = np.where(finite, costs - u[:, None] - v[None, :], np.inf)
+    with np.errstate(invalid="ignore"):
+        slack = np.where(finite, costs - u[:, None] - v[None, :], np.inf)
+        bound = np.where(finite, ROUNDING * (np.abs(costs) + np.abs(u)[:, None] + np.abs(v)[None, :]), 0.0)
+    excess = -slack - bound  # > 0: violated by more than rounding can explain
     violation = max(0.0, float(-slack.min()))
-    if n_uavs < n_tasks:
-        violation = max(violation, float(v.max(initial=0.0)))
-    elif n_uavs > n_tasks:
-        violation = max(violation, float(u.max(initial=0.0)))
+    worst = float(excess.max())
+    sign = v if n_uavs < n_tasks else u if n_uavs > n_tasks else np.zeros(0)
+    if sign.size and float(sign.max()) > 0:
+        worst = max(worst, float(sign.max()))
+        violation = max(violation, float(sign.max()))
     dual = float(u.sum() + v.sum())
-    if violation > FEASIBILITY_RTOL * scale:
+    if worst > 0:
         return Certificate(False, u, v, primal, dual, violation,
                            f"dual infeasible: a constraint is violated by {violation:.3g}")
-    if abs(dual - primal) > GAP_RTOL * max(1.0, abs(primal)):
+    magnitude = float(np.abs(u).sum() + np.abs(v).sum() + np.abs(costs[rows, sigma[rows]]).sum())
+    if abs(dual - primal) > GAP_RTOL * max(1.0, abs(primal)) + ROUNDING * (n_uavs + n_tasks) * magnitude:
         return Certificate(False, u, v, primal, dual, violation,
                            f"duality gap {primal - dual:.6g}: the assignment is not optimal")
     return Certificate(True, u, v, primal, dual, violation, "optimal: dual certificate verified")

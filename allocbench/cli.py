@@ -297,14 +297,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
         beside = ""
         if optimum is not None and not result.proven:
             beside = f"; proven optimum {optimum:.6f}, gap {100 * gap:.4f}%"
-        print(f"{instance.name} [{model}] {result.solver}: cost {result.cost:.6f} "
-              f"({'proven optimal' if result.proven else 'not proven optimal'}{beside}), status {result.status}")
+        if math.isfinite(result.cost):
+            print(f"{instance.name} [{model}] {result.solver}: cost {result.cost:.6f} "
+                  f"({'proven optimal' if result.proven else 'not proven optimal'}{beside}), status {result.status}")
+        else:
+            print(f"{instance.name} [{model}] {result.solver}: no cost: the solver found no complete, feasible "
+                  f"assignment, status {result.status}")
         print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")
         print(f"evaluations {result.nfe} (counted by the harness), best found at {result.nfe_to_best}, "
               f"{result.wall_time_s:.3f} s")
         if result.message:
             print(result.message)
-    return EXIT_QUALITY if result.status in FAILED_STATUSES else 0
+    # a solver that did not finish says so: no cost it did not find, and exit 1
+    return EXIT_QUALITY if result.status in FAILED_STATUSES or not math.isfinite(result.cost) else 0
 
 
 def _check_out(out: str) -> None:

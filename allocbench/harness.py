@@ -244,37 +244,19 @@ def execute(spec: RunSpec, costs: NDArray[np.float64]) -> dict[str, Any]:
     _warm_up(spec.solver)
     start = time.perf_counter()
     try:
-        with _warnings_recorded() as caught:
-            result = solve(costs, solver=spec.solver, seed=spec.seed, budget=spec.budget,
-                           time_limit_s=spec.time_limit_s)
+        result = solve(costs, solver=spec.solver, seed=spec.seed, budget=spec.budget,
+                       time_limit_s=spec.time_limit_s)
     except (SystemExit, KeyboardInterrupt) as exc:  # a solver must not end the sweep
         what = f"called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else "raised KeyboardInterrupt"
         return failed_record(spec, "crashed", f"the solver {what}", time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001 - failures are data: the sweep goes on
         return failed_record(spec, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
-    message = "; ".join([result.message, *caught] if caught else [result.message])
+    message = result.message
     return {**_base_record(spec), **dict(
         cost=float(result.cost), assignment=list(result.assignment), status=result.status,
         proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
         seconds=float(result.wall_time_s), message=message, history=[list(point) for point in result.history],
         read_costs=bool(result.read_costs), finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
-
-
-@contextlib.contextmanager
-def _warnings_recorded() -> Iterator[list[str]]:
-    """Warnings a solver raises (cvxpy's "Solution may be inaccurate", numpy overflow) become part
-    of the run's message instead of raw text on stderr."""
-    import warnings
-    caught: list[str] = []
-    with warnings.catch_warnings(record=True) as records:
-        warnings.simplefilter("always")
-        yield caught
-    seen = []
-    for w in records:
-        text = f"warning: {w.category.__name__}: {str(w.message).strip().splitlines()[0] if str(w.message).strip() else ''}"
-        if text not in seen:
-            seen.append(text)
-    caught.extend(seen)
 
 
 def kill_after(spec: RunSpec) -> float | None:

@@ -122,12 +122,13 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
            f"{prov['cpus']} CPUs, {prov['utc']}. Libraries: "
            + ", ".join(f"{k} {v}" for k, v in prov["libraries"].items() if v) + ".", ""]
     cfg = prov["config"]
-    milp = (f"MILP cross-checks only up to {cfg['milp_max_pairs']} UAV x task pairs"
-            if cfg.get("milp_max_pairs") is not None else "MILP cross-checks at every size")
+    milp = (f"; MILP cross-checks only up to {cfg['milp_max_pairs']} UAV x task pairs"
+            if cfg.get("milp_max_pairs") is not None
+            else "; MILP cross-checks at every size" if any("milp" in str(s) for s in cfg.get("solvers", [])) else "")
     limit = (f"time limit {cfg['time_limit_s']:g} s per run" if cfg.get("time_limit_s") is not None
              else "no time limit")
     out += [f"Runs per heuristic: {cfg.get('runs')}, root seed {cfg.get('seed')}, budget {cfg.get('budget')} "
-            f"evaluations, counted by the harness; {milp}; {limit}. A run succeeds when its cost is within "
+            f"evaluations, counted by the harness{milp}; {limit}. A run succeeds when its cost is within "
             f"{SUCCESS_RTOL:g} (relative) of the proven optimum. Per-run seeds come from "
             "`SeedSequence(seed, spawn_key=(instance, model, solver, repetition))` and are in results.csv.", ""]
 

@@ -41,12 +41,16 @@ def greedy(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]
     used_col = np.zeros(problem.n_tasks, dtype=bool)
     perm = np.full(codec.size, -1, dtype=np.int64)
     left = problem.n_pairs
-    for i, j in zip(rows.tolist(), cols.tolist()):
-        if left == 0 or np.isinf(costs[i, j]):
-            break  # sorted: everything after an inf is inf too
-        if not (used_row[i] or used_col[j]):
-            perm[i], used_row[i], used_col[j] = j, True, True
-            left -= 1
+    finite = int(np.isfinite(costs).sum())  # sorted: the inf entries come last
+    for start in range(0, finite, _CHUNK * 4):
+        chunk_rows, chunk_cols = rows[start:min(finite, start + _CHUNK * 4)], cols[start:min(finite, start + _CHUNK * 4)]
+        open_pairs = ~used_row[chunk_rows] & ~used_col[chunk_cols]  # a pair already blocked stays blocked
+        for i, j in zip(chunk_rows[open_pairs].tolist(), chunk_cols[open_pairs].tolist()):
+            if not (used_row[i] or used_col[j]):
+                perm[i], used_row[i], used_col[j] = j, True, True
+                left -= 1
+        if left == 0:
+            break
     # fill the padding (and any pair greedy could not serve) with the leftover columns
     perm[perm < 0] = np.setdiff1d(np.arange(codec.size), perm[perm >= 0])
     codec.evaluate(problem, perm[None])

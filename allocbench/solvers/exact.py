@@ -19,6 +19,19 @@ from numpy.typing import NDArray
 from .base import AssignmentProblem, SolveResult, assignment_cost, register
 
 MILP_MAX_PAIRS = 100 * 100  # `run` uses the MILP cross-checks only up to this many UAV x task pairs
+MILP_INFINITY = 1e20  # HiGHS (infinite_cost) and SCIP treat coefficients this large as infinite
+
+
+def _too_large_for_milp(problem: AssignmentProblem, engine: str) -> SolveResult | None:
+    """A MILP engine would read a coefficient >= 1e20 as infinity and fail or mislead: refuse it."""
+    costs = problem.costs
+    finite = costs[np.isfinite(costs)]
+    largest = float(np.abs(finite).max()) if finite.size else 0.0
+    if largest >= MILP_INFINITY:
+        return _failure(problem, "error", f"{engine} treats costs of {MILP_INFINITY:g} or more as infinite and this "
+                                          f"matrix has one of {largest:.3g}; give a forbidden pair as null instead "
+                                          "of a big number")
+    return None
 
 
 def _assignment_from_pairs(n_uavs: int, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> tuple[int | None, ...]:
@@ -102,17 +115,22 @@ def ortools_lsa(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRe
 
 @contextlib.contextmanager
 def _native_stdout_silenced() -> Iterator[None]:
-    """HiGHS prints its banner from C++ straight to file descriptor 1, before any option applies;
-    keep it out of ``--json`` output by pointing fd 1 at /dev/null for the duration."""
+    """HiGHS prints its banner and SCIP its errors from C/C++ straight to file descriptors 1 and 2,
+    before any option applies; keep them out of ``--json`` output and the terminal by pointing both
+    at /dev/null for the duration (the solver's status says what went wrong)."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     try:
         with open(os.devnull, "w") as sink:
             os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
             yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
 
 
 def _incidence(problem: AssignmentProblem) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
@@ -152,6 +170,9 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
         return _failure(problem, "unavailable", f"cvxpy is not installed: {exc}")
     if "HIGHS" not in cp.installed_solvers():
         return _failure(problem, "unavailable", "cvxpy has no HiGHS solver (pip install highspy)")
+    refused = _too_large_for_milp(problem, "HiGHS")
+    if refused:
+        return refused
     start = time.perf_counter()
     model, x, rows, cols = build_cvxpy_model(problem)
     built = time.perf_counter()
@@ -211,6 +232,9 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from ``milp-cvxpy`` (HiGHS), so the two cross-check each other (CP-SAT cannot
     prove n = 100 within 30 s on two workers)."""
+    refused = _too_large_for_milp(problem, "SCIP")
+    if refused:
+        return refused
     try:
         from ortools.linear_solver import pywraplp
         start = time.perf_counter()
@@ -220,13 +244,20 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
     built = time.perf_counter()
     if problem.time_limit_s is not None:
         solver.SetTimeLimit(max(1, int(problem.time_limit_s * 1000)))  # 0 would mean no limit
-    status = solver.Solve()
+    with _native_stdout_silenced():
+        status = solver.Solve()
     timing = f"build {built - start:.3f} s, solve {time.perf_counter() - built:.3f} s"
+    names = {pywraplp.Solver.OPTIMAL: "OPTIMAL", pywraplp.Solver.FEASIBLE: "FEASIBLE",
+             pywraplp.Solver.INFEASIBLE: "INFEASIBLE", pywraplp.Solver.UNBOUNDED: "UNBOUNDED",
+             pywraplp.Solver.ABNORMAL: "ABNORMAL", pywraplp.Solver.NOT_SOLVED: "NOT_SOLVED",
+             pywraplp.Solver.MODEL_INVALID: "MODEL_INVALID"}
+    name = names.get(status, str(status))
     if status == pywraplp.Solver.INFEASIBLE:
         return _failure(problem, "infeasible", f"SCIP: infeasible ({timing})")
     if status not in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
-        state = "time_limit" if problem.time_limit_s is not None else "error"
-        return _failure(problem, state, f"SCIP status {status} ({timing})")
+        stopped = status == pywraplp.Solver.NOT_SOLVED and problem.time_limit_s is not None
+        what = "stopped by the time limit without an incumbent" if stopped else "did not solve the model"
+        return _failure(problem, "time_limit" if stopped else "error", f"SCIP {name}: {what} ({timing})")
     assignment = _assignment_from_x(problem, rows, cols, np.array([v.solution_value() for v in xs]))
     label = "optimal" if status == pywraplp.Solver.OPTIMAL else "time_limit"
     return _result(problem, assignment, label, f"SCIP {'OPTIMAL' if label == 'optimal' else 'FEASIBLE'}; {timing}")
