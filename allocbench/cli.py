@@ -358,10 +358,10 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         stored = f"{exc.stored} runs are stored in {exc.store}" if exc.store else "no run had started"
         print(f"allocbench: interrupted ({exc}): {stored}; run the same command to resume", file=sys.stderr)
         return exc.exit_code
-    except FileNotFoundError as exc:
-        raise UsageError(f"--instances: {exc}") from None
     except (SchedulerError, StoreError, NoInstancesError) as exc:
         raise UsageError(str(exc)) from None
+    except OSError as exc:  # writing the outputs failed (read-only, immutable or full --out)
+        raise UsageError(f"--out: cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     for note in outcome.set_aside:
         print(f"allocbench: {note}", file=sys.stderr)
     print(f"allocbench: {outcome.executed} new runs ({outcome.kept} kept from the store); "

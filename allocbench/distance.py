@@ -8,6 +8,16 @@ from numpy.typing import NDArray
 from .instance import GEOMETRIC_MODELS, MATRIX_MODEL, Instance, point_inside
 
 
+# The tangent graph's cost grows about as k^2.3 in the zones: ~4 s at 100, ~20 s at 300 on 2 cores.
+MAX_EXACT_ZONES = 500
+
+
+def _unit_scale(*arrays: NDArray[np.float64]) -> float:
+    """The power of two nearest the largest magnitude among the coordinates and radii."""
+    largest = max((float(np.abs(a).max()) for a in arrays if a.size), default=0.0)
+    return float(2.0 ** round(np.log2(largest))) if largest > 0 else 1.0
+
+
 def cost_matrix(instance: Instance, model: str = "exact", clearance: float | None = None) -> NDArray[np.float64]:
     """The n_uavs x n_tasks flight-distance matrix of ``instance`` under ``model``.
 
@@ -38,14 +48,22 @@ def cost_matrix(instance: Instance, model: str = "exact", clearance: float | Non
             problem = point_inside(points, instance.zone_centers, instance.zone_radii, margin)
             if problem:
                 raise ValueError(f"{instance.path}: {field}[{problem[0]}]: {problem[1]}")
+    # Work at unit scale: squared distances neither overflow nor underflow at any magnitude, and a
+    # power-of-two scale is exact, so every relative tolerance means the same at every scale.
+    scale = _unit_scale(instance.uavs, instance.tasks, instance.zone_centers, radii)
+    uavs, tasks, centers = instance.uavs / scale, instance.tasks / scale, instance.zone_centers / scale
     if model == "euclidean":
         from .geometry.straight import euclidean_matrix
-        return euclidean_matrix(instance.uavs, instance.tasks)
+        return euclidean_matrix(uavs, tasks) * scale
     if model == "fast":
         from .geometry.straight import fast_matrix
-        return fast_matrix(instance.uavs, instance.tasks, instance.zone_centers, radii)
+        return fast_matrix(uavs, tasks, centers, radii / scale) * scale
     if model == "exact":
+        if instance.n_zones > MAX_EXACT_ZONES:
+            raise ValueError(f"{instance.path}: zones: the exact model handles at most {MAX_EXACT_ZONES} zones "
+                             f"(this instance has {instance.n_zones}; at 300 it already takes about 20 s); use "
+                             "model fast, or fewer zones")
         from .geometry.exact import exact_matrix
-        return exact_matrix(instance.uavs, instance.tasks, instance.zone_centers, radii)
+        return exact_matrix(uavs, tasks, centers, radii / scale) * scale
     raise ValueError(f"{instance.path}: model: unknown model {model!r} "
                      f"(expected one of {', '.join(GEOMETRIC_MODELS)})")

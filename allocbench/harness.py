@@ -271,31 +271,85 @@ class SchedulerError(RuntimeError):
     """The Dask scheduler cannot be used (not installed, not reachable, or lost)."""
 
 
-def _dask_client(scheduler: str) -> Any:
-    """Connect now, so a bad address is one clear line before any run starts."""
+DASK_CONNECT_S = 10.0
+DASK_NO_WORKER_NOTICE_S = 20.0
+
+
+def _dask_client(scheduler: str, say: Callable[[str], None] | None = None) -> Any:
+    """Connect now, so a bad address is one clear line before any run starts.
+
+    The connection is made in a daemon thread with a hard deadline: a TCP service that accepts but
+    never speaks Dask would otherwise hold ``Client`` forever, whatever its own timeout says.
+    """
     try:
         from distributed import Client
     except ImportError:
         raise SchedulerError("--scheduler needs dask.distributed: pip install 'allocbench[dask]'") from None
-    try:
-        return Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise SchedulerError(f"--scheduler: cannot connect to {scheduler}: {exc}") from None
+    outcome: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            outcome["client"] = Client(scheduler, timeout=f"{DASK_CONNECT_S:g}s")
+        except Exception as exc:  # noqa: BLE001 - any failure to connect is one line for the user
+            outcome["error"] = exc
+    thread = threading.Thread(target=connect, daemon=True)
+    thread.start()
+    thread.join(DASK_CONNECT_S + 5.0)
+    if "error" in outcome:
+        exc = outcome["error"]
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise SchedulerError(f"--scheduler: cannot connect to {scheduler}: {detail}") from None
+    if "client" not in outcome:
+        raise SchedulerError(f"--scheduler: no Dask scheduler answered at {scheduler} within "
+                             f"{DASK_CONNECT_S + 5:g} s (is it a Dask scheduler?)")
+    client = outcome["client"]
+    waited = 0.0
+    while not client.scheduler_info().get("workers"):
+        try:
+            client.wait_for_workers(1, timeout=DASK_NO_WORKER_NOTICE_S)
+        except (TimeoutError, OSError):
+            waited += DASK_NO_WORKER_NOTICE_S
+            print(f"allocbench: the Dask scheduler at {scheduler} has no worker after {waited:.0f} s; still "
+                  f"waiting (start one with: dask worker {scheduler})", file=sys.stderr, flush=True)
+    return client
 
 
 def _dask_results(specs: list[RunSpec], matrices: dict[str, NDArray[np.float64]],
-                  client: Any) -> Iterator[dict[str, Any]]:
+                  client: Any, scheduler: str) -> Iterator[dict[str, Any]]:
+    """Each matrix is scattered once; a run whose worker died is a failed run, but a lost scheduler
+    ends the sweep (its cancelled runs are not failures and are not stored)."""
+    import logging
+    from concurrent.futures import CancelledError
+
     from distributed import as_completed
-    with client:
-        needed = sorted({spec.matrix_key for spec in specs})
-        shared = {key: client.scatter(matrices[key], broadcast=False, hash=False) for key in needed}
-        futures = {client.submit(execute, spec, shared[spec.matrix_key], pure=False): spec for spec in specs}
-        for future in as_completed(futures):
-            spec = futures[future]
-            try:
-                yield future.result()
-            except Exception as exc:  # noqa: BLE001 - a worker lost while running this spec
-                yield failed_record(spec, "crashed", f"the Dask task failed: {type(exc).__name__}: {exc}", 0.0)
+    lost = SchedulerError(f"--scheduler: lost the connection to {scheduler}; the finished runs are kept, run "
+                          "the same command to resume")
+    # distributed's own "lost the connection" tracebacks would repeat our one line, once per task
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    try:
+        with client:
+            needed = sorted({spec.matrix_key for spec in specs})
+            shared = {key: client.scatter(matrices[key], broadcast=False, hash=False) for key in needed}
+            futures = {client.submit(execute, spec, shared[spec.matrix_key], pure=False): spec for spec in specs}
+            for future in as_completed(futures):
+                spec = futures[future]
+                if future.status == "cancelled" or client.status not in ("running", "connecting"):
+                    raise lost
+                try:
+                    record = future.result()
+                except CancelledError:
+                    raise lost from None
+                except OSError as exc:
+                    raise SchedulerError(f"{lost} ({type(exc).__name__})") from None
+                except Exception as exc:  # noqa: BLE001 - the worker running this spec died
+                    record = failed_record(spec, "crashed", f"the Dask task failed: {type(exc).__name__}: {exc}", 0.0)
+                yield record
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
 
 
 class SweepInterrupted(Exception):
@@ -397,7 +451,7 @@ def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, ND
     """Run every spec the store cannot supply; each record is saved the moment it arrives."""
     pending, outcome = split_pending(specs, store.index(), fresh, rerun_failed)
     if scheduler:
-        results = _dask_results(pending, matrices, _dask_client(scheduler))
+        results = _dask_results(pending, matrices, _dask_client(scheduler), scheduler)
     else:
         from .workers import WorkerPool
         results = WorkerPool(workers, matrices, execute, failed_record, kill_after).map(pending)
@@ -408,11 +462,6 @@ def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, ND
             outcome.executed = count
             if progress:
                 progress(count, len(pending))
-    except OSError as exc:
-        if scheduler and type(exc).__name__ in ("CommClosedError", "StreamClosedError"):
-            raise SchedulerError(f"--scheduler: lost the connection to {scheduler} ({exc}); finished runs are "
-                                 "kept, run the same command to resume") from None
-        raise
     finally:
         close = getattr(results, "close", None)
         if close:
@@ -492,9 +541,11 @@ class NoInstancesError(ValueError):
 def output_lock(out: Path) -> Iterator[None]:
     """One sweep at a time per output folder: a second one refuses at once."""
     import fcntl
-    out.mkdir(parents=True, exist_ok=True)
-    lock = out / ".allocbench.lock"
-    handle = lock.open("a+")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        handle = (out / ".allocbench.lock").open("a+")
+    except OSError as exc:
+        raise StoreError(f"--out: cannot write into {out}: {exc.strerror or exc}") from None
     try:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -526,7 +577,10 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
     from .report import write_outputs
     say = say or (lambda text: None)
     solvers = list(config.solvers) if config.solvers else default_solvers()
-    files = find_instance_files(config.instances)
+    try:
+        files = find_instance_files(config.instances)
+    except FileNotFoundError as exc:
+        raise NoInstancesError(f"--instances: {exc}") from None
     if not files:
         raise NoInstancesError(f"--instances: {config.instances} holds no instance files (*.json)")
     out = Path(config.out)

@@ -139,6 +139,17 @@ class _Checker:
             raise self.fail(where, f"expected [x, y], got {_shown(value)}")
         return (self.number(value[0], where, MAX_COORDINATE), self.number(value[1], where, MAX_COORDINATE))
 
+    def text(self, value: Any, where: str, required: bool = False) -> str:
+        """A string that can be written anywhere: UTF-8 encodable, no control characters."""
+        if not isinstance(value, str) or (required and not value.strip()):
+            raise self.fail(where, "expected a non-empty string" if required else "expected a string")
+        for k, char in enumerate(value):
+            if 0xD800 <= ord(char) <= 0xDFFF:
+                raise self.fail(where, f"character {k} is an unpaired surrogate (\\u{ord(char):04x}), not text")
+            if ord(char) < 0x20 and char not in "\t\n" or ord(char) == 0x7F:
+                raise self.fail(where, f"character {k} is a control character (\\x{ord(char):02x})")
+        return value
+
     def keys(self, obj: Any, allowed: set[str], where: str) -> None:
         if not isinstance(obj, dict):
             raise self.fail(where, "expected a JSON object")
@@ -184,12 +195,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
     """Validate an already-parsed JSON document as an instance (see :func:`load_instance`)."""
     check = _Checker(path)
     check.keys(data, _TOP_KEYS, "")
-    name = data.get("name", default_name)
-    if not isinstance(name, str) or not name.strip():
-        raise check.fail("name", "expected a non-empty string")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise check.fail("description", "expected a string")
+    name = check.text(data.get("name", default_name), "name", required=True)
+    description = check.text(data.get("description", ""), "description")
     generator = data.get("generator", {})
     if not isinstance(generator, dict):
         raise check.fail("generator", "expected a JSON object")
@@ -218,6 +225,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
         centers, radii = _parse_zones(check, data.get("zones", []))
         _check_outside(check, uavs, "uavs", centers, radii, clearance)
         _check_outside(check, tasks, "tasks", centers, radii, clearance)
+        _check_not_at_contact(check, uavs, "uavs", centers, radii + clearance)
+        _check_not_at_contact(check, tasks, "tasks", centers, radii + clearance)
         allowed_models = GEOMETRIC_MODELS
 
     models = _parse_models(check, data.get("models"), allowed_models)
@@ -292,6 +301,27 @@ def _check_outside(check: _Checker, points: NDArray[np.float64], where: str,
         raise check.fail(f"{where}[{problem[0]}]", problem[1])
 
 
+def _check_not_at_contact(check: _Checker, points: NDArray[np.float64], where: str,
+                          centers: NDArray[np.float64], radii: NDArray[np.float64]) -> None:
+    """Touching zones count as joined (no path passes between them), so their contact point is a
+    pinch of one obstacle, not a place to fly from or to: reject a point there."""
+    from .geometry.segments import JOIN_RTOL
+    if len(radii) < 2:
+        return
+    a, b = np.triu_indices(len(radii), 1)
+    offset = centers[b] - centers[a]
+    dist, total = np.hypot(offset[:, 0], offset[:, 1]), radii[a] + radii[b]
+    touching = (dist > 0) & (np.abs(dist - total) <= JOIN_RTOL * total)
+    for a_k, b_k, off, d, t in zip(a[touching], b[touching], offset[touching], dist[touching], total[touching]):
+        contact = centers[a_k] + off * (radii[a_k] / d)
+        near = np.hypot(*(points - contact).T) <= 1e-9 * t
+        if near.any():
+            i = int(np.flatnonzero(near)[0])
+            raise check.fail(f"{where}[{i}]", f"point {points[i].tolist()} is the contact point of touching "
+                                             f"zones[{a_k}] and zones[{b_k}], which count as joined: no path "
+                                             "leaves or reaches it between them")
+
+
 def point_inside(points: NDArray[np.float64], centers: NDArray[np.float64], radii: NDArray[np.float64],
                  clearance: float = 0.0) -> tuple[int, str] | None:
     """(index, why) of the first point strictly inside a zone grown by ``clearance``, or None."""
@@ -328,8 +358,7 @@ def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tas
     for key in ("source", "model"):
         if key not in entry:
             raise check.fail(f"{where}.{key}", "missing required key")
-        if not isinstance(entry[key], str):
-            raise check.fail(f"{where}.{key}", "expected a string")
+        check.text(entry[key], f"{where}.{key}")
     numbers = {key: check.number(entry[key], f"{where}.{key}") for key in _REFERENCE_NUMBERS if key in entry}
     runs = entry.get("runs")
     if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):

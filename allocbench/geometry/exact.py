@@ -242,11 +242,14 @@ class ZoneGraph:
             w = points - c[i]
             rho = np.hypot(w[:, 0], w[:, 1])
             outside = rho >= r[i] * (1 - SAFE_RTOL)
-            beta = np.arccos(np.clip(r[i] / np.where(rho > 0, rho, 1.0), -1.0, 1.0))
+            # tangent length and angle from one quantity: sqrt((rho - r)(rho + r)) has no cancellation
+            # for points on or near the boundary, and atan2 keeps the angle consistent with it
+            length = np.sqrt(np.maximum(rho - r[i], 0.0) * (rho + r[i]))
+            beta = np.arctan2(length, r[i])
             alpha = _wrap(np.arctan2(w[:, 1], w[:, 0]) + d * beta)
             touch = c[i] + r[i] * np.column_stack([np.cos(alpha), np.sin(alpha)])
             angle[s] = alpha
-            tangent[s] = np.sqrt(np.maximum(rho * rho - r[i] * r[i], 0.0))
+            tangent[s] = length
             visible[s] = outside & segment_free(points, touch, c, r, self.links)
             reach[s] = self._reach(int(i), alpha, int(d))
             visible[s] &= reach[s] > 0
