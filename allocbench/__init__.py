@@ -5,8 +5,9 @@ from __future__ import annotations
 from .api import solve
 from .distance import cost_matrix
 from .instance import Instance, InstanceError, load_instance
+from .problem import BudgetExhausted, Problem
 from .solvers import SOLVERS, AssignmentProblem, SolveResult
 
-__version__ = "0.1.0"
-__all__ = ["SOLVERS", "AssignmentProblem", "Instance", "InstanceError", "SolveResult", "__version__",
-           "cost_matrix", "load_instance", "solve"]
+__version__ = "0.2.0"
+__all__ = ["SOLVERS", "AssignmentProblem", "BudgetExhausted", "Instance", "InstanceError", "Problem", "SolveResult",
+           "__version__", "cost_matrix", "load_instance", "solve"]

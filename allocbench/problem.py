@@ -46,6 +46,7 @@ class EvaluationLog:
     history: list[tuple[int, float]] = field(default_factory=list)
     read_costs: bool = False
     stopped: str = ""                      # why the problem stopped the solver, if it did
+    offsets: dict[int, NDArray[np.int64]] = field(default_factory=dict)  # per batch size, for _validate
 
     @property
     def tolerance(self) -> float:
@@ -85,6 +86,7 @@ class Problem:
     _lookup: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _forbidden: NDArray[np.bool_] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _penalty: float = field(default=1.0, repr=False, compare=False)
+    _rows: NDArray[np.int64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         matrix = np.array(self._costs, dtype=float)  # a private copy: nothing a solver does reaches the caller
@@ -102,7 +104,8 @@ class Problem:
         deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
         for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
                             ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
-                            ("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty)):
+                            ("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty),
+                            ("_rows", np.arange(n_uavs))):
             object.__setattr__(self, name, value)
 
     # -- data --------------------------------------------------------------------------------
@@ -151,16 +154,22 @@ class Problem:
     def _validate(self, tasks: NDArray[np.int64]) -> None:
         """Every row a valid assignment: tasks in range, none twice, min(n_uavs, n_tasks) served."""
         n_tasks = self.n_tasks
-        if ((tasks < -1) | (tasks >= n_tasks)).any():
-            bad = tasks[(tasks < -1) | (tasks >= n_tasks)][0]
-            raise ValueError(f"assignment holds task {int(bad)}, outside 0..{n_tasks - 1} (or -1 for idle)")
-        served = (tasks >= 0).sum(axis=1)
+        low, high = int(tasks.min()), int(tasks.max())
+        if low < -1 or high >= n_tasks:
+            bad = low if low < -1 else high
+            raise ValueError(f"assignment holds task {bad}, outside 0..{n_tasks - 1} (or -1 for idle)")
+        width = n_tasks + 1  # column n_tasks counts the idle UAVs (-1 wraps to it)
+        offsets = self._log.offsets.get(len(tasks))
+        if offsets is None:
+            offsets = self._log.offsets[len(tasks)] = np.arange(len(tasks))[:, None] * width
+        flat = ((tasks + width) % width + offsets).ravel() if low < 0 else (tasks + offsets).ravel()
+        counts = np.bincount(flat, minlength=len(tasks) * width).reshape(len(tasks), width)
+        if counts[:, :n_tasks].max() > 1:
+            raise ValueError("an assignment gives one task to two UAVs")
+        served = self.n_uavs - counts[:, n_tasks]
         if (served != self.n_pairs).any():
             raise ValueError(f"an assignment serves {int(served[served != self.n_pairs][0])} pairs, "
                              f"expected {self.n_pairs}")
-        ordered = np.sort(tasks, axis=1)
-        if ((ordered[:, 1:] == ordered[:, :-1]) & (ordered[:, 1:] >= 0)).any():
-            raise ValueError("an assignment gives one task to two UAVs")
 
     def evaluate_many(self, assignments: ArrayLike) -> NDArray[np.float64]:
         """Costs of a batch of assignments (rows); each row is one counted evaluation.
@@ -183,8 +192,7 @@ class Problem:
             raise BudgetExhausted(log.stopped)
         batch = tasks[:room]
         self._validate(batch)
-        rows = np.arange(self.n_uavs)
-        values = self._lookup[rows, batch].sum(axis=1)
+        values = self._lookup[self._rows, batch].sum(axis=1)
         leader = int(np.argmin(values))
         start = log.used
         log.used += len(batch)
@@ -233,6 +241,10 @@ def _improves(value: float, best: float) -> bool:
 
 def as_task_array(assignment: Any, n_uavs: int) -> NDArray[np.int64]:
     """An assignment (task of each UAV, None or -1 for idle) as an int64 array; ValueError if malformed."""
+    if isinstance(assignment, np.ndarray) and assignment.ndim == 1 and np.issubdtype(assignment.dtype, np.integer):
+        if len(assignment) != n_uavs:
+            raise ValueError(f"an assignment needs one entry per UAV ({n_uavs}), got {len(assignment)}")
+        return assignment.astype(np.int64, copy=False)
     try:
         items = list(assignment)
     except TypeError:

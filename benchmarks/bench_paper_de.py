@@ -17,27 +17,32 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import allocbench  # noqa: E402
 from allocbench.metrics import wilson_interval  # noqa: E402
-from allocbench.solvers.base import AssignmentProblem  # noqa: E402
-from allocbench.solvers.encoding import square  # noqa: E402
+from allocbench.problem import Problem  # noqa: E402
+from allocbench.solvers.encoding import padded_costs  # noqa: E402
 from allocbench.solvers.paper_de import run_paper_de  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def plain_paper_de(problem: AssignmentProblem, rng: np.random.Generator, n_pop=100, f=0.5, cr=0.9):
+def plain_paper_de(costs: np.ndarray, rng: np.random.Generator, n_pop=100, f=0.5, cr=0.9, budget=20_000):
     """Algorithm 1 read literally, vectorised the obvious way: donors from a shuffled row per
-    target (argsort of a random Np x Np matrix, target excluded) and the repair as a double argsort."""
-    sq = square(problem)
-    pop = np.argsort(rng.random((n_pop, sq.size)), axis=1)
-    fit = sq.fitness(pop)
+    target (argsort of a random Np x Np matrix, target excluded) and the repair as a double argsort.
+    It reads the matrix directly (no counted problem): the reference for the shipped solver's speed."""
+    padded = padded_costs(Problem(costs))
+    size = len(padded)
+
+    def fitness(perms):
+        return padded[np.arange(size), perms].sum(axis=-1)
+    pop = np.argsort(rng.random((n_pop, size)), axis=1)
+    fit = fitness(pop)
     nfe, best = n_pop, fit.min()
-    while nfe + n_pop <= problem.budget:
+    while nfe + n_pop <= budget:
         keys = rng.random((n_pop, n_pop))
         np.fill_diagonal(keys, np.inf)
         r1, r2, r3 = np.argsort(keys, axis=1)[:, :3].T
         mutant = np.argsort(np.argsort(pop[r3] + f * (pop[r1] - pop[r2]), axis=1, kind="stable"), axis=1)
         trial = np.where((rng.random(n_pop) < cr)[:, None], mutant, pop)
-        trial_fit = sq.fitness(trial)
+        trial_fit = fitness(trial)
         better = trial_fit < fit
         pop[better], fit[better] = trial[better], trial_fit[better]
         best = min(best, trial_fit.min())
@@ -45,21 +50,25 @@ def plain_paper_de(problem: AssignmentProblem, rng: np.random.Generator, n_pop=1
     return best
 
 
-def timed_runs(function, problem, seeds):
+def shipped(costs: np.ndarray, rng: np.random.Generator) -> float:
+    """The registered paper-de on a fresh harness-counted problem (every evaluation counted)."""
+    problem = Problem(costs)
+    run_paper_de(problem, rng)
+    return problem._log.best_cost
+
+
+def timed_runs(function, costs, seeds):
     start = time.perf_counter()
-    costs = [function(problem, np.random.default_rng(s)) for s in seeds]
-    return time.perf_counter() - start, np.array(costs)
+    values = [function(costs, np.random.default_rng(s)) for s in seeds]
+    return time.perf_counter() - start, np.array(values)
 
 
 def main() -> None:
     inst = allocbench.load_instance(ROOT / "instances" / "paper" / "simple-r5.json")
     costs = allocbench.cost_matrix(inst, "fast")
-    problem = AssignmentProblem(costs)
-    optimum = allocbench.solve(costs, "lsa").cost
-    shipped = lambda p, r: run_paper_de(p, r).cost  # noqa: E731
     seeds = range(30)
-    timed_runs(shipped, problem, range(2)), timed_runs(plain_paper_de, problem, range(2))  # warm up
-    rounds = [(timed_runs(shipped, problem, seeds)[0], timed_runs(plain_paper_de, problem, seeds)[0]) for _ in range(3)]
+    timed_runs(shipped, costs, range(2)), timed_runs(plain_paper_de, costs, range(2))  # warm up
+    rounds = [(timed_runs(shipped, costs, seeds)[0], timed_runs(plain_paper_de, costs, seeds)[0]) for _ in range(3)]
     fast, plain = min(r[0] for r in rounds), min(r[1] for r in rounds)
     print("30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 3 rounds:")
     print(f"  shipped paper-de   {fast:.3f} s")
@@ -67,11 +76,10 @@ def main() -> None:
     print(f"  ratio shipped / plain = {fast / plain:.2f} (target <= 0.5)")
 
     hard = allocbench.cost_matrix(allocbench.load_instance(ROOT / "instances" / "paper" / "complex-two-zones.json"), "fast")
-    problem = AssignmentProblem(hard)
     optimum = allocbench.solve(hard, "lsa").cost
     many = range(1000, 1400)
-    _, a = timed_runs(shipped, problem, many)
-    _, b = timed_runs(plain_paper_de, problem, many)
+    _, a = timed_runs(shipped, hard, many)
+    _, b = timed_runs(plain_paper_de, hard, many)
     wins_a, wins_b = int((a <= optimum * (1 + 1e-9)).sum()), int((b <= optimum * (1 + 1e-9)).sum())
     lo_a, hi_a = wilson_interval(wins_a, len(a))
     lo_b, hi_b = wilson_interval(wins_b, len(b))

@@ -472,3 +472,17 @@ def test_a_point_within_the_clearance_is_rejected_with_its_field(write_instance)
     proc = cli("matrix", path, "--clearance", "2")
     assert proc.returncode == 2 and "uavs[1]" in proc.stderr and "within its clearance 2" in proc.stderr
     assert cli("matrix", path).returncode == 0
+
+
+def test_the_readme_solver_example_runs_and_is_counted():
+    text = (ROOT / "README.md").read_text()
+    section = text.split("### Your own solver", 1)[1]
+    code = section.split("```python", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
+    for shape in [(6, 6), (4, 7), (7, 4)]:
+        costs = np.random.default_rng(1).uniform(0, 10, shape)
+        sampled = allocbench.solve(costs, solver=namespace["sampler"], seed=0, budget=500)
+        assert sampled.nfe == 500 and sampled.status == "feasible" and not sampled.read_costs
+        nearest = allocbench.solve(costs, solver=namespace["nearest_free"], seed=0)
+        assert nearest.nfe == 1 and nearest.read_costs and np.isfinite(nearest.cost)

@@ -153,9 +153,9 @@ def run_memetic_de(problem: Problem, rng: np.random.Generator,
         codec.evaluate(problem, start[None])  # the decoded start: one counted evaluation
         budget.used += size  # already charged by evaluate
         perm, cost, _ = two_exchange(costs, start, budget)
-        problem.charge(0.0, codec.tasks(perm))  # log the polished permutation (scored by the harness)
         if cost < best_cost - 1e-12 * max(1.0, abs(cost)):
             best_cost, best_perm = cost, perm.copy()
+            problem.charge(0.0, codec.tasks(perm))  # log a new best (the harness scores it itself)
         return _keys_for(perm, keys), cost
 
     population, fitness = [], []
