@@ -47,7 +47,8 @@ def _complete(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) ->
 
 
 def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator | None = None,
-          budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None) -> SolveResult:
+          budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
+          params: dict[str, Any] | None = None) -> SolveResult:
     """Solve the assignment problem ``costs`` (n_uavs x n_tasks, inf = forbidden) and certify it.
 
     The solver sees a :class:`allocbench.problem.Problem` whose ``evaluate`` the harness counts;
@@ -68,6 +69,10 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
         Cost evaluations a heuristic may spend (default 20,000 = Np 100 x G 200, as in the paper).
     time_limit_s : float, optional
         Wall-time limit: passed to the MILP solvers; a heuristic is stopped at its next evaluation.
+    params : dict, optional
+        The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
+        ``"paper-de[tie_break=random]"``; an unknown name or a bad value raises ValueError naming
+        it. ``budget`` overrides ``budget`` for this solver.
 
     Returns
     -------
@@ -85,8 +90,8 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
     if int(budget) < 1:
         raise ValueError(f"budget must be at least 1 evaluation, got {budget}")
     matrix = check_cost_matrix(costs)
-    spec = resolve_solver(solver)
-    problem = Problem(matrix, budget=int(budget), time_limit_s=time_limit_s)
+    spec = resolve_solver(solver, params)
+    problem = Problem(matrix, budget=int(spec.budget or budget), time_limit_s=time_limit_s, params=spec.params)
     rng = np.random.default_rng(seed)
     seed_value = int(seed) if isinstance(seed, (int, np.integer)) else None
     start = time.perf_counter()
@@ -147,7 +152,7 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
                            claimed_message or "the solver returned no assignment", elapsed, seed)
         assignment, status = returned, claimed_status or "feasible"
         nfe = nfe_to_best = 0
-        history: tuple[tuple[int, float], ...] = ()
+        history: tuple[tuple[float, ...], ...] = ()
     else:
         if returned is not None:
             cost = assignment_cost(matrix, returned)
@@ -168,7 +173,7 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
         nfe_to_best = int(math.ceil(log.nfe_to_best - log.tolerance)) if log.nfe_to_best else 0
         history = tuple(log.history)
         if log.history and log.history[-1][0] < nfe:
-            history += ((nfe, log.best_cost),)
+            history += ((nfe, log.best_cost, elapsed),)
     cost = assignment_cost(matrix, assignment)
     if not math.isfinite(cost):
         return SolveResult(assignment=assignment, cost=cost, status="infeasible", nfe=nfe, nfe_to_best=nfe_to_best,

@@ -396,10 +396,16 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 def cmd_solvers(args: argparse.Namespace) -> int:
     from .solvers import SOLVERS
+    print("Set parameters as NAME[key=value,...], e.g. 'paper-de[tie_break=random,F=0.7]' (quote it in the shell); "
+          "budget=N gives one solver its own evaluation budget.\n")
     width = max(len(name) for name in SOLVERS)
     pad = " " * (width + 13)
     for spec in SOLVERS.values():
-        params = ", ".join(f"{k}={v}" for k, v in spec.params.items()) or "-"
+        def shown(key: str, value: Any) -> str:
+            allowed = spec.choices.get(key)
+            options = "|".join(o.__name__ if isinstance(o, type) else str(o) for o in allowed) if allowed else ""
+            return f"{key}={value}" + (f" ({options})" if options else "")
+        params = ", ".join(shown(k, v) for k, v in spec.params.items()) or "-"
         limit = f"; run uses it up to {spec.max_pairs_in_run} pairs" if spec.max_pairs_in_run else ""
         print(f"{spec.name:<{width}}  {spec.kind:<9}  {spec.summary}{limit}\n{pad}params: {params}\n"
               f"{pad}accounting: {spec.accounting}")

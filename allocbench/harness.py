@@ -144,14 +144,23 @@ def file_hash(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
+# The paper leaves these choices of its DE open; each reading is run beside the faithful default
+# on the instances that carry published figures, so the report can show which reading matters.
+PAPER_DE_VARIANTS = ("paper-de[tie_break=random]", "paper-de[donors=include-target]", "paper-de[budget=20100]")
+
+
 def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: int,
               models: list[str] | None = None, budget: int = DEFAULT_BUDGET,
               time_limit_s: float | None = None, milp_max_pairs: int | None = None,
-              clearance: float | None = None) -> Plan:
-    """Load instances, build their matrices once per model, and list the runs to do."""
+              clearance: float | None = None, reference_solvers: Iterable[str] = ()) -> Plan:
+    """Load instances, build their matrices once per model, and list the runs to do.
+
+    ``reference_solvers`` run only on instances with published reference figures (the paper's).
+    """
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
-    identities = {spec.name: code_identity(spec) for spec in specs}
+    extra = [resolve_solver(name) for name in reference_solvers]
+    identities = {spec.name: code_identity(spec) for spec in specs + extra}
     for path in files:
         plan.files += 1
         try:
@@ -183,7 +192,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             key = matrix_hash(costs)
             plan.by_hash[key] = costs
             pairs = costs.shape[0] * costs.shape[1]
-            for spec in specs:
+            for spec in specs + (extra if instance.reference else []):
                 limit = spec.max_pairs_in_run if milp_max_pairs is None else milp_max_pairs
                 if spec.max_pairs_in_run is not None and limit is not None and pairs > limit:
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name,
@@ -191,13 +200,14 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                                              message=f"{costs.shape[0]} x {costs.shape[1]} exceeds the "
                                                      f"{limit}-pair limit for this solver in run"))
                     continue
+                own_budget = spec.budget or budget
                 for rep in range(runs if spec.kind == "heuristic" and not spec.deterministic else 1):
                     seed = derive_seed(root_seed, instance.name, model, spec.name, rep)
                     plan.specs.append(RunSpec(
-                        run_key=run_key(digest, key, model, spec.name, rep, seed, budget, time_limit_s,
+                        run_key=run_key(digest, key, model, spec.name, rep, seed, own_budget, time_limit_s,
                                         spec.params),
                         instance=instance.name, instance_hash=digest, matrix_key=key, path=str(path), model=model,
-                        solver=spec.name, kind=spec.kind, repetition=rep, seed=seed, budget=budget,
+                        solver=spec.name, kind=spec.kind, repetition=rep, seed=seed, budget=own_budget,
                         time_limit_s=time_limit_s, code_id=identities[spec.name], params=dict(spec.params)))
     return plan
 
@@ -234,7 +244,7 @@ def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> d
     """The record of a run that produced no result (the worker died, was killed, or raised)."""
     return {**_base_record(spec), **dict(
         cost=float("inf"), assignment=[], status=status, proven=False, nfe=0, nfe_to_best=0, seconds=seconds,
-        message=message, history=[], read_costs=False,
+        message=message, history=[], read_costs=False, certificate_s=0.0,
         finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
 
 
@@ -256,7 +266,8 @@ def execute(spec: RunSpec, costs: NDArray[np.float64]) -> dict[str, Any]:
         cost=float(result.cost), assignment=list(result.assignment), status=result.status,
         proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
         seconds=float(result.wall_time_s), message=message, history=[list(point) for point in result.history],
-        read_costs=bool(result.read_costs), finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
+        read_costs=bool(result.read_costs), certificate_s=float(result.certificate_s),
+        finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
 
 
 def kill_after(spec: RunSpec) -> float | None:
@@ -516,6 +527,7 @@ class SweepConfig:
     fresh: bool = False
     rerun_failed: bool = False
     clearance: float | None = None  # None: each instance's own clearance field
+    sensitivity: bool = True  # with paper-de: its open readings on the instances with references
 
 
 @dataclass
@@ -590,7 +602,9 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
             plan = plan_runs(files, solvers, config.runs, config.seed,
                              models=list(config.models) if config.models else None, budget=config.budget,
                              time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
-                             clearance=config.clearance)
+                             clearance=config.clearance,
+                             reference_solvers=PAPER_DE_VARIANTS if config.sensitivity and "paper-de" in solvers
+                             else ())
             for error in plan.errors:
                 print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
             if config.fresh:

@@ -26,7 +26,7 @@ _TOP_KEYS = {"name", "description", "uavs", "tasks", "zones", "models", "referen
              "generator", "clearance"}
 _ZONE_KEYS = {"center", "radius"}
 _REFERENCE_KEYS = {"source", "model", "best", "mean", "median", "worst", "variance", "runs",
-                   "values", "solution"}
+                   "values", "solution", "decimals"}
 _REFERENCE_NUMBERS = ("best", "mean", "median", "worst", "variance")
 
 
@@ -48,6 +48,7 @@ class Reference:
     runs: int | None = None
     values: tuple[float, ...] | None = None
     solution: tuple[int | None, ...] | None = None  # 1-based task of UAV 1, UAV 2, ... (None: idle)
+    decimals: int | None = None  # decimals the figures were printed with (else read from the numbers)
 
 
 @dataclass(frozen=True)
@@ -363,6 +364,9 @@ def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tas
     runs = entry.get("runs")
     if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
         raise check.fail(f"{where}.runs", "expected a positive integer")
+    decimals = entry.get("decimals")
+    if decimals is not None and (isinstance(decimals, bool) or not isinstance(decimals, int) or not 0 <= decimals <= 15):
+        raise check.fail(f"{where}.decimals", "expected a whole number of decimals from 0 to 15")
     values = None
     if "values" in entry:
         values = tuple(check.number(x, f"{where}.values[{i}]")
@@ -384,4 +388,4 @@ def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tas
                                                  f"expected {min(n_uavs, n_tasks)}")
         solution = tuple(raw)
     return Reference(source=entry["source"], model=entry["model"], runs=runs, values=values,
-                     solution=solution, **numbers)
+                     solution=solution, decimals=decimals, **numbers)

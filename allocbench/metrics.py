@@ -31,6 +31,11 @@ class Tables:
     notes: list[str] = field(default_factory=list)
     failures: pd.DataFrame = field(default_factory=pd.DataFrame)
     accounting: pd.DataFrame = field(default_factory=pd.DataFrame)
+    figures: pd.DataFrame = field(default_factory=pd.DataFrame)       # attainability of published figures
+    verdicts: pd.DataFrame = field(default_factory=pd.DataFrame)      # ... per instance x model x source
+    summary_checks: pd.DataFrame = field(default_factory=pd.DataFrame)  # stated statistics vs rounding bounds
+    sensitivity: pd.DataFrame = field(default_factory=pd.DataFrame)   # the paper's DE under its open readings
+    equal_time: pd.DataFrame = field(default_factory=pd.DataFrame)    # the random suite at equal wall time
 
     @property
     def failed_runs(self) -> int:
@@ -49,7 +54,7 @@ WILSON_Z = 1.959963984540054
 
 RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success", "nfe",
                   "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment",
-                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id"]
+                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id", "certificate_s"]
 SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
                    "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
                    "n_uavs", "n_tasks", "n_zones", "failed"]
@@ -123,7 +128,8 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
             proven=bool(r.get("proven", False)),
             assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []) or []),
             failed=failed, read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
-            run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id")))
+            run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id"),
+            certificate_s=r.get("certificate_s")))
     frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
                              ignore_index=True)
@@ -237,17 +243,8 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
                              if ref.values and math.isfinite(optimum) else math.nan)
             paper_below = (sum(v < optimum - 5e-5 for v in ref.values) / len(ref.values)
                            if ref.values and math.isfinite(optimum) else math.nan)
-            stated = {k: getattr(ref, k) for k in ("best", "mean", "median", "worst", "variance")}
-            recomputed = ({"best": min(ref.values), "mean": float(np.mean(ref.values)),
-                           "median": float(np.median(ref.values)), "worst": max(ref.values),
-                           "variance": float(np.var(ref.values, ddof=1)) if len(ref.values) > 1 else math.nan}
-                          if ref.values else {})
-            inconsistent = [f"{k} stated {stated[k]:.4f}, its {len(ref.values)} values give {recomputed[k]:.4f}"
-                            for k in stated if stated[k] is not None and k in recomputed
-                            and abs(stated[k] - recomputed[k]) > 5e-4 + 1e-9 * abs(stated[k])]  # 4 decimals printed
             rows.append(dict(
                 instance=name, model=ref.model, source=ref.source, optimum=optimum,
-                paper_inconsistencies="; ".join(inconsistent),
                 paper_best=ref.best, paper_mean=ref.mean, paper_worst=ref.worst, paper_runs=ref.runs,
                 paper_best_gap=relative_gap(ref.best, optimum) if ref.best is not None else math.nan,
                 paper_best_below_optimum=bool(ref.best is not None and math.isfinite(optimum)
@@ -279,7 +276,7 @@ def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str,
             crossings, entered, implied = [], 0, None
             if not inst.is_matrix and inst.n_zones:
                 counts = crossing_counts(inst.uavs, inst.tasks, inst.zone_centers, inst.zone_radii)
-                crossings = [f"UAV {i + 1}->task {j + 1} ({counts[i, j]})" for i, j in pairs if counts[i, j]]
+                crossings = [f"UAV {i + 1} to task {j + 1} ({counts[i, j]})" for i, j in pairs if counts[i, j]]
                 entered = int(sum(counts[i, j] for i, j in pairs))
                 radii = inst.zone_radii
                 if ref.best is not None and np.allclose(radii, radii[0]):
@@ -354,35 +351,84 @@ def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])
 
 
+SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "gap_mean",
+                 "instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max", "seconds_mean"]
+
+
 def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
-    """Heuristics aggregated over the generated instances, by problem size and model."""
-    generated = {name for name, inst in instances.items() if inst.generator}
-    cell = summary[summary["instance"].isin(generated) & (summary["kind"] == "heuristic")]
+    """Heuristics over the generated instances, by generator family, size and model (never pooled
+    across families), with the spread of the per-instance mean gaps beside the pooled mean."""
+    family = {name: str(inst.generator.get("family", "?")) for name, inst in instances.items() if inst.generator}
+    cell = summary[summary["instance"].isin(family) & (summary["kind"] == "heuristic")]
     if cell.empty:
-        return pd.DataFrame(columns=["n_uavs", "model", "solver", "instances", "runs", "success_rate",
-                                     "gap_mean", "gap_median", "gap_max", "seconds_mean"])
-    weighted = cell.assign(wins=cell["success_rate"] * cell["runs"], gap_sum=cell["gap_mean"] * cell["runs"])
-    grouped = weighted.groupby(["n_uavs", "model", "solver"], sort=True)
+        return pd.DataFrame(columns=SUITE_COLUMNS)
+    ran = cell["runs"] - cell["failed"].fillna(0)
+    weighted = cell.assign(family=cell["instance"].map(family), wins=cell["success_rate"] * cell["runs"],
+                           gap_sum=cell["gap_mean"].fillna(0) * ran, ran=ran)
+    grouped = weighted.groupby(["family", "n_uavs", "model", "solver"], sort=True)
     out = grouped.agg(instances=("instance", "nunique"), runs=("runs", "sum"), wins=("wins", "sum"),
-                      gap_sum=("gap_sum", "sum"), gap_median=("gap_median", "median"),
+                      gap_sum=("gap_sum", "sum"), ran=("ran", "sum"), instance_gap_min=("gap_mean", "min"),
+                      instance_gap_median=("gap_mean", "median"), instance_gap_max=("gap_mean", "max"),
                       gap_max=("gap_max", "max"), seconds_mean=("seconds_mean", "mean")).reset_index()
     out["success_rate"] = out["wins"] / out["runs"]
-    out["gap_mean"] = out["gap_sum"] / out["runs"]
-    return out[["n_uavs", "model", "solver", "instances", "runs", "success_rate", "gap_mean", "gap_median",
-                "gap_max", "seconds_mean"]]
+    out["gap_mean"] = out["gap_sum"] / out["ran"].where(out["ran"] > 0)
+    return out[SUITE_COLUMNS]
+
+
+EQUAL_TIME_REFERENCE = "paper-de"
+
+
+def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str, int], list[list[float]]],
+                     instances: dict[str, Instance]) -> pd.DataFrame:
+    """The random suite at equal wall time: in each instance x model, every heuristic's best-so-far at
+    the median wall time of ``paper-de``'s runs there, from the time-stamped histories, so that
+    neither evaluation accounting alone decides a comparison."""
+    family = {name: str(inst.generator.get("family", "?")) for name, inst in instances.items() if inst.generator}
+    heuristic = results[results["instance"].isin(family) & (results["kind"] == "heuristic")
+                        & (results["status"] != "skipped")]
+    rows = []
+    for (name, model), cell in heuristic.groupby(["instance", "model"], sort=True):
+        reference = cell[cell["solver"] == EQUAL_TIME_REFERENCE]
+        if reference.empty:
+            continue
+        budget_s = float(reference["seconds"].median())
+        optimum = float(cell["optimum"].iloc[0])
+        for _, run in cell.iterrows():
+            history = histories.get((name, model, run["solver"], int(run["repetition"])), [])
+            reached = [point[1] for point in history if len(point) >= 3 and point[2] <= budget_s]
+            cost = min(reached) if reached else math.inf
+            gap = relative_gap(cost, optimum)
+            rows.append(dict(family=family[name], n_uavs=instances[name].n_uavs, model=model, solver=run["solver"],
+                             seconds=budget_s, gap=gap,
+                             success=bool(math.isfinite(cost) and cost <= optimum + SUCCESS_RTOL * abs(optimum))))
+    columns = ["family", "n_uavs", "model", "solver", "runs", "seconds_median", "success_rate", "gap_mean", "no_result"]
+    if not rows:
+        return pd.DataFrame(columns=columns)
+    frame = pd.DataFrame(rows)
+    frame["finite"] = np.isfinite(frame["gap"])
+    out = frame.groupby(["family", "n_uavs", "model", "solver"], sort=True).agg(
+        runs=("gap", "size"), seconds_median=("seconds", "median"), success_rate=("success", "mean"),
+        gap_mean=("gap", lambda g: float(g[np.isfinite(g)].mean()) if np.isfinite(g).any() else math.nan),
+        no_result=("finite", lambda f: int((~f).sum()))).reset_index()
+    return out[columns]
 
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
             matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
             notes: list[str] | None = None) -> Tables:
     """All tables of a report from the run records (computing only; rendering is report.py)."""
+    from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
     tampered = rescore(records, matrices)
     results = results_frame(records, skipped)
     summary = summary_frame(results, instances)
+    figures = reference_figures(instances, matrices)
     histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
     return Tables(results=results, summary=summary, problems=tampered + cross_check(results),
                   proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
+                  figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
+                  sensitivity=sensitivity(results, instances),
+                  equal_time=equal_time_table(results, histories, instances),
                   reference=reference_rows(instances, results, summary, matrices),
                   rescored=rescored_solutions(instances, matrices),
                   model_error=model_error(instances, results, matrices),

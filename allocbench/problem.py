@@ -43,7 +43,8 @@ class EvaluationLog:
     best_value: float = math.inf           # the best penalised value seen (feasible or not)
     best_tasks: NDArray[np.int64] | None = None
     nfe_to_best: float = 0.0
-    history: list[tuple[int, float]] = field(default_factory=list)
+    history: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best, seconds)
+    started: float = field(default_factory=time.perf_counter)
     read_costs: bool = False
     stopped: str = ""                      # why the problem stopped the solver, if it did
     offsets: dict[int, NDArray[np.int64]] = field(default_factory=dict)  # per batch size, for _validate
@@ -231,7 +232,7 @@ class Problem:
         log.best_value, log.best_tasks = value, tasks.copy()
         if not self._forbidden[np.arange(self.n_uavs), tasks].any():
             log.best_cost, log.nfe_to_best = value, at
-            log.history.append((int(math.ceil(at - log.tolerance)), value))
+            log.history.append((int(math.ceil(at - log.tolerance)), value, time.perf_counter() - log.started))
 
 
 def _improves(value: float, best: float) -> bool:

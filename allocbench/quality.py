@@ -40,7 +40,7 @@ def _sweep(config: dict[str, Any], out: str | None,
         target = out or scratch
         run_sweep(SweepConfig(instances=config["instances"], out=target, solvers=tuple(config["solvers"]),
                               runs=config["runs"], seed=config["seed"], budget=config["budget"],
-                              workers=config.get("workers", 0), plots=False), progress=progress)
+                              workers=config.get("workers", 0), plots=False, sensitivity=False), progress=progress)
         return pd.read_csv(Path(target) / "summary.csv")
 
 

@@ -81,35 +81,123 @@ def _ci(row: pd.Series) -> str:
     return f"{100 * row['success_rate']:.1f}% [{100 * row['success_ci_low']:.0f}, {100 * row['success_ci_high']:.0f}]"
 
 
-def _paper_sentences(reference: pd.DataFrame) -> list[str]:
+def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[str]:
+    """One sentence per published figure set, each clause computed from its evidence."""
+    from .evidence import verdict_sentence
     lines = []
     for _, r in reference.iterrows():
         if not math.isfinite(r["optimum"]):
             continue
+        own = verdicts[(verdicts["instance"] == r["instance"]) & (verdicts["model"] == r["model"])
+                       & (verdicts["source"] == r["source"])] if not verdicts.empty else verdicts
+        evidence = f" Attainability under the {r['model']} model: {verdict_sentence(own.iloc[0])}." if len(own) else ""
+        mismatch = len(own) and own.iloc[0]["verdict"] in ("chance level", "none attainable")
         if r["paper_best_below_optimum"]:
             lines.append(f"- **{md_text(r['instance'])}** ({r['model']}): the paper's best {r['paper_best']:.4f} is "
                          f"*below* the proven optimum {r['optimum']:.4f} of our {r['model']} model "
-                         f"({100 * r['paper_best_gap']:+.4f}%). No assignment reaches it under this model, so "
-                         "the paper's figure was computed on different data or a different distance rule; "
-                         "see the re-scored solutions below.")
+                         f"({100 * r['paper_best_gap']:+.4f}%), so it is not the cost of any assignment of the "
+                         f"printed instance under this model.{evidence}")
         elif r["paper_best"] is not None and not math.isnan(r["paper_best"]):
             verdict = ("equals the proven optimum" if abs(r["paper_best_gap"]) <= 1e-8
                        else f"is {100 * r['paper_best_gap']:.4f}% above the proven optimum {r['optimum']:.4f}")
             line = (f"- **{md_text(r['instance'])}** ({r['model']}): the paper's best {r['paper_best']:.4f} {verdict}; "
-                    f"our paper-de reaches the optimum in {100 * r['ours_success_rate']:.1f}% of "
+                    f"our paper-de reaches the optimum (within 1e-9) in {100 * r['ours_success_rate']:.1f}% of "
                     f"{r['ours_runs']} runs (mean gap {100 * r['ours_gap_mean']:.4f}%).")
             paper_mean = r["paper_mean"]
             if paper_mean is not None and not math.isnan(paper_mean) and r["ours_runs"]:
-                paper_gap = (paper_mean - r["optimum"]) / abs(r["optimum"])
-                relation = "better than" if r["ours_mean"] < paper_mean else "no better than"
-                line += (f" Our runs of the algorithm as the paper describes it average {r['ours_mean']:.4f}, "
-                         f"{relation} the paper's reported mean {paper_mean:.4f} (mean gap "
-                         f"{100 * r['ours_gap_mean']:.4f}% against {100 * paper_gap:.4f}%).")
-                if r["model"] != "euclidean":
-                    line += (" With zones this compares like with like only if the paper counted crossings "
-                             "as the design does; its simple-case figures show it did not (below).")
+                relation = "below" if r["ours_mean"] < paper_mean else "not below"
+                line += (f" Our runs average {r['ours_mean']:.4f}, {relation} the paper's reported mean "
+                         f"{paper_mean:.4f}.")
+            line += evidence
+            if mismatch:
+                line += (" The gap between the paper's figures and our optimum therefore measures a mismatch of "
+                         "instance or objective, not the quality of its DE.")
             lines.append(line)
     return lines
+
+
+def _model_error_lines(frame: pd.DataFrame) -> list[str]:
+    """The fast model's costs as a distribution over instances, never a bare maximum."""
+    lines = [""]
+    for column, what in (("allocation_loss", "allocation loss"), ("fast_inflation", "fast inflation")):
+        values = frame[column].astype(float)
+        zero = int((values.abs() <= 1e-12).sum())
+        lines.append(f"- {what.capitalize()} over the {len(values)} instances with zones: at most "
+                     f"{100 * values.max():.3f}%, median {100 * values.median():.3f}%, zero on {zero} of them.")
+    return lines + [""]
+
+
+def _attainability_lines(tables: Tables) -> list[str]:
+    """Whether the published figures are costs of the printed instance at all, under each model."""
+    from .evidence import verdict_sentence
+    if tables.verdicts.empty:
+        return []
+    out = ["### Are the published figures costs of the printed instance?", "",
+           "A figure printed to d decimals stands for every cost within half a unit of its last decimal. "
+           "All assignments are enumerated (meet in the middle, up to n = 11) to find whether any has such a "
+           "cost, under each model, and the local density of assignment costs around each figure gives the "
+           "number of matches chance alone would produce. Every figure is in `references.csv`.", ""]
+    for _, v in tables.verdicts.iterrows():
+        claimed = " (the model the paper claims)" if v["model"] == v["claimed_model"] else ""
+        out.append(f"- **{md_text(v['instance'])}**, {md_text(v['source'])}, {v['model']} model{claimed}: "
+                   f"{verdict_sentence(v)}.")
+    return out + [""]
+
+
+def _summary_check_lines(checks: pd.DataFrame) -> list[str]:
+    """The paper's summary rows against what rounding its per-run values can explain."""
+    if checks.empty:
+        return []
+    out = ["### The paper's summary rows against its own per-run values", "",
+           "Each stated statistic is recomputed from the per-run values it summarises. Those values are printed "
+           "to a few decimals, so a statistic may differ from them by as much as rounding can cause: `bound` is "
+           "that largest difference (half a unit in the last decimal for best, worst, mean and median; for the "
+           "variance, the exact bound from the values' spread). Means and variances are tried as written; the "
+           "variance both as sample (n - 1) and population (n); the median under each common convention.", ""]
+    out.append(markdown_table(checks, {
+        "instance": ("instance", ""), "statistic": ("statistic", ""), "stated": ("stated", ".4f"),
+        "computed": ("recomputed", ".4f"), "convention": ("convention that fits best", ""),
+        "difference": ("difference", "+.4f"), "bound": ("rounding bound", ".4f"),
+        "consistent": ("within the bound", "")}))
+    for _, c in checks[~checks["consistent"].astype(bool)].iterrows():
+        out.append(f"- **{md_text(c['instance'])}**: the stated {c['statistic']} {c['stated']:.4f} is not the "
+                   f"{c['convention']} of its {c['runs']} printed values ({c['computed']:.4f}): the difference "
+                   f"{c['difference']:+.4f} exceeds the {c['bound']:.4f} rounding can explain.")
+    medians = checks[(checks["statistic"] == "median") & checks["consistent"].astype(bool)]
+    conventions = sorted(set(medians["convention"]))
+    if len(conventions) > 1:
+        out.append(f"- The stated medians fit, table by table, different conventions ({'; '.join(conventions)}): "
+                   "a difference of convention, not of arithmetic.")
+    elif conventions:
+        out.append(f"- Every stated median is the {conventions[0]} of its values.")
+    return out + [""]
+
+
+def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
+    if frame.empty:
+        return []
+    out = ["## Which reading of the paper's DE changes the result", "",
+           "The paper leaves some choices of its DE open. Each reading ran beside the faithful default on the "
+           "paper's instances, with its own seeds. Success is reaching the proven optimum within 1e-9 (relative); "
+           "`p` is Fisher's exact test of the difference from the default's success count.", ""]
+    frame = frame.copy()
+    frame["success"] = [_ci(r) for _, r in frame.iterrows()]
+    out.append(markdown_table(frame, {
+        "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "reading": ("reading", ""),
+        "runs": ("runs", ""), "success": ("success (gap <= 1e-9) [95% CI]", ""), "gap_mean": ("mean gap", "%"),
+        "fisher_p": ("p vs default", ".3g")}))
+    significant = frame[frame["fisher_p"] < 0.05]
+    if significant.empty:
+        out.append(f"- No reading differs from the faithful default at p < 0.05 in any cell, with {frame['runs'].max()} "
+                   "runs each. A sample this small detects only large effects (a success rate moving by about 30 "
+                   "points), so this does not show that the open choices are irrelevant: smaller effects need more "
+                   "runs (`--runs`).")
+    for _, r in significant.iterrows():
+        base = frame[(frame["instance"] == r["instance"]) & (frame["model"] == r["model"])
+                     & (frame["solver"] == "paper-de")].iloc[0]
+        out.append(f"- **{md_text(r['instance'])}** ({r['model']}): {r['reading']} moves success from "
+                   f"{100 * base['success_rate']:.1f}% to {100 * r['success_rate']:.1f}% (p = {r['fisher_p']:.3g}).")
+    return out + [""]
 
 
 def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
@@ -173,15 +261,11 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "paper_best_gap": ("paper best vs optimum", "%"), "paper_mean": ("paper mean", ".4f"),
             "paper_worst": ("paper worst", ".4f"), "paper_success_rate": ("paper at opt", "%1"),
             "paper_below_optimum_rate": ("paper below opt", "%1"),
-            "ours_ci": ("our paper-de success [95% CI]", ""), "ours_gap_mean": ("our mean gap", "%"),
+            "ours_ci": ("our paper-de success (gap <= 1e-9) [95% CI]", ""), "ours_gap_mean": ("our mean gap", "%"),
             "ours_gap_max": ("our max gap", "%"), "ours_best": ("our best", ".4f"),
             "ours_mean": ("our mean", ".4f"), "ours_worst": ("our worst", ".4f")}))
-        out += _paper_sentences(tables.reference) + [""]
-        for _, r in tables.reference.iterrows():
-            if r.get("paper_inconsistencies"):
-                out.append(f"- **{md_text(r['instance'])}**: the paper's summary rows disagree with its own per-run values "
-                           f"({r['paper_inconsistencies']}).")
-        out.append("")
+        out += _paper_sentences(tables.reference, tables.verdicts) + [""]
+        out += _attainability_lines(tables) + _summary_check_lines(tables.summary_checks)
     if not tables.rescored.empty:
         out += ["### The paper's reported solutions, re-scored", "",
                 "Each reported assignment (1-based, task of UAV 1, 2, ...) scored under our models. "
@@ -202,9 +286,15 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                     f"({row['rescored'] - row['reported']:+.4f}).")
             implied = row["implied_entries"]
             if implied is not None and not (isinstance(implied, float) and math.isnan(implied)):
-                line += (f" Its figure is the straight-line length plus {int(implied)} x (pi - 2) R, i.e. Eq. (9) "
-                         f"with m = {int(implied)} zone crossings, where the design's crossing test finds "
-                         f"{int(row['zone_entries'])} ({row['flights_entering_zones']}).")
+                found = int(row["zone_entries"])
+                if found != int(implied):
+                    line += (f" So the figure cannot come from Eq. (9) with the crossing test d < R on these "
+                             f"coordinates: it equals the straight-line length plus m x (pi - 2) R with m = "
+                             f"{int(implied)}, where that test finds {found} zone {'entry' if found == 1 else 'entries'} "
+                             f"({row['flights_entering_zones']}).")
+                else:
+                    line += (f" It equals the straight-line length plus m x (pi - 2) R with m = {int(implied)}, "
+                             "the count the crossing test d < R gives.")
             elif others:
                 line += (f" The paper's figure is exactly its {' and '.join(others)} length: the zone penalty "
                          "was not added to the reported fitness")
@@ -212,6 +302,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                          if row["flights_entering_zones"] != "none" else ".")
             out.append(line)
         out.append("")
+    out += _sensitivity_lines(tables.sensitivity)
     if not tables.model_error.empty:
         out += ["## What the paper's fast model costs", "",
                 "`allocation loss` is the exact flight length of the fast model's optimal assignment over the "
@@ -225,15 +316,30 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "allocation_loss": ("allocation loss", "%"), "different_assignment": ("different assignment", ""),
             "fast_optimum": ("fast optimum", ".4f"), "fast_inflation": ("fast inflation", "%"),
             "pairs_fast_over_exact": ("pairs over", "%1")}))
+        out += _model_error_lines(tables.model_error)
     if not tables.suite.empty:
-        out += ["## Random suite: heuristics by size", "",
-                "Pooled over the generated instances (`instances/random/`), each run measured against its "
-                "instance's proven optimum.", ""]
+        out += ["## Random suite: heuristics by family and size", "",
+                "The generated instances (`instances/random/`), each run measured against its instance's proven "
+                "optimum, per generator family (never pooled across families: their gaps differ by orders of "
+                "magnitude). `instance mean gaps` is the spread of the per-instance mean gaps behind the pooled "
+                "mean. Evaluations follow each solver's declared accounting (memetic-de charges a swap delta 4/n "
+                "of an evaluation), so read them with the wall time beside them.", ""]
         out.append(markdown_table(tables.suite, {
-            "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
-            "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success", "%1"),
-            "gap_mean": ("mean gap", "%"), "gap_median": ("median of medians", "%"), "gap_max": ("max gap", "%"),
+            "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+            "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
+            "gap_mean": ("mean gap", "%"), "instance_gap_min": ("instance mean gaps: min", "%"),
+            "instance_gap_median": ("median", "%"), "instance_gap_max": ("max", "%"), "gap_max": ("max gap", "%"),
             "seconds_mean": ("mean s", ".4f")}))
+    if not tables.equal_time.empty:
+        out += ["## Random suite at equal wall time", "",
+                "Each heuristic's best-so-far at the same wall time: in every instance x model, the median time "
+                "paper-de's runs took there (`seconds`), read from the time-stamped best-so-far histories. "
+                "`no result` counts runs that had no feasible assignment by then.", ""]
+        out.append(markdown_table(tables.equal_time, {
+            "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+            "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
+            "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
+            "no_result": ("no result", "")}))
     if not tables.accounting.empty:
         out += ["## How each solver's work is counted", "",
                 "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
@@ -255,7 +361,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     summary["success"] = [_ci(r) for _, r in summary.iterrows()]
     out.append(markdown_table(summary, {
         "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "runs": ("runs", ""),
-        "success": ("success [95% CI]", ""), "failed": ("failed", ""), "gap_mean": ("mean gap", "%"),
+        "success": ("success (gap <= 1e-9) [95% CI]", ""), "failed": ("failed", ""), "gap_mean": ("mean gap", "%"),
         "gap_max": ("max gap", "%"), "ert_nfe": ("ERT (evals)", ".0f"), "seconds_mean": ("mean s", ".4f")}))
     if plot_files.get("maps"):
         out += ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
@@ -275,6 +381,8 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_safe(tables.results).to_csv(out_dir / "results.csv", index=False)
     csv_safe(tables.summary).to_csv(out_dir / "summary.csv", index=False)
+    figures = tables.figures.drop(columns=["claimed_model", "half_width"], errors="ignore")
+    csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
     plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
     if plots:

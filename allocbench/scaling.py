@@ -14,8 +14,9 @@ from .harness import SweepConfig, run_sweep
 from .solvers import SOLVERS
 
 
-def scaling_table(summary: pd.DataFrame) -> pd.DataFrame:
-    """Per (n, solver): pooled success rate, mean gap and mean time; LSA's time beside each."""
+def scaling_table(summary: pd.DataFrame, results: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per (n, solver): pooled success rate, mean gap and mean time; beside each, LSA's proof time:
+    its solve plus the dual certificate that makes the optimum proven (from ``results``)."""
     rows = summary[summary["model"] == "exact"].copy()
     rows["wins"] = rows["success_rate"] * rows["runs"]
     rows["gap_sum"] = rows["gap_mean"] * rows["runs"]
@@ -25,13 +26,20 @@ def scaling_table(summary: pd.DataFrame) -> pd.DataFrame:
     grouped["success_rate"] = grouped["wins"] / grouped["runs"]
     grouped["gap_mean"] = grouped["gap_sum"] / grouped["runs"]
     lsa = grouped[grouped["solver"] == "lsa"].set_index("n_uavs")["seconds_mean"]
-    grouped["lsa_seconds"] = grouped["n_uavs"].map(lsa)
+    grouped["lsa_solve_s"] = grouped["n_uavs"].map(lsa)
+    certificate = pd.Series(0.0, index=lsa.index)
+    if results is not None and "certificate_s" in results.columns:
+        runs = results[(results["solver"] == "lsa") & (results["model"] == "exact")]
+        sizes = summary.drop_duplicates("instance").set_index("instance")["n_uavs"]
+        certificate = runs.assign(n_uavs=runs["instance"].map(sizes)).groupby("n_uavs")["certificate_s"].mean()
+    grouped["lsa_certificate_s"] = grouped["n_uavs"].map(certificate).fillna(0.0)
+    grouped["lsa_seconds"] = grouped["lsa_solve_s"] + grouped["lsa_certificate_s"]
     # a ratio of times at or below the clock's resolution is noise, not a speed-up: leave it out
     resolution = time.get_clock_info("perf_counter").resolution
     measurable = (grouped["lsa_seconds"] > resolution) & (grouped["seconds_mean"] > resolution)
     grouped["time_vs_lsa"] = (grouped["seconds_mean"] / grouped["lsa_seconds"]).where(measurable)
     return grouped[["n_uavs", "solver", "kind", "instances", "runs", "success_rate", "gap_mean", "gap_max",
-                    "seconds_mean", "lsa_seconds", "time_vs_lsa"]]
+                    "seconds_mean", "lsa_solve_s", "lsa_certificate_s", "lsa_seconds", "time_vs_lsa"]]
 
 
 def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
@@ -73,7 +81,8 @@ def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
         ratio = (f" ({big['time_vs_lsa']:.0f}x faster)" if not math.isnan(big["time_vs_lsa"]) else "")
         text += (f". At n = {int(big['n_uavs'])} its mean gap is {100 * big['gap_mean']:.2f}% after {budget} "
                  f"evaluations and {big['seconds_mean']:.3f} s, while LSA proves the optimum in "
-                 f"{big['lsa_seconds']:.4f} s{ratio}.")
+                 f"{big['lsa_seconds']:.4f} s (solve {big['lsa_solve_s']:.4f} s + certificate "
+                 f"{big['lsa_certificate_s']:.4f} s){ratio}.")
         lines.append(text)
     return lines
 
@@ -101,9 +110,9 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
     chosen = tuple(solvers) if solvers else ("lsa", *heuristics)
     run_sweep(SweepConfig(instances=str(instances), out=str(folder), models=("exact",), solvers=chosen,
                           runs=runs, seed=seed, budget=budget, workers=workers, plots=False,
-                          time_limit_s=time_limit_s),
+                          time_limit_s=time_limit_s, sensitivity=False),
               command=command, progress=progress, say=say)
-    table = scaling_table(pd.read_csv(folder / "summary.csv"))
+    table = scaling_table(pd.read_csv(folder / "summary.csv"), pd.read_csv(folder / "results.csv"))
     table.to_csv(folder / "scaling.csv", index=False)
     heur = table[table["kind"] == "heuristic"]
     series_gap = {s: (list(g["n_uavs"]), [max(v, 1e-6) for v in g["gap_mean"]]) for s, g in heur.groupby("solver")}
@@ -122,12 +131,13 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
              "report is `report.md`.", "",
              "## Crossover", "", *crossover_sentences(table, budget), "",
              "## Success rate and mean gap against n", ""]
-    header = "| n | solver | runs | success | mean gap | max gap | mean s | LSA s | time / LSA |"
+    header = ("| n | solver | runs | success (gap <= 1e-9) | mean gap | max gap | mean s | LSA proof s (solve + "
+              "certificate) | time / LSA proof |")
     lines += [header, "|" + "---|" * 9]
     for _, r in table.iterrows():
         lines.append(f"| {int(r['n_uavs'])} | {r['solver']} | {int(r['runs'])} | {100 * r['success_rate']:.1f}% | "
                      f"{100 * r['gap_mean']:.3f}% | {100 * r['gap_max']:.3f}% | {r['seconds_mean']:.4f} | "
-                     f"{r['lsa_seconds']:.4f} | "
+                     f"{r['lsa_seconds']:.4f} ({r['lsa_solve_s']:.4f} + {r['lsa_certificate_s']:.4f}) | "
                      f"{'-' if math.isnan(r['time_vs_lsa']) else format(r['time_vs_lsa'], '.1f')} |"
                      if not math.isnan(r["lsa_seconds"])
                      else f"| {int(r['n_uavs'])} | {r['solver']} | {int(r['runs'])} | ... |")

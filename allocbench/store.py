@@ -13,9 +13,9 @@ from typing import Any
 COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
            "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
            "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
-           "commit_id", "dirty", "read_costs")
+           "commit_id", "dirty", "read_costs", "certificate_s")
 _JSON = ("assignment", "history", "params")
-_NUMBERS = ("cost", "seconds", "time_limit_s")
+_NUMBERS = ("cost", "seconds", "time_limit_s", "certificate_s")
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (
@@ -72,6 +72,11 @@ class ResultStore:
             self._db.commit()
             self.notes.append(f"set aside {count} stored runs written by an allocbench that did not record "
                               "the code that made them")
+            return
+        for column in COLUMNS:  # columns added since the store was written start empty
+            if columns and column not in columns:
+                self._db.execute(f"ALTER TABLE runs ADD COLUMN {column}")
+        self._db.commit()
 
     def close(self) -> None:
         self._db.close()

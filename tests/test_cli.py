@@ -137,7 +137,7 @@ def test_run_skips_a_bad_file_completes_the_rest_and_resumes(tmp_path):
     second = cli(*args)
     assert "0 new runs (12 kept from the store)" in second.stderr
     again = pd.read_csv(out / "results.csv")
-    pd.testing.assert_frame_equal(results.drop(columns="seconds"), again.drop(columns="seconds"))
+    pd.testing.assert_frame_equal(results.drop(columns=["seconds", "certificate_s"]), again.drop(columns=["seconds", "certificate_s"]))
     # more runs: only the new repetitions execute
     third = cli(*[a if a != "3" else "5" for a in args])
     assert "6 new runs (12 kept from the store)" in third.stderr
@@ -171,7 +171,8 @@ def test_solvers_lists_every_solver_with_its_kind():
                        ("paper-de", "heuristic"), ("memetic-de", "heuristic"), ("random-search", "heuristic"),
                        ("greedy", "heuristic")]:
         assert any(line.split()[:2] == [name, kind] for line in proc.stdout.splitlines()), name
-    assert "params: population=100, F=0.5, CR=0.9, budget=20000" in proc.stdout
+    assert ("params: population=100, F=0.5, CR=0.9, tie_break=stable (stable|random), "
+            "donors=exclude-target (exclude-target|include-target), generations=auto (auto|int)") in proc.stdout
 
 
 def test_generate_is_seeded_and_records_its_parameters(tmp_path):

@@ -39,7 +39,7 @@ def test_results_do_not_depend_on_scheduling(folder, tmp_path):
     def sweep(out, workers, seed=0):
         run_sweep(SweepConfig(instances=str(folder), out=str(out), solvers=("lsa", "paper-de", "memetic-de"),
                               runs=4, seed=seed, budget=1500, workers=workers, plots=False))
-        return pd.read_csv(out / "results.csv").drop(columns="seconds")
+        return pd.read_csv(out / "results.csv").drop(columns=["seconds", "certificate_s"])
     serial, parallel = sweep(tmp_path / "s", 1), sweep(tmp_path / "p", 2)
     pd.testing.assert_frame_equal(serial, parallel)
     assert not sweep(tmp_path / "other-seed", 1, seed=1)["seed"].equals(serial["seed"])
@@ -53,8 +53,8 @@ def test_dask_scheduler_gives_the_same_results(folder, tmp_path):
                               runs=3, budget=1000, scheduler=cluster.scheduler_address, plots=False))
     run_sweep(SweepConfig(instances=str(folder), out=str(tmp_path / "l"), solvers=("lsa", "paper-de"),
                           runs=3, budget=1000, workers=1, plots=False))
-    dask_rows = pd.read_csv(tmp_path / "d" / "results.csv").drop(columns="seconds")
-    local_rows = pd.read_csv(tmp_path / "l" / "results.csv").drop(columns="seconds")
+    dask_rows = pd.read_csv(tmp_path / "d" / "results.csv").drop(columns=["seconds", "certificate_s"])
+    local_rows = pd.read_csv(tmp_path / "l" / "results.csv").drop(columns=["seconds", "certificate_s"])
     pd.testing.assert_frame_equal(dask_rows, local_rows)
 
 

@@ -68,7 +68,8 @@ def test_paper_de_counts_evaluations_like_algorithm_1():
     assert problem.evaluations == 20_000              # 100 initial + 199 generations of 100, counted by the problem
     result = allocbench.solve(costs, solver="paper-de", seed=0)
     assert result.nfe == 20_000 and 1 <= result.nfe_to_best <= result.nfe
-    assert result.history[-1] == (20_000, pytest.approx(result.cost))
+    assert result.history[-1][:2] == (20_000, pytest.approx(result.cost))
+    assert all(b[2] >= a[2] >= 0 for a, b in zip(result.history, result.history[1:]))  # time-stamped
     assert all(b[1] < a[1] and b[0] > a[0] for a, b in zip(result.history[:-2], result.history[1:-1]))
 
 
@@ -84,13 +85,14 @@ def test_same_seed_same_result(solver, shape):
     first = allocbench.solve(costs, solver=solver, seed=123, budget=3000)
     second = allocbench.solve(costs, solver=solver, seed=123, budget=3000)
     assert first.assignment == second.assignment and first.cost == second.cost
-    assert first.nfe == second.nfe and first.history == second.history
+    assert first.nfe == second.nfe and [h[:2] for h in first.history] == [h[:2] for h in second.history]
 
 
 @pytest.mark.parametrize("solver", [s for s in HEURISTICS if not SOLVERS[s].deterministic])
 def test_different_seeds_explore_differently(solver):
     costs = np.random.default_rng(5).uniform(0, 50, (30, 30))
-    results = {allocbench.solve(costs, solver=solver, seed=s, budget=2000).history for s in range(4)}
+    results = {tuple(h[:2] for h in allocbench.solve(costs, solver=solver, seed=s, budget=2000).history)
+               for s in range(4)}  # evaluations and costs only: the timestamps always differ
     assert len(results) > 1
 
 
@@ -100,7 +102,7 @@ def test_budget_is_never_exceeded(solver, budget):
     costs = np.random.default_rng(6).uniform(0, 50, (12, 12))
     result = allocbench.solve(costs, solver=solver, seed=0, budget=budget)
     assert 1 <= result.nfe <= budget
-    assert all(e <= budget for e, _ in result.history)
+    assert all(point[0] <= budget for point in result.history)
 
 
 @settings(max_examples=25)

@@ -37,8 +37,9 @@ def test_paper_figures_beside_proven_optima(report):
     assert "| paper-simple-r5 | euclidean | 2000.624902 | lsa, ortools-lsa |" in text
     assert "the paper's best 2005.1105 is *below* the proven optimum 2006.8321 of our fast model" in text
     # the paper's reported solution is exactly its straight-line length, although one flight enters a zone
-    assert ("Its figure is the straight-line length plus 0 x (pi - 2) R, i.e. Eq. (9) with m = 0 zone crossings, "
-            "where the design's crossing test finds 1 (UAV 7->task 6 (1))") in text
+    assert ("So the figure cannot come from Eq. (9) with the crossing test d < R on these coordinates: it equals the "
+            "straight-line length plus m x (pi - 2) R with m = 0, where that test finds 1 zone entry "
+            "(UAV 7 to task 6 (1))") in text
     assert "| paper-complex-one-zone | fast | paper Table 7, second group | 51061.4671 | 51144.7466 | 0.163% |" in text
 
 

@@ -54,7 +54,7 @@ def test_a_user_solver_that_reports_nothing_is_counted_by_the_harness():
 
     result = allocbench.solve(costs, solver=sampler, seed=1, budget=1000)
     assert result.nfe == 50 and 1 <= result.nfe_to_best <= 50
-    assert result.history[-1] == (50, result.cost) and not result.read_costs
+    assert result.history[-1][:2] == (50, result.cost) and not result.read_costs
     assert result.cost == pytest.approx(costs[np.arange(6), list(result.assignment)].sum())
 
 
@@ -83,7 +83,7 @@ def test_claims_in_a_solve_result_are_not_believed():
         return allocbench.SolveResult(assignment=(0, 1), cost=float("nan"), status="optimal", proven=True,
                                       nfe=0, history=((0, -5.0),))
     result = allocbench.solve([[4.0, 1.0], [2.0, 3.0]], solver=liar)
-    assert result.cost == 7.0 and result.nfe == 1 and not result.proven and result.history[0] == (1, 7.0)
+    assert result.cost == 7.0 and result.nfe == 1 and not result.proven and result.history[0][:2] == (1, 7.0)
 
 
 @pytest.mark.parametrize("returned, why", [
@@ -292,7 +292,7 @@ def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(folder,
     resumed = cli(*args, "--out", out, extra_path=str(tmp_path))
     assert resumed.returncode == 0 and f"{78 - stored} new runs ({stored} kept from the store)" in resumed.stderr
     whole = cli(*args, "--out", tmp_path / "whole", extra_path=str(tmp_path))
-    drop = ["seconds", "message"]
+    drop = ["seconds", "certificate_s", "message"]
     pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop),
                                   pd.read_csv(tmp_path / "whole" / "results.csv").drop(columns=drop))
     assert whole.returncode == 0
@@ -321,7 +321,7 @@ def test_kill_9_at_any_moment_loses_nothing_and_repeats_nothing(folder, tmp_path
     assert resumed.returncode == 0, resumed.stderr
     assert f"{15 - stored} new runs ({stored} kept from the store)" in resumed.stderr
     cli(*args, "--out", tmp_path / "whole", extra_path=str(tmp_path))
-    drop = ["seconds", "message"]
+    drop = ["seconds", "certificate_s", "message"]
     pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop),
                                   pd.read_csv(tmp_path / "whole" / "results.csv").drop(columns=drop))
 

@@ -16,11 +16,34 @@ __all__ = ["DEFAULT_BUDGET", "SOLVERS", "AssignmentProblem", "InfeasibleError", 
            "SolverSpec", "register", "resolve_solver"]
 
 
-def resolve_solver(solver: str | Any) -> SolverSpec:
-    """A registry name, a ``package.module:callable`` path, or a callable -> its SolverSpec.
+def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> SolverSpec:
+    """A registry name, a ``package.module:callable`` path, or a callable -> its SolverSpec,
+    configured by ``params`` and by a ``NAME[key=value,...]`` label (see :mod:`.params`).
 
+    The configured spec is named by its canonical label and carries every parameter (defaults
+    filled in), so two spellings of one configuration are one solver to the store.
     User callables count as heuristics: ``run`` repeats them ``--runs`` times with fresh seeds.
     """
+    from dataclasses import replace
+
+    from .params import check_params, label, split_label
+    given = dict(params or {})
+    if isinstance(solver, str):
+        solver, in_label = split_label(solver)
+        for key in in_label:
+            if key in given:
+                raise ValueError(f"solver {solver}: parameter {key!r} given both in the label and in params")
+        given = {**in_label, **given}
+    spec = _resolve_plain(solver)
+    if not given:
+        return spec
+    checked = check_params(spec.name, spec.params if spec.builtin else given, spec.choices, given)
+    budget = checked.pop("budget", None)
+    return replace(spec, name=label(spec.name, {**checked, **({"budget": budget} if budget else {})}),
+                   params={**(spec.params if spec.builtin else {}), **checked}, budget=budget)
+
+
+def _resolve_plain(solver: str | Any) -> SolverSpec:
     if callable(solver):
         name = getattr(solver, "__name__", type(solver).__name__)
         return SolverSpec(name, "heuristic", solver, "user callable", accounting=USER_ACCOUNTING, builtin=False)

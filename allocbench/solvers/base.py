@@ -32,7 +32,7 @@ class SolveResult:
     nfe_to_best: int = 0
     wall_time_s: float = 0.0
     message: str = ""
-    history: tuple[tuple[int, float], ...] = ()  # best-so-far (evaluations, cost)
+    history: tuple[tuple[float, ...], ...] = ()  # best-so-far (evaluations, cost, seconds since the start)
     solver: str = ""
     seed: int | None = None
     read_costs: bool = False    # the solver read problem.costs outside the counted evaluate
@@ -67,6 +67,8 @@ class SolverSpec:
     accounting: str = COUNTED
     reads_costs: bool = False
     builtin: bool = True
+    choices: dict[str, tuple[Any, ...]] = field(default_factory=dict)  # allowed values of a parameter
+    budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
 
 
 SOLVERS: dict[str, SolverSpec] = {}
@@ -74,11 +76,14 @@ SOLVERS: dict[str, SolverSpec] = {}
 
 def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None = None,
              max_pairs_in_run: int | None = None, deterministic: bool = False,
-             accounting: str | None = None, reads_costs: bool | None = None) -> Callable[[Solver], Solver]:
+             accounting: str | None = None, reads_costs: bool | None = None,
+             choices: dict[str, tuple[Any, ...]] | None = None) -> Callable[[Solver], Solver]:
     """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once.
 
-    ``accounting`` states how the solver's work is charged; a solver that reads ``problem.costs``
-    outside ``evaluate`` must say so (``reads_costs=True``) and describe what it charges.
+    ``params`` are the solver's settable parameters with their defaults (it reads them from
+    ``problem.params``); ``choices`` lists the allowed values of a parameter where its default's
+    type is not enough. ``accounting`` states how the solver's work is charged; a solver that reads
+    ``problem.costs`` outside ``evaluate`` must say so (``reads_costs=True``).
     """
     def add(function: Solver) -> Solver:
         if name in SOLVERS:
@@ -87,7 +92,8 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
         SOLVERS[name] = SolverSpec(name, kind, function, summary, dict(params or {}), max_pairs_in_run,
                                    deterministic, accounting or (EXACT_ACCOUNTING if exact else COUNTED),
                                    exact if reads_costs is None else reads_costs,
-                                   builtin=function.__module__.startswith("allocbench."))
+                                   builtin=function.__module__.startswith("allocbench."),
+                                   choices=dict(choices or {}))
         return function
     return add
 

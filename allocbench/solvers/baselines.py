@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..problem import DEFAULT_BUDGET, Problem
+from ..problem import Problem
 from .base import register
 from .encoding import permutations
 
 _CHUNK = 2048
 
 
-@register("random-search", "heuristic", "the best of `budget` uniformly random permutations",
-          params={"budget": DEFAULT_BUDGET})
+@register("random-search", "heuristic", "the best of `budget` uniformly random permutations")
 def random_search(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """Evaluate ``budget`` uniform random permutations (counted by the harness) and keep the best."""
     codec = permutations(problem)

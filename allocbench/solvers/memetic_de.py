@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..problem import DEFAULT_BUDGET, Problem
+from ..problem import Problem
 from .base import register
 from .encoding import padded_costs, permutations
 
@@ -203,10 +203,14 @@ def run_memetic_de(problem: Problem, rng: np.random.Generator,
 
 @register("memetic-de", "heuristic",
           "random-key DE (current-to-pbest/1, JADE-adaptive F and CR) + 2-exchange local search",
-          params={"population": 20, "p_best": 0.2, "budget": DEFAULT_BUDGET, "swap_delta_cost": "4/size"},
+          params={"population": 20, "p_best": 0.2},
           reads_costs=True,
           accounting="full evaluations counted by the harness; each swap delta of its local search reads "
                      "4 matrix entries directly and is charged 4/n of an evaluation (declared)")
 def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """A strong permutation DE: every trial is polished to a 2-exchange local optimum."""
-    return run_memetic_de(problem, rng, MemeticConfig())
+    config = MemeticConfig(population=int(problem.params.get("population", 20)),
+                           p_best=float(problem.params.get("p_best", 0.2)))
+    if config.population < 4 or not 0 < config.p_best <= 1:
+        raise ValueError(f"solver memetic-de: needs population >= 4 and 0 < p_best <= 1, got {config}")
+    return run_memetic_de(problem, rng, config)

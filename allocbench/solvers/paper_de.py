@@ -5,7 +5,17 @@ Notes
 * Coding: an individual is a permutation, gene i = task of UAV i (Section IV.A(1)).
 * Mutation: DE/rand/1, v' = x_r3 + F (x_r1 - x_r2), with r1, r2, r3 distinct and different from
   the target i (Eq. 5), then the rank repair: gene i of v is the rank of v'_i in ascending order
-  (Section IV.A(2)); ties keep dimension order (a stable sort), which the paper leaves open.
+  (Section IV.A(2)).
+
+The paper leaves three choices open; each is a parameter with the faithful reading as default:
+
+* ``tie_break``: ``stable`` (ties in the repair keep dimension order) or ``random`` (ties are
+  broken uniformly at random);
+* ``donors``: ``exclude-target`` (r1, r2, r3 differ from the target, as standard DE) or
+  ``include-target`` (they are distinct from each other, and may equal the target);
+* ``generations``: ``auto`` (as many as the budget allows after the initial population, so
+  generation 0 counts toward G: 199 after it at 20,000 evaluations) or a number. The other reading,
+  200 generations after generation 0, needs ``budget=20100``.
 * Crossover: the whole mutant replaces the target with probability CR, else the target is kept
   (the paper's second Eq. 8); the trial is evaluated either way, as Algorithm 1 counts Np
   evaluations per generation.
@@ -22,34 +32,65 @@ loop over individuals.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..problem import DEFAULT_BUDGET, Problem
+from ..problem import Problem
 from .base import register
 from .encoding import permutations
 
 
 @dataclass(frozen=True)
 class DEConfig:
-    """The paper's DE parameters (Section V.A): Np = 100, F = 0.5, CR = 0.9."""
+    """The paper's DE parameters (Section V.A): Np = 100, F = 0.5, CR = 0.9, and its open choices."""
 
     population: int = 100
     scale_factor: float = 0.5
     crossover: float = 0.9
+    tie_break: str = "stable"
+    donors: str = "exclude-target"
+    generations: int | None = None  # None: as many as the budget allows after the initial population
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> DEConfig:
+        generations = params.get("generations", "auto")
+        config = cls(population=int(params.get("population", 100)), scale_factor=float(params.get("F", 0.5)),
+                     crossover=float(params.get("CR", 0.9)), tie_break=str(params.get("tie_break", "stable")),
+                     donors=str(params.get("donors", "exclude-target")),
+                     generations=None if generations == "auto" else int(generations))
+        if config.population < 4:
+            raise ValueError(f"solver paper-de: parameter population must be at least 4, got {config.population}")
+        if not 0 <= config.crossover <= 1:
+            raise ValueError(f"solver paper-de: parameter CR must be in [0, 1], got {config.crossover}")
+        if config.generations is not None and config.generations < 0:
+            raise ValueError(f"solver paper-de: parameter generations must be >= 0, got {config.generations}")
+        return config
 
 
-def rank_repair(mutant: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Ranks (0-based) of each row's values in ascending order: the paper's repair.
+def rank_repair(mutant: NDArray[np.float64], rng: np.random.Generator | None = None) -> NDArray[np.int64]:
+    """Ranks (0-based) of each row's values in ascending order: the paper's repair. Ties keep
+    dimension order, or, given ``rng``, are broken uniformly at random.
 
     >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
     [[5, 2, 1, 3, 4]]
     """
-    order = np.argsort(mutant, axis=1, kind="stable")
+    if rng is None:
+        order = np.argsort(mutant, axis=1, kind="stable")
+    else:
+        order = np.lexsort((rng.random(mutant.shape), mutant), axis=1)
     ranks = np.empty_like(order)
     ranks[np.arange(len(mutant))[:, None], order] = np.arange(mutant.shape[1])
     return ranks
+
+
+def any_distinct_donors(rng: np.random.Generator, size: int, generations: int) -> NDArray[np.int64]:
+    """Three distinct indices per target, any of which may be the target itself."""
+    if size < 3:
+        raise ValueError(f"DE/rand/1 needs a population of at least 3, got {size}")
+    keys = rng.random((generations, size, size))
+    return np.argpartition(keys, 3, axis=-1)[..., :3]
 
 
 def distinct_donors(rng: np.random.Generator, size: int, generations: int | None = None) -> NDArray[np.int64]:
@@ -91,15 +132,19 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
     fitness = codec.evaluate(problem, population)
     best = int(np.argmin(fitness))
     best_cost, best_perm = float(fitness[best]), population[best].copy()
-    generations = (problem.budget - n_pop) // n_pop
+    generations = (problem.budget - n_pop) // n_pop if config.generations is None else config.generations
+    tie_rng = rng if config.tie_break == "random" else None
     for block in range(0, generations, _GENERATION_BLOCK):
         count = min(_GENERATION_BLOCK, generations - block)
-        donors_block = distinct_donors(rng, n_pop, count)
+        if config.donors == "include-target":
+            donors_block = any_distinct_donors(rng, n_pop, count)
+        else:
+            donors_block = distinct_donors(rng, n_pop, count)
         take_block = rng.random((count, n_pop)) < config.crossover
         for donors, take in zip(donors_block, take_block):
             picked = population[donors]  # (Np, 3, size)
             mutant = picked[:, 2] + config.scale_factor * (picked[:, 0] - picked[:, 1])
-            trial = np.where(take[:, None], rank_repair(mutant), population)
+            trial = np.where(take[:, None], rank_repair(mutant, tie_rng), population)
             trial_fitness = codec.evaluate(problem, trial)
             better = trial_fitness < fitness
             population[better] = trial[better]
@@ -112,7 +157,10 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
 
 @register("paper-de", "heuristic",
           "the paper's permutation DE: DE/rand/1 + rank repair, whole-vector crossover, greedy selection",
-          params={"population": 100, "F": 0.5, "CR": 0.9, "budget": DEFAULT_BUDGET})
+          params={"population": 100, "F": 0.5, "CR": 0.9, "tie_break": "stable", "donors": "exclude-target",
+                  "generations": "auto"},
+          choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
+                   "generations": ("auto", int)})
 def paper_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
-    """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9)."""
-    return run_paper_de(problem, rng, DEConfig())
+    """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices)."""
+    return run_paper_de(problem, rng, DEConfig.from_params(problem.params))
