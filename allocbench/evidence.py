@@ -163,9 +163,11 @@ def sensitivity(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.Dat
             rows.append(dict(instance=name, model=model, solver=solver,
                              reading=VARIANT_MEANING.get(str(solver), str(solver)), runs=len(runs),
                              success_rate=wins / len(runs), success_ci_low=low, success_ci_high=high,
-                             gap_mean=float(runs["gap"].mean()), fisher_p=p))
+                             gap_mean=float(runs["gap"].mean()), seconds_mean=float(runs["seconds"].mean()),
+                             nfe_mean=float(runs["nfe"].mean()), fisher_p=p))
     frame = pd.DataFrame(rows, columns=["instance", "model", "solver", "reading", "runs", "success_rate",
-                                        "success_ci_low", "success_ci_high", "gap_mean", "fisher_p"])
+                                        "success_ci_low", "success_ci_high", "gap_mean", "seconds_mean", "nfe_mean",
+                                        "fisher_p"])
     order = {name: k for k, name in enumerate(VARIANT_MEANING)}
     return frame.sort_values(["instance", "model", "solver"], key=lambda c: c.map(order) if c.name == "solver" else c,
                              kind="stable", ignore_index=True)

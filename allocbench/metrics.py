@@ -257,6 +257,7 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
                 ours_best=float(runs["cost"].min()) if len(runs) else math.nan,
                 ours_mean=float(runs["cost"].mean()) if len(runs) else math.nan,
                 ours_worst=float(runs["cost"].max()) if len(runs) else math.nan,
+                ours_seconds=float(runs["seconds"].mean()) if len(runs) else math.nan,
                 ours_gap_mean=float(cell["gap_mean"].iloc[0]) if len(cell) else math.nan,
                 ours_gap_max=float(cell["gap_max"].iloc[0]) if len(cell) else math.nan))
     return pd.DataFrame(rows)

@@ -185,7 +185,7 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
     out.append(markdown_table(frame, {
         "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "reading": ("reading", ""),
         "runs": ("runs", ""), "success": ("success (gap <= 1e-9) [95% CI]", ""), "gap_mean": ("mean gap", "%"),
-        "fisher_p": ("p vs default", ".3g")}))
+        "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"), "fisher_p": ("p vs default", ".3g")}))
     significant = frame[frame["fisher_p"] < 0.05]
     if significant.empty:
         out.append(f"- No reading differs from the faithful default at p < 0.05 in any cell, with {frame['runs'].max()} "
@@ -263,7 +263,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "paper_below_optimum_rate": ("paper below opt", "%1"),
             "ours_ci": ("our paper-de success (gap <= 1e-9) [95% CI]", ""), "ours_gap_mean": ("our mean gap", "%"),
             "ours_gap_max": ("our max gap", "%"), "ours_best": ("our best", ".4f"),
-            "ours_mean": ("our mean", ".4f"), "ours_worst": ("our worst", ".4f")}))
+            "ours_mean": ("our mean", ".4f"), "ours_worst": ("our worst", ".4f"),
+            "ours_seconds": ("our mean s (20,000 evals)", ".4f")}))
         out += _paper_sentences(tables.reference, tables.verdicts) + [""]
         out += _attainability_lines(tables) + _summary_check_lines(tables.summary_checks)
     if not tables.rescored.empty:

@@ -202,6 +202,7 @@ def test_the_sensitivity_section_tests_each_reading_with_fisher():
     row = next(line for line in section.splitlines()
                if line.startswith("| paper-complex-two-zones | fast | paper-de[tie_break=random] |"))
     assert row.rstrip(" |").endswith(f"{p:.3g}")
+    assert "| mean evals | mean s | p vs default |" in section  # wall time beside evaluations
 
 
 def test_the_suite_is_never_pooled_across_families():

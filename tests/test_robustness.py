@@ -487,3 +487,48 @@ def test_too_many_zones_for_the_exact_model_is_a_clear_limit(write_instance):
     proc = cli("matrix", path)
     assert proc.returncode == 2 and "at most 500 zones" in proc.stderr
     assert cli("matrix", path, "--model", "fast").returncode == 0
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mid_sweep_on_dask_keeps_finished_runs_and_exits_at_once(folder, tmp_path, sig, code):
+    (tmp_path / "slow.py").write_text("import time\ndef solver(problem, rng):\n    time.sleep(0.3)\n"
+                                      "    return list(range(problem.n_uavs))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", str(port), "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out = tmp_path / "o"
+    args = ["run", "--instances", str(folder), "--solvers", "lsa", "slow:solver", "--runs", "20", "--models",
+            "euclidean", "--scheduler", address, "--no-plots"]
+    try:
+        time.sleep(4)
+        sweep = subprocess.Popen([sys.executable, "-m", "allocbench", *args, "--out", str(out)], env=env,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if sqlite3.connect(out / "store.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0] >= 4:
+                    break
+            except sqlite3.Error:
+                pass
+            time.sleep(0.1)
+        sweep.send_signal(sig)
+        sent = time.monotonic()
+        _, stderr = sweep.communicate(timeout=60)
+        took = time.monotonic() - sent
+        stored = sqlite3.connect(out / "store.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0]
+        resumed = subprocess.run([sys.executable, "-m", "allocbench", *args, "--out", str(out), "--quiet"],
+                                 env=env, capture_output=True, text=True, timeout=300)
+    finally:
+        scheduler.kill()
+        worker.kill()
+        worker.wait()
+    assert sweep.returncode == code and took < 5 and "Traceback" not in stderr, stderr
+    assert f"{stored} runs are stored" in stderr.strip().splitlines()[-1]
+    assert resumed.returncode == 0 and f"({stored} kept from the store)" in resumed.stderr
