@@ -127,6 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun-failed", action="store_true", dest="rerun_failed",
                      help="rerun the stored runs that failed (error, crashed, timeout, ...)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--reference", default="paper-de",
+                     help="the heuristic every other one is tested against (tests.csv, report)")
     _add_budget(run)
     _add_clearance(run)
 
@@ -168,6 +170,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("solvers", help="list every solver with its kind, parameters and accounting",
                    formatter_class=_Help)
+    comp = sub.add_parser("compare", help="compare two sweeps cell by cell (before/after a change)",
+                          formatter_class=_Help,
+                          description="Per instance x model x solver cell that both sweeps ran: the change in "
+                                      "success, gap and time, Mann-Whitney U and Fisher tests (Holm-corrected), "
+                                      "and a verdict per solver. Cells in only one sweep are listed.")
+    comp.add_argument("out_a", metavar="OUT_A", help="the output folder of the first sweep (before)")
+    comp.add_argument("out_b", metavar="OUT_B", help="the output folder of the second sweep (after)")
+    comp.add_argument("--alpha", type=_positive_float, default=0.05, help="significance level")
+    comp.add_argument("--out", default="reports/latest-compare", help="where compare.md and compare.csv go")
+    comp.add_argument("--fail-on-worse", action="store_true", dest="fail_on_worse",
+                      help="exit 1 if any solver is significantly worse in OUT_B")
     scale = sub.add_parser("scaling", help="success rate and gap of each heuristic against n (the scaling study)",
                            formatter_class=_Help)
     scale.add_argument("--sizes", nargs="+", type=_int_at_least(2), default=[10, 20, 50, 100, 200],
@@ -349,7 +362,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                          solvers=tuple(args.solvers) if args.solvers else None, runs=args.runs, seed=args.seed,
                          budget=args.budget, time_limit_s=args.time_limit, milp_max_pairs=args.milp_max_pairs,
                          workers=_workers(args.workers), scheduler=args.scheduler, plots=not args.no_plots,
-                         fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance)
+                         fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance,
+                         reference=args.reference)
     try:
         with interrupts_stop_the_sweep():
             outcome = run_sweep(config, command="allocbench " + " ".join(shlex.quote(a) for a in argv),
@@ -412,6 +426,32 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
+    from .compare import CompareError, compare_sweeps, render_comparison
+    if args.alpha >= 1:
+        raise UsageError(f"--alpha: must be below 1, got {args.alpha}")
+    try:
+        comparison = compare_sweeps(args.out_a, args.out_b, args.alpha)
+    except CompareError as exc:
+        raise UsageError(str(exc)) from None
+    _check_out(args.out)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        comparison.cells.to_csv(out / "compare.csv", index=False)
+        (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
+                                                          "allocbench " + " ".join(shlex.quote(a) for a in argv)))
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
+    for solver, verdict in comparison.verdicts.items():
+        print(f"{solver}: {verdict}")
+    for label, cells in (("only in OUT_A", comparison.only_a), ("only in OUT_B", comparison.only_b)):
+        if cells:
+            print(f"{len(cells)} cells {label} (listed in {out / 'compare.md'})")
+    worse = [s for s, v in comparison.verdicts.items() if v == "worse"]
+    return EXIT_QUALITY if worse and args.fail_on_worse else 0
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     from .quality import check_baseline, write_baseline
     progress = progress_for(args.quiet, "allocbench check")
@@ -466,6 +506,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_run(args, argv)
         if args.command == "scaling":
             return cmd_scaling(args, argv)
+        if args.command == "compare":
+            return cmd_compare(args, argv)
         return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "check": cmd_check,
                 "solvers": cmd_solvers}[args.command](args)
     except UsageError as exc:

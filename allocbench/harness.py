@@ -528,6 +528,7 @@ class SweepConfig:
     rerun_failed: bool = False
     clearance: float | None = None  # None: each instance's own clearance field
     sensitivity: bool = True  # with paper-de: its open readings on the instances with references
+    reference: str = "paper-de"  # the solver every heuristic is tested against (tests.csv)
 
 
 @dataclass
@@ -624,7 +625,8 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
                 exc.stored = 0
             raise
         say(f"writing the report to {out} ...")
-        tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes)
+        tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
+                         reference=config.reference)
         milp_limit = config.milp_max_pairs
         if milp_limit is None:
             limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]

@@ -36,6 +36,8 @@ class Tables:
     summary_checks: pd.DataFrame = field(default_factory=pd.DataFrame)  # stated statistics vs rounding bounds
     sensitivity: pd.DataFrame = field(default_factory=pd.DataFrame)   # the paper's DE under its open readings
     equal_time: pd.DataFrame = field(default_factory=pd.DataFrame)    # the random suite at equal wall time
+    tests: pd.DataFrame = field(default_factory=pd.DataFrame)         # every heuristic against the reference
+    reference_solver: str = "paper-de"
 
     @property
     def failed_runs(self) -> int:
@@ -416,8 +418,9 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
             matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
-            notes: list[str] | None = None) -> Tables:
+            notes: list[str] | None = None, reference: str = "paper-de") -> Tables:
     """All tables of a report from the run records (computing only; rendering is report.py)."""
+    from .comparisons import cell_tests
     from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
     tampered = rescore(records, matrices)
     results = results_frame(records, skipped)
@@ -430,6 +433,7 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
                   sensitivity=sensitivity(results, instances),
                   equal_time=equal_time_table(results, histories, instances),
+                  tests=cell_tests(results, reference), reference_solver=reference,
                   reference=reference_rows(instances, results, summary, matrices),
                   rescored=rescored_solutions(instances, matrices),
                   model_error=model_error(instances, results, matrices),

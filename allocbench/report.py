@@ -116,6 +116,30 @@ def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[st
     return lines
 
 
+def _tests_lines(tests: pd.DataFrame, reference: str) -> list[str]:
+    """Per solver: in how many cells it differs significantly from the reference, and which way."""
+    if tests.empty:
+        return []
+    out = [f"## Statistical comparisons against {md_text(reference)}", "",
+           f"In every instance x model, each heuristic's runs against {md_text(reference)}'s: Mann-Whitney U on the "
+           "final gaps (effect: Vargha-Delaney A12, the chance that a run of the solver has the smaller gap; 0.5 "
+           "is no difference) and Fisher's exact test on the successes (effect: difference of success rates). "
+           f"All {len(tests)} p-values are Holm-corrected together. Every test, with its statistic, is in "
+           "`tests.csv`.", ""]
+    rows = []
+    for solver, cell in tests.groupby("solver", sort=True):
+        gap = cell[cell["test"] == "mann-whitney-u"]
+        significant = gap[gap["p_holm"] < 0.05]
+        rows.append(dict(solver=solver, cells=len(gap), better=int((significant["effect"] > 0.5).sum()),
+                         worse=int((significant["effect"] < 0.5).sum()), a12=float(gap["effect"].median()),
+                         success=int((cell[(cell["test"] == "fisher-exact")]["p_holm"] < 0.05).sum())))
+    out.append(markdown_table(pd.DataFrame(rows), {
+        "solver": ("solver", ""), "cells": ("cells", ""), "better": ("gaps significantly smaller", ""),
+        "worse": ("gaps significantly larger", ""), "a12": ("median A12", ".3f"),
+        "success": ("success rate significantly different", "")}))
+    return out + [""]
+
+
 def _model_error_lines(frame: pd.DataFrame) -> list[str]:
     """The fast model's costs as a distribution over instances, never a bare maximum."""
     lines = [""]
@@ -341,6 +365,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
             "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
             "no_result": ("no result", "")}))
+    out += _tests_lines(tables.tests, tables.reference_solver)
     if not tables.accounting.empty:
         out += ["## How each solver's work is counted", "",
                 "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
@@ -384,6 +409,7 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     csv_safe(tables.summary).to_csv(out_dir / "summary.csv", index=False)
     figures = tables.figures.drop(columns=["claimed_model", "half_width"], errors="ignore")
     csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
+    csv_safe(tables.tests).to_csv(out_dir / "tests.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
     plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
     if plots:

@@ -1,0 +1,124 @@
+"""Statistical comparisons (tests.csv) and sweep-vs-sweep comparison (allocbench compare)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import fisher_exact, mannwhitneyu
+
+from allocbench.comparisons import a12, compare_samples, holm
+from helpers import ROOT, simple_doc
+
+
+def cli(*args, extra_path=None):
+    path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
+    return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=path), timeout=600)
+
+
+def test_a12_on_hand_computed_cases():
+    assert a12(np.array([1, 2]), np.array([3, 4])) == 1.0          # always smaller
+    assert a12(np.array([3, 4]), np.array([1, 2])) == 0.0
+    assert a12(np.array([1, 2]), np.array([1, 2])) == 0.5          # 1 tie-pair each way: (0 + 1 + 0.5*2) / 4
+    assert a12(np.array([1, 3]), np.array([2])) == 0.5
+    assert a12(np.array([1.0, np.inf]), np.array([np.inf])) == 0.75  # a failed run (inf) ties a failed run
+
+
+def test_holm_matches_the_step_down_by_hand():
+    p = np.array([0.01, 0.04, 0.03, np.nan, 0.005])
+    # sorted 0.005, 0.01, 0.03, 0.04 -> 4x, 3x, 2x, 1x = 0.02, 0.03, 0.06, 0.04 -> running max 0.02, 0.03, 0.06, 0.06
+    np.testing.assert_allclose(holm(p), [0.03, 0.06, 0.06, np.nan, 0.02])
+    assert (holm(np.array([0.9, 0.8])) == 1.0).all()
+
+
+def test_the_tests_agree_with_scipy():
+    rng = np.random.default_rng(0)
+    gaps, reference = rng.exponential(1, 25), rng.exponential(2, 30)
+    wins, reference_wins = gaps < 0.3, reference < 0.3
+    mwu, fisher = compare_samples(gaps, wins, reference, reference_wins)
+    expected = mannwhitneyu(gaps, reference, alternative="two-sided")
+    assert mwu["p"] == pytest.approx(expected.pvalue) and mwu["statistic"] == pytest.approx(expected.statistic)
+    assert mwu["effect"] == pytest.approx(a12(gaps, reference))
+    table = [[int(wins.sum()), 25 - int(wins.sum())], [int(reference_wins.sum()), 30 - int(reference_wins.sum())]]
+    assert fisher["p"] == pytest.approx(fisher_exact(table)[1])
+
+
+def test_tests_csv_can_be_recomputed_from_results_csv(tmp_path):
+    inst = tmp_path / "inst"
+    inst.mkdir()
+    for k in range(2):
+        (inst / f"i{k}.json").write_text(json.dumps(simple_doc(name=f"i{k}", uavs=[[0, 0], [0, 10], [0, 20]],
+                                                               tasks=[[100, k], [100, 10], [100, 20 + k]])))
+    proc = cli("run", "--instances", inst, "--out", tmp_path / "o", "--solvers", "lsa", "paper-de", "random-search",
+               "--runs", "6", "--budget", "200", "--models", "euclidean", "--no-plots", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    tests = pd.read_csv(tmp_path / "o" / "tests.csv")
+    assert list(tests.columns[:9]) == ["instance", "model", "solver", "reference", "test", "statistic", "p",
+                                       "p_holm", "effect"]
+    assert set(tests["test"]) == {"mann-whitney-u", "fisher-exact"} and (tests["reference"] == "paper-de").all()
+    results = pd.read_csv(tmp_path / "o" / "results.csv")
+    for _, row in tests.iterrows():
+        cell = results[(results["instance"] == row["instance"]) & (results["model"] == row["model"])]
+        mine, base = cell[cell["solver"] == row["solver"]], cell[cell["solver"] == "paper-de"]
+        again = {t["test"]: t for t in compare_samples(mine["gap"].to_numpy(float), mine["success"].to_numpy(bool),
+                                                        base["gap"].to_numpy(float), base["success"].to_numpy(bool))}
+        assert again[row["test"]]["p"] == pytest.approx(row["p"])
+    np.testing.assert_allclose(holm(tests["p"].to_numpy(float)), tests["p_holm"].to_numpy(float))
+    assert "## Statistical comparisons against paper-de" in (tmp_path / "o" / "report.md").read_text()
+
+
+SOLVER = """
+    import numpy as np
+    def solver(problem, rng):
+        budget = {budget}
+        for _ in range(budget):
+            problem.evaluate(rng.permutation(problem.n_tasks)[: problem.n_uavs])
+"""
+
+
+def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
+    inst = tmp_path / "inst"
+    inst.mkdir()
+    rng = np.random.default_rng(1)
+    for k in range(3):
+        (inst / f"m{k}.json").write_text(json.dumps({"name": f"m{k}", "costs": rng.uniform(0, 100, (8, 8)).tolist()}))
+    args = ["--instances", inst, "--solvers", "lsa", "mine:solver", "--runs", "20", "--no-plots", "--quiet"]
+    (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3000)))
+    assert cli("run", *args, "--out", tmp_path / "a", extra_path=str(tmp_path)).returncode == 0
+    (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3)))  # a regression: far fewer samples
+    (inst / "extra.json").write_text(json.dumps({"name": "extra", "costs": [[1, 2], [2, 1]]}))
+    assert cli("run", *args, "--out", tmp_path / "b", extra_path=str(tmp_path)).returncode == 0
+    proc = cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c", "--fail-on-worse")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "mine:solver: worse" in proc.stdout and "lsa: no significant difference" in proc.stdout
+    assert "2 cells only in OUT_B" in proc.stdout
+    text = (tmp_path / "c" / "compare.md").read_text()
+    assert "- **mine:solver**: worse" in text and "extra / matrix / lsa" in text
+    cells = pd.read_csv(tmp_path / "c" / "compare.csv")
+    assert (cells.loc[cells["solver"] == "mine:solver", "change"] == "worse").any()
+    assert cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c").returncode == 0  # no gate
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda t: (t / "nowhere", t / "a"), "no such folder"),
+    (lambda t: (t / "a", t / "empty"), "holds no results.csv"),
+    (lambda t: (t / "a", t / "other"), "no instance x model x solver cell in common"),
+])
+def test_compare_bad_input_is_one_line_exit_2(tmp_path, make, message):
+    for name, solver in (("a", "lsa"), ("other", "ortools-lsa")):
+        inst = tmp_path / f"inst-{name}"
+        inst.mkdir()
+        (inst / "m.json").write_text(json.dumps({"name": "m", "costs": [[1, 2], [2, 1]]}))
+        assert cli("run", "--instances", inst, "--out", tmp_path / name, "--solvers", solver, "--no-plots",
+                   "--quiet").returncode == 0
+    (tmp_path / "empty").mkdir()
+    first, second = make(tmp_path)
+    proc = cli("compare", first, second, "--out", tmp_path / "c")
+    assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
