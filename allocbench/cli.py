@@ -181,6 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
     comp.add_argument("--out", default="reports/latest-compare", help="where compare.md and compare.csv go")
     comp.add_argument("--fail-on-worse", action="store_true", dest="fail_on_worse",
                       help="exit 1 if any solver is significantly worse in OUT_B")
+    exp = sub.add_parser("export", help="export a sweep's best-so-far traces (IOHprofiler format or long CSV)",
+                         formatter_class=_Help)
+    exp.add_argument("out", metavar="OUT", help="the output folder of allocbench run")
+    exp.add_argument("--format", required=True, dest="fmt", metavar="FORMAT",
+                     help="ioh (IOHprofiler: JSON meta files + .dat traces, for IOHanalyzer and iohinspector) or "
+                          "csv (one long table, traces.csv)")
+    exp.add_argument("--to", required=True, help="the folder to write into")
     scale = sub.add_parser("scaling", help="success rate and gap of each heuristic against n (the scaling study)",
                            formatter_class=_Help)
     scale.add_argument("--sizes", nargs="+", type=_int_at_least(2), default=[10, 20, 50, 100, 200],
@@ -452,6 +459,21 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     return EXIT_QUALITY if worse and args.fail_on_worse else 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import ExportError, export_sweep
+    from .store import StoreError
+    if Path(args.to).exists() and not Path(args.to).is_dir():
+        raise UsageError(f"--to: {args.to} is a file, not a folder")
+    try:
+        written = export_sweep(args.out, args.fmt, args.to)
+    except (ExportError, StoreError) as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"--to: cannot write {exc.filename or args.to}: {exc.strerror or exc}") from None
+    print(f"allocbench: wrote {len(written)} file{'s' if len(written) != 1 else ''} under {args.to}", file=sys.stderr)
+    return 0
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     from .quality import check_baseline, write_baseline
     progress = progress_for(args.quiet, "allocbench check")
@@ -509,7 +531,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "compare":
             return cmd_compare(args, argv)
         return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "check": cmd_check,
-                "solvers": cmd_solvers}[args.command](args)
+                "solvers": cmd_solvers, "export": cmd_export}[args.command](args)
     except UsageError as exc:
         print(f"allocbench: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

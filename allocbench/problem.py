@@ -194,11 +194,14 @@ class Problem:
         batch = tasks[:room]
         self._validate(batch)
         values = self._lookup[self._rows, batch].sum(axis=1)
-        leader = int(np.argmin(values))
         start = log.used
         log.used += len(batch)
-        if _improves(float(values[leader]), log.best_value):
-            self._record(batch[leader], float(values[leader]), start + leader + 1)
+        # every best-so-far improvement within the batch, in evaluation order (an IOHprofiler trace):
+        # only entries below the running minimum of what came before them can improve
+        before = np.minimum.accumulate(np.concatenate(([log.best_value], values[:-1])))
+        for k in np.flatnonzero(values < before):
+            if _improves(float(values[k]), log.best_value):
+                self._record(batch[k], float(values[k]), start + k + 1)
         if len(batch) < len(tasks):
             log.stopped = f"stopped at the budget of {self.budget} evaluations"
             raise BudgetExhausted(log.stopped)

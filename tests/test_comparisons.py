@@ -122,3 +122,67 @@ def test_compare_bad_input_is_one_line_exit_2(tmp_path, make, message):
     first, second = make(tmp_path)
     proc = cli("compare", first, second, "--out", tmp_path / "c")
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+# -- export ---------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sweep")
+    inst = root / "inst"
+    inst.mkdir()
+    rng = np.random.default_rng(2)
+    for k in range(2):
+        (inst / f"m{k}.json").write_text(json.dumps({"name": f"m{k}", "costs": rng.uniform(0, 50, (7, 6)).tolist()}))
+    proc = cli("run", "--instances", inst, "--out", root / "o", "--solvers", "lsa", "paper-de", "greedy", "--runs", "4",
+               "--budget", "600", "--no-plots", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    return root / "o"
+
+
+def test_export_ioh_round_trips_through_iohinspector(sweep, tmp_path):
+    import warnings
+
+    import iohinspector  # the `ioh` extra, installed with the test extra
+    proc = cli("export", sweep, "--format", "ioh", "--to", tmp_path / "ioh")
+    assert proc.returncode == 0, proc.stderr
+    manager = iohinspector.DataManager()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a file iohinspector cannot read would only warn: make it fail
+        manager.add_folder(str(tmp_path / "ioh"))
+    overview = manager.overview.to_pandas()
+    results = pd.read_csv(sweep / "results.csv")
+    heuristic = results[results["kind"] == "heuristic"]
+    assert len(overview) == len(heuristic) == 2 * (4 + 1)  # paper-de x 4 runs + greedy x 1, on 2 instances
+    assert sorted(overview["best_y"].round(9)) == sorted(heuristic["cost"].round(9))
+    assert set(overview["algorithm_name"]) == {"paper-de", "greedy"} and set(overview["dimension"]) == {7}
+    traces = manager.load(monotonic=True, include_meta_data=True).to_pandas()
+    final = traces.sort_values("evaluations").groupby("data_id")["raw_y"].last()
+    assert sorted(final.round(9)) == sorted(heuristic["cost"].round(9))
+    assert (traces.groupby("data_id")["evaluations"].min() == 1).all()
+
+
+def test_export_csv_is_the_long_trace_table(sweep, tmp_path):
+    assert cli("export", sweep, "--format", "csv", "--to", tmp_path / "csv").returncode == 0
+    traces = pd.read_csv(tmp_path / "csv" / "traces.csv")
+    assert list(traces.columns) == ["instance", "model", "solver", "run", "evaluations", "best_cost", "best_gap",
+                                    "seconds"]
+    results = pd.read_csv(sweep / "results.csv")
+    for (name, solver, run), trace in traces.groupby(["instance", "solver", "run"]):
+        row = results[(results["instance"] == name) & (results["solver"] == solver) & (results["repetition"] == run)]
+        assert trace["best_cost"].iloc[-1] == pytest.approx(row["cost"].item())
+        assert trace["evaluations"].is_monotonic_increasing and trace["best_cost"].is_monotonic_decreasing
+        assert (trace["best_gap"] >= -1e-12).all()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["NOWHERE", "--format", "ioh"], "no such folder"),
+    (["EMPTY", "--format", "ioh"], "not an allocbench run output"),
+    (["SWEEP", "--format", "iho"], "unknown format 'iho'; did you mean 'ioh'?"),
+])
+def test_export_bad_input_is_one_line_exit_2(sweep, tmp_path, args, message):
+    (tmp_path / "empty").mkdir()
+    args = [str(tmp_path / "nowhere") if a == "NOWHERE" else str(tmp_path / "empty") if a == "EMPTY"
+            else str(sweep) if a == "SWEEP" else a for a in args]
+    proc = cli("export", *args, "--to", tmp_path / "x")
+    assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
