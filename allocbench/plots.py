@@ -41,12 +41,22 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
         ax.plot(points[:, 0], points[:, 1], color="tab:blue", lw=0.9, alpha=0.8)
     ax.scatter(instance.uavs[:, 0], instance.uavs[:, 1], marker="^", color="black", s=22, label="UAV", zorder=3)
     ax.scatter(instance.tasks[:, 0], instance.tasks[:, 1], marker="s", color="tab:green", s=18, label="task", zorder=3)
+    if len(instance.uavs) + len(instance.tasks) <= 80:  # numbered as in the paper's Fig. 6 (1-based)
+        for k, (x, y) in enumerate(instance.uavs):
+            ax.annotate(f"U{k + 1}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=6)
+        for k, (x, y) in enumerate(instance.tasks):
+            ax.annotate(f"T{k + 1}", (x, y), textcoords="offset points", xytext=(3, -8), fontsize=6,
+                        color="tab:green")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(plain(title or f"{instance.name}: optimal allocation ({model} model)"), fontsize=9)
+    paths = "exact paths around the zones" if model == "exact" else "straight flights"
+    ax.set_title(plain(title or f"{instance.name}: optimal allocation under the {model} model ({paths})"),
+                 fontsize=9)
+    ax.set_xlabel("x (distance units of the instance)", fontsize=8)
+    ax.set_ylabel("y (distance units of the instance)", fontsize=8)
     ax.legend(loc="best", fontsize=7)
     ax.tick_params(labelsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
 
 

@@ -391,7 +391,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         "gap_max": ("max gap", "%"), "ert_nfe": ("ERT (evals)", ".0f"), "seconds_mean": ("mean s", ".4f")}))
     if plot_files.get("maps"):
         out += ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
-                "(exact model where the instance has it).", ""]
+                "(exact model where the instance has it; the paper's instances under the model the paper used, "
+                "with straight flights for the fast and euclidean models).", ""]
         out += [f"![map]({p})" for p in plot_files["maps"]] + [""]
     if plot_files.get("convergence"):
         out += ["## Convergence", "", "Best-so-far cost of every heuristic run (faint), their median (bold) "
@@ -431,6 +432,10 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict
         if not models:
             continue
         model = models[0]
+        # the paper's instances are drawn under the model the paper used for its figures
+        claimed = [ref.model for ref in inst.reference if ref.model in models]
+        if not inst.is_matrix and claimed:
+            model = claimed[0]
         if not inst.is_matrix:
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
