@@ -317,7 +317,8 @@ def test_a_scheduler_with_no_workers_says_so(folder, tmp_path, monkeypatch, caps
     assert "has no worker after 1 s; still waiting" in capsys.readouterr().err
 
 
-def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tmp_path, misbehaving):
+def _dask_processes(tmp_path):
+    """A slow user solver, and a real Dask scheduler and worker as processes (to kill, or to interrupt)."""
     (tmp_path / "slow.py").write_text("import time\ndef solver(problem, rng):\n    time.sleep(0.3)\n"
                                       "    return list(range(problem.n_uavs))\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
@@ -330,6 +331,11 @@ def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tm
                                  stderr=subprocess.DEVNULL)
     worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return env, address, scheduler, worker
+
+
+def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tmp_path, misbehaving):
+    env, address, scheduler, worker = _dask_processes(tmp_path)
     out = tmp_path / "o"
     try:
         time.sleep(4)
@@ -491,18 +497,7 @@ def test_too_many_zones_for_the_exact_model_is_a_clear_limit(write_instance):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_sweep_on_dask_keeps_finished_runs_and_exits_at_once(folder, tmp_path, sig, code):
-    (tmp_path / "slow.py").write_text("import time\ndef solver(problem, rng):\n    time.sleep(0.3)\n"
-                                      "    return list(range(problem.n_uavs))\n")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    address = f"tcp://127.0.0.1:{port}"
-    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                                  "--port", str(port), "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
-                                 stderr=subprocess.DEVNULL)
-    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env, address, scheduler, worker = _dask_processes(tmp_path)
     out = tmp_path / "o"
     args = ["run", "--instances", str(folder), "--solvers", "lsa", "slow:solver", "--runs", "20", "--models",
             "euclidean", "--scheduler", address, "--no-plots"]
