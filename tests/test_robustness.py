@@ -317,6 +317,18 @@ def test_a_scheduler_with_no_workers_says_so(folder, tmp_path, monkeypatch, caps
     assert "has no worker after 1 s; still waiting" in capsys.readouterr().err
 
 
+def _wait_for_rows(store, count, limit_s=60.0):
+    """Until the store holds ``count`` runs (or the limit passes): the sweep is well under way."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        try:
+            if sqlite3.connect(store).execute("SELECT count(*) FROM runs").fetchone()[0] >= count:
+                return
+        except sqlite3.Error:
+            pass
+        time.sleep(0.1)
+
+
 def _dask_processes(tmp_path):
     """A slow user solver, and a real Dask scheduler and worker as processes (to kill, or to interrupt)."""
     (tmp_path / "slow.py").write_text("import time\ndef solver(problem, rng):\n    time.sleep(0.3)\n"
@@ -343,14 +355,7 @@ def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tm
                                   str(out), "--solvers", "lsa", "slow:solver", "--runs", "20", "--models",
                                   "euclidean", "--scheduler", address, "--no-plots"], env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if sqlite3.connect(out / "store.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0] >= 4:
-                    break
-            except sqlite3.Error:
-                pass
-            time.sleep(0.1)
+        _wait_for_rows(out / "store.sqlite", 4)
         scheduler.kill()
         _, stderr = sweep.communicate(timeout=90)
     finally:
@@ -505,14 +510,7 @@ def test_a_signal_mid_sweep_on_dask_keeps_finished_runs_and_exits_at_once(folder
         time.sleep(4)
         sweep = subprocess.Popen([sys.executable, "-m", "allocbench", *args, "--out", str(out)], env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if sqlite3.connect(out / "store.sqlite").execute("SELECT count(*) FROM runs").fetchone()[0] >= 4:
-                    break
-            except sqlite3.Error:
-                pass
-            time.sleep(0.1)
+        _wait_for_rows(out / "store.sqlite", 4)
         sweep.send_signal(sig)
         sent = time.monotonic()
         _, stderr = sweep.communicate(timeout=60)
