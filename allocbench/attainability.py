@@ -119,7 +119,8 @@ class AssignmentCosts:
 
 def attainability_many(costs: NDArray[np.float64] | None, values: list[float], half_width: float,
                        enumerated: AssignmentCosts | None = None) -> list[Attainability]:
-    """:func:`attainability` for many figures of one matrix at once."""
+    """Whether some assignment of ``costs`` has each of ``values`` as its cost to within ``half_width``,
+    with the number of matches expected by chance from the density of assignment costs around it."""
     if enumerated is None:
         if costs is None or max(costs.shape) > MAX_ENUMERATED:
             return [Attainability(v, half_width, None, 0, math.nan, math.nan) for v in values]
@@ -138,10 +139,3 @@ def attainability_many(costs: NDArray[np.float64] | None, values: list[float], h
     expected = counts[rows, pick] / (2 * ladder[rows, pick]) * (2 * half_width)
     return [Attainability(float(v[k]), half_width, bool(matches[k] > 0), int(matches[k]), float(nearest[k]),
                           float(expected[k])) for k in range(len(v))]
-
-
-def attainability(costs: NDArray[np.float64] | None, value: float, half_width: float,
-                  enumerated: AssignmentCosts | None = None) -> Attainability:
-    """Whether some assignment of ``costs`` has cost ``value`` to within ``half_width``, with the
-    number of matches expected by chance from the density of assignment costs around ``value``."""
-    return attainability_many(costs, [value], half_width, enumerated)[0]

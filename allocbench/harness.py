@@ -286,7 +286,7 @@ DASK_CONNECT_S = 10.0
 DASK_NO_WORKER_NOTICE_S = 20.0
 
 
-def _dask_client(scheduler: str, say: Callable[[str], None] | None = None) -> Any:
+def _dask_client(scheduler: str) -> Any:
     """Connect now, so a bad address is one clear line before any run starts.
 
     The connection is made in a daemon thread with a hard deadline: a TCP service that accepts but

@@ -46,7 +46,6 @@ class EvaluationLog:
     history: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best, seconds)
     started: float = field(default_factory=time.perf_counter)
     read_costs: bool = False
-    stopped: str = ""                      # why the problem stopped the solver, if it did
     offsets: dict[int, NDArray[np.int64]] = field(default_factory=dict)  # per batch size, for _validate
 
     @property
@@ -149,8 +148,10 @@ class Problem:
     def _check_clock(self) -> None:
         log = self._log
         if log.deadline is not None and time.perf_counter() > log.deadline:
-            log.stopped = f"stopped by the time limit of {self.time_limit_s:g} s"
-            raise TimeLimitReached(log.stopped)
+            raise TimeLimitReached(f"stopped by the time limit of {self.time_limit_s:g} s")
+
+    def _exhausted(self) -> BudgetExhausted:
+        return BudgetExhausted(f"stopped at the budget of {self.budget} evaluations")
 
     def _validate(self, tasks: NDArray[np.int64]) -> None:
         """Every row a valid assignment: tasks in range, none twice, min(n_uavs, n_tasks) served."""
@@ -189,8 +190,7 @@ class Problem:
         log = self._log
         room = int(math.floor(log.budget - log.used + log.tolerance))
         if room <= 0:
-            log.stopped = f"stopped at the budget of {self.budget} evaluations"
-            raise BudgetExhausted(log.stopped)
+            raise self._exhausted()
         batch = tasks[:room]
         self._validate(batch)
         values = self._lookup[self._rows, batch].sum(axis=1)
@@ -203,8 +203,7 @@ class Problem:
             if _improves(float(values[k]), log.best_value):
                 self._record(batch[k], float(values[k]), start + k + 1)
         if len(batch) < len(tasks):
-            log.stopped = f"stopped at the budget of {self.budget} evaluations"
-            raise BudgetExhausted(log.stopped)
+            raise self._exhausted()
         return values
 
     def evaluate(self, assignment: ArrayLike) -> float:
@@ -220,8 +219,7 @@ class Problem:
         self._check_clock()
         log = self._log
         if log.used + evaluations > log.budget + log.tolerance:
-            log.stopped = f"stopped at the budget of {self.budget} evaluations"
-            raise BudgetExhausted(log.stopped)
+            raise self._exhausted()
         log.used += evaluations
         if assignment is not None:
             tasks = as_task_array(assignment, self.n_uavs)

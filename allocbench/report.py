@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .identity import provenance  # noqa: F401 - re-exported: the report records it
 from .instance import Instance
 from .metrics import SUCCESS_RTOL, Tables
 

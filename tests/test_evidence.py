@@ -135,7 +135,7 @@ def test_a_parameter_changes_a_run_and_the_default_is_faithful():
     stated = allocbench.solve(costs, "paper-de", seed=3, budget=2000, params={"tie_break": "stable"})
     changed = allocbench.solve(costs, "paper-de", seed=3, budget=2000, params={"tie_break": "random"})
     labelled = allocbench.solve(costs, "paper-de[tie_break=random]", seed=3, budget=2000)
-    assert stated.history == stated.history and [h[:2] for h in default.history] == [h[:2] for h in stated.history]
+    assert [h[:2] for h in default.history] == [h[:2] for h in stated.history]
     assert [h[:2] for h in changed.history] != [h[:2] for h in default.history]
     assert [h[:2] for h in changed.history] == [h[:2] for h in labelled.history]
     assert changed.solver == "paper-de[tie_break=random]" and default.solver == "paper-de"

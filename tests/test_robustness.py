@@ -480,8 +480,6 @@ def test_distances_are_scale_invariant_at_extreme_magnitudes(power):
                                "tasks": (np.array(base["tasks"]) * f).tolist(),
                                "zones": [{"center": (np.array(z["center"]) * f).tolist(), "radius": z["radius"] * f}
                                          for z in base["zones"]]}, "x")
-    if abs(power) > 300:
-        return
     try:
         inst = scaled(factor)
     except allocbench.InstanceError as exc:  # beyond the supported range: a clear error, not a wrong matrix

@@ -367,8 +367,9 @@ def test_scaling_sweeps_exactly_the_sizes_asked_for(tmp_path):
 def test_scaling_defaults_outside_the_committed_reports():
     from allocbench.cli import build_parser
     args = build_parser().parse_args(["scaling"])
-    assert args.out == "reports/latest-scaling" and not (ROOT / "reports" / "latest-scaling").is_relative_to(
-        ROOT / "reports" / "scaling")
+    assert args.out == "reports/latest-scaling"
+    ignored = subprocess.run(["git", "check-ignore", "-q", "reports/latest-scaling/scaling.md"], cwd=ROOT)
+    assert ignored.returncode == 0  # never committed by accident, unlike the committed reports/scaling
 
 
 # -- 6. the command line a person expects ----------------------------------------------------------
