@@ -155,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--zones", type=_int_at_least(0), default=0, help="no-fly zones per instance")
     gen.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed of the family")
     gen.add_argument("--count", type=_int_at_least(1), default=1, help="instances to write")
+    gen.add_argument("--field", type=_positive_float, default=1000.0,
+                     help="edge of the square field [0, FIELD]^2 (distance units)")
+    gen.add_argument("--radius", type=_positive_float, nargs=2, metavar=("LOW", "HIGH"), default=[40.0, 140.0],
+                     help="zone radii are drawn uniformly from [LOW, HIGH]")
     gen.add_argument("--out", required=True, help="folder to write into")
 
     check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed",
@@ -405,7 +409,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     try:
-        paths = write_family(args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out)
+        paths = write_family(args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out,
+                             side=args.field, radius=(args.radius[0], args.radius[1]))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:

@@ -544,6 +544,7 @@ class SweepOutcome:
     failed_runs: int = 0
     kept: int = 0
     set_aside: list[str] = field(default_factory=list)
+    phase_s: dict[str, float] = field(default_factory=dict)  # wall time of plan, execute, analyse, render
 
 
 class NoInstancesError(ValueError):
@@ -598,6 +599,8 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
         raise NoInstancesError(f"--instances: {config.instances} holds no instance files (*.json)")
     out = Path(config.out)
     store_path = out / "store.sqlite"
+    phase_s: dict[str, float] = {}
+    clock = time.perf_counter()
     with output_lock(out):
         try:
             plan = plan_runs(files, solvers, config.runs, config.seed,
@@ -610,6 +613,7 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
                 print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
             if config.fresh:
                 _set_damaged_store_aside(store_path)
+            phase_s["plan"], clock = time.perf_counter() - clock, time.perf_counter()
             with ResultStore(store_path) as store:
                 execution = execute_all(plan.specs, store, plan.by_hash,
                                         workers=config.workers or default_workers(), scheduler=config.scheduler,
@@ -625,8 +629,10 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
                 exc.stored = 0
             raise
         say(f"writing the report to {out} ...")
+        phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
         tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
                          reference=config.reference)
+        phase_s["analyse"], clock = time.perf_counter() - clock, time.perf_counter()
         milp_limit = config.milp_max_pairs
         if milp_limit is None:
             limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
@@ -639,9 +645,10 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
         report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots)
         with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
             store.set_meta(f"sweep {prov['utc']}", prov)
+        phase_s["render"] = time.perf_counter() - clock
     return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
                         problems=tables.problems, failures=tables.failure_lines, failed_runs=tables.failed_runs,
-                        kept=execution.kept, set_aside=execution.set_aside)
+                        kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s)
 
 
 def _set_damaged_store_aside(path: Path) -> None:

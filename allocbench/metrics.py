@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .bootstrap import cell_rng, ert_interval, mean_interval, median_interval
 from .instance import Instance
 from .solvers.base import assignment_cost
 
@@ -38,6 +39,11 @@ class Tables:
     equal_time: pd.DataFrame = field(default_factory=pd.DataFrame)    # the random suite at equal wall time
     tests: pd.DataFrame = field(default_factory=pd.DataFrame)         # every heuristic against the reference
     reference_solver: str = "paper-de"
+    hits: pd.DataFrame = field(default_factory=pd.DataFrame)          # per run x gap target: when reached
+    ert: pd.DataFrame = field(default_factory=pd.DataFrame)           # ERT by family x n, bootstrap CIs
+    ratios: pd.DataFrame = field(default_factory=pd.DataFrame)        # Dolan-More performance ratios
+    ecdf: Any = None                                                  # (suite-wide panel, per family x n)
+    rank_test: Any = None                                             # Friedman + Nemenyi, or None
 
     @property
     def failed_runs(self) -> int:
@@ -59,7 +65,8 @@ RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap
                   "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id", "certificate_s"]
 SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
                    "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
-                   "n_uavs", "n_tasks", "n_zones", "failed"]
+                   "n_uavs", "n_tasks", "n_zones", "failed", "gap_mean_ci_low", "gap_mean_ci_high",
+                   "gap_median_ci_low", "gap_median_ci_high", "ert_ci_low", "ert_ci_high"]
 
 
 def is_failed(status: str, cost: float) -> bool:
@@ -172,6 +179,11 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
         gaps = cell.loc[~failed, "gap"].to_numpy(float)  # a failed run has no gap: it is counted in `failed`
         kind = cell["kind"].iloc[0]
         inst = instances.get(str(name))
+        rng = cell_rng(name, model, solver)
+        mean_ci = mean_interval(gaps, rng) if len(gaps) > 1 else (math.nan, math.nan)
+        median_ci = median_interval(gaps, rng) if len(gaps) > 1 else (math.nan, math.nan)
+        spent = np.where(success, cell["nfe_to_best"].to_numpy(float), cell["nfe"].to_numpy(float))
+        ert_ci = ert_interval(success, spent, rng) if kind == "heuristic" and len(cell) > 1 else (math.nan, math.nan)
         rows.append(dict(
             instance=name, model=model, solver=solver, runs=len(cell), success_rate=success.mean(),
             success_ci_low=low, success_ci_high=high, failed=int(failed.sum()),
@@ -182,7 +194,9 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
                      if kind == "heuristic" else math.nan),
             seconds_mean=float(cell["seconds"].mean()), kind=kind, optimum=cell["optimum"].iloc[0],
             n_uavs=inst.n_uavs if inst else None, n_tasks=inst.n_tasks if inst else None,
-            n_zones=inst.n_zones if inst else None))
+            n_zones=inst.n_zones if inst else None, gap_mean_ci_low=mean_ci[0], gap_mean_ci_high=mean_ci[1],
+            gap_median_ci_low=median_ci[0], gap_median_ci_high=median_ci[1], ert_ci_low=ert_ci[0],
+            ert_ci_high=ert_ci[1]))
     return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
 
 
@@ -422,18 +436,27 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
     """All tables of a report from the run records (computing only; rendering is report.py)."""
     from .comparisons import cell_tests
     from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
+    from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
     tampered = rescore(records, matrices)
     results = results_frame(records, skipped)
     summary = summary_frame(results, instances)
     figures = reference_figures(instances, matrices)
     histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
-    return Tables(results=results, summary=summary, problems=tampered + cross_check(results),
+    hits = hitting_times(results, histories, instances)
+    rank_test = friedman(results, hits)
+    tests = cell_tests(results, reference)
+    if rank_test is not None:
+        across = pd.DataFrame(rank_test_rows(rank_test), columns=tests.columns)
+        tests = pd.concat([tests, across], ignore_index=True) if len(tests) else across
+    return Tables(hits=hits, ert=ert_by_size(hits), ratios=performance_ratios(results, hits), ecdf=ecdf_panels(hits),
+                  rank_test=rank_test,
+                  results=results, summary=summary, problems=tampered + cross_check(results),
                   proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
                   figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
                   sensitivity=sensitivity(results, instances),
                   equal_time=equal_time_table(results, histories, instances),
-                  tests=cell_tests(results, reference), reference_solver=reference,
+                  tests=tests, reference_solver=reference,
                   reference=reference_rows(instances, results, summary, matrices),
                   rescored=rescored_solutions(instances, matrices),
                   model_error=model_error(instances, results, matrices),

@@ -1,8 +1,7 @@
-"""Figures: allocation maps with flown paths (the paper's Fig. 6) and convergence curves (Fig. 5)."""
+"""Figures: allocation maps with flown paths (the paper's Fig. 6), line plots, and the shared figure writer."""
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -55,50 +54,7 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
     ax.set_ylabel("y (distance units of the instance)", fontsize=8)
     ax.legend(loc="best", fontsize=7)
     ax.tick_params(labelsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-
-
-def convergence(runs_by_solver: dict[str, list[list[list[float]]]], optimum: float, path: Path, title: str,
-                budget: int) -> None:
-    """Best-so-far cost against evaluations: every run faint, the median bold, the optimum dashed."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    grid = np.linspace(0, budget, 201)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    shown: list[float] = []
-    for k, (solver, histories) in enumerate(sorted(runs_by_solver.items())):
-        color = colors[k % len(colors)]
-        if all(len(h) <= 1 for h in histories):  # a one-shot rule (greedy): a reference line
-            value = min((h[0][1] for h in histories if h), default=np.nan)
-            if np.isfinite(value):
-                ax.axhline(value, color=color, ls=":", lw=1.2, label=f"{solver} (one evaluation): {value:.4f}")
-            continue
-        curves = []
-        for history in histories:
-            if not history:
-                continue
-            evals = np.array([h[0] for h in history], dtype=float)
-            costs = np.array([h[1] for h in history], dtype=float)
-            idx = np.searchsorted(evals, grid, side="right") - 1
-            curve = np.where(idx >= 0, costs[np.maximum(idx, 0)], np.nan)
-            curves.append(curve)
-            ax.plot(grid, curve, color=color, lw=0.4, alpha=0.25)
-        if curves:
-            with warnings.catch_warnings():  # grid points before a run's first evaluation are NaN
-                warnings.simplefilter("ignore", RuntimeWarning)
-                median = np.nanmedian(np.array(curves), axis=0)
-            ax.plot(grid, median, color=color, lw=1.8, label=f"{solver} (median)")
-            shown.extend(median[np.isfinite(median)].tolist())
-    if shown:  # frame the iterative solvers; a far-off reference line is still named in the legend
-        low = min(min(shown), optimum if np.isfinite(optimum) else min(shown))
-        high = max(shown)
-        pad = 0.05 * (high - low) or 0.05 * abs(high) or 1.0
-        ax.set_ylim(low - pad, high + pad)
-    if np.isfinite(optimum):
-        ax.axhline(optimum, color="black", ls="--", lw=1, label=f"proven optimum {optimum:.4f}")
-    _finish(fig, ax, path, title, "cost evaluations", "best total flight distance")
+    save_figure(fig, path, margins=(0.1, 0.98, 0.92, 0.1))
 
 
 def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: str, xlabel: str, ylabel: str,
@@ -123,12 +79,23 @@ def plain(text: str, limit: int = 90) -> str:
 
 
 def _finish(fig, ax, path: Path, title: str, xlabel: str, ylabel: str) -> None:
-    plt = _pyplot()
     ax.set_xlabel(xlabel, fontsize=8)
     ax.set_ylabel(ylabel, fontsize=8)
     ax.set_title(plain(title), fontsize=9)
     ax.tick_params(labelsize=7)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path)
+
+
+def save_figure(fig, path: Path, margins: tuple[float, float, float, float] | None = (0.12, 0.97, 0.9, 0.13),
+                dpi: int = 150) -> None:
+    """Write ``fig`` at ``dpi``. Fixed (left, right, top, bottom) margins, or matplotlib's tight layout
+    when ``margins`` is None: the tight layout draws the figure twice, which doubles its cost."""
+    plt = _pyplot()
+    if margins is None:
+        fig.tight_layout()
+    else:
+        left, right, top, bottom = margins
+        fig.subplots_adjust(left=left, right=right, top=top, bottom=bottom)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import anytime_report
 from .instance import Instance
 from .metrics import SUCCESS_RTOL, Tables
 
@@ -80,6 +81,14 @@ def _ci(row: pd.Series) -> str:
     return f"{100 * row['success_rate']:.1f}% [{100 * row['success_ci_low']:.0f}, {100 * row['success_ci_high']:.0f}]"
 
 
+def _interval(value: Any, low: Any, high: Any, spec: str) -> str:
+    """A value with its bootstrap interval, or the value alone when there is none."""
+    text = _fmt(value, spec)
+    if low is None or (isinstance(low, float) and math.isnan(low)):
+        return text
+    return f"{text} [{_fmt(low, spec)}, {_fmt(high, spec)}]"
+
+
 def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[str]:
     """One sentence per published figure set, each clause computed from its evidence."""
     from .evidence import verdict_sentence
@@ -117,6 +126,7 @@ def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[st
 
 def _tests_lines(tests: pd.DataFrame, reference: str) -> list[str]:
     """Per solver: in how many cells it differs significantly from the reference, and which way."""
+    tests = tests[tests["test"].isin(["mann-whitney-u", "fisher-exact"])] if len(tests) else tests
     if tests.empty:
         return []
     out = [f"## Statistical comparisons against {md_text(reference)}", "",
@@ -268,6 +278,7 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     if tables.notes:
         out += [f"- {md_text(n)}" for n in tables.notes] + [""]
 
+    out += anytime_report.ecdf_lines(tables, plot_files)
     if not tables.reference.empty:
         out += ["## The paper's experiments against proven optima", "",
                 "The paper's \"global optimal\" is the best of its 30 DE runs; ours is proven. "
@@ -364,7 +375,10 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
             "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
             "no_result": ("no result", "")}))
+    out += anytime_report.ert_lines(tables, plot_files)
+    out += anytime_report.profile_lines(tables, plot_files)
     out += _tests_lines(tables.tests, tables.reference_solver)
+    out += anytime_report.rank_lines(tables, plot_files)
     if not tables.accounting.empty:
         out += ["## How each solver's work is counted", "",
                 "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
@@ -384,18 +398,28 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     out += ["## Every instance x model x solver", "", "Full rows: `summary.csv`; every run: `results.csv`.", ""]
     summary = tables.summary.copy()
     summary["success"] = [_ci(r) for _, r in summary.iterrows()]
+    summary["gap_mean_ci"] = [_interval(r["gap_mean"], r["gap_mean_ci_low"], r["gap_mean_ci_high"], "%")
+                              for _, r in summary.iterrows()]
+    summary["gap_median_ci"] = [_interval(r["gap_median"], r["gap_median_ci_low"], r["gap_median_ci_high"], "%")
+                                for _, r in summary.iterrows()]
+    summary["ert_ci"] = [_interval(r["ert_nfe"], r["ert_ci_low"], r["ert_ci_high"], ".0f")
+                         for _, r in summary.iterrows()]
+    out += ["Brackets: Wilson 95% interval on success; percentile-bootstrap 95% intervals (2,000 resamples of "
+            "the runs) on mean gap, median gap and ERT.", ""]
     out.append(markdown_table(summary, {
         "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "runs": ("runs", ""),
-        "success": ("success (gap <= 1e-9) [95% CI]", ""), "failed": ("failed", ""), "gap_mean": ("mean gap", "%"),
-        "gap_max": ("max gap", "%"), "ert_nfe": ("ERT (evals)", ".0f"), "seconds_mean": ("mean s", ".4f")}))
+        "success": ("success (gap <= 1e-9) [95% CI]", ""), "failed": ("failed", ""),
+        "gap_mean_ci": ("mean gap [95% CI]", ""), "gap_median_ci": ("median gap [95% CI]", ""),
+        "gap_max": ("max gap", "%"), "ert_ci": ("ERT (evals) [95% CI]", ""), "seconds_mean": ("mean s", ".4f")}))
     if plot_files.get("maps"):
         out += ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
                 "(exact model where the instance has it; the paper's instances under the model the paper used, "
                 "with straight flights for the fast and euclidean models).", ""]
         out += [f"![map]({p})" for p in plot_files["maps"]] + [""]
     if plot_files.get("convergence"):
-        out += ["## Convergence", "", "Best-so-far cost of every heuristic run (faint), their median (bold) "
-                "and the proven optimum (dashed).", ""]
+        out += ["## Convergence", "", "Best-so-far relative gap to the proven optimum (log) against evaluations "
+                "(log), from each solver's first evaluation: the median over its runs (line) and the quartiles "
+                "(shaded); a run counts as infinitely far before its first evaluation and at 1e-10 once optimal.", ""]
         out += [f"![convergence]({p})" for p in plot_files["convergence"]] + [""]
     return "\n".join(out)
 
@@ -411,7 +435,7 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
     csv_safe(tables.tests).to_csv(out_dir / "tests.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
-    plot_files: dict[str, list[str]] = {"maps": [], "convergence": []}
+    plot_files: dict[str, list[str]] = {}
     if plots:
         plot_files = _draw(out_dir, tables, instances)
     (out_dir / "report.md").write_text(render_markdown(tables, prov, command, plot_files))
@@ -419,11 +443,14 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
 
 
 def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict[str, list[str]]:
-    from . import plots
+    from . import plots, profile_plots
+    from .drawing import Figure, draw_all
     from .metrics import optimal_assignment
+    from .profiles import gap_bands
     folder = out_dir / "plots"
     folder.mkdir(exist_ok=True)
-    files: dict[str, list[str]] = {"maps": [], "convergence": []}
+    figures = anytime_report.figures(folder, tables)
+    colors = anytime_report.solver_colors(tables)
     results = tables.results
     for name, inst in sorted(instances.items()):
         models = [m for m in ("exact", "fast", "euclidean", "matrix") if ((results["instance"] == name)
@@ -438,19 +465,13 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict
         if not inst.is_matrix:
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
-                target = folder / f"map-{file_stem(name)}.png"
-                plots.allocation_map(inst, assignment, model, target)
-                files["maps"].append(f"plots/{target.name}")
+                path = folder / f"map-{file_stem(name)}.png"
+                figures.append(Figure("maps", path, plots.allocation_map, (inst, assignment, model, path)))
         cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")]
-        if cell.empty:
+        if cell.empty or not np.isfinite(float(cell["optimum"].iloc[0])):
             continue
-        histories: dict[str, list] = {}
-        for _, row in cell.iterrows():
-            key = (name, model, row["solver"], int(row["repetition"]))
-            histories.setdefault(row["solver"], []).append(tables.histories.get(key, []))
-        budget = max((h[-1][0] for hs in histories.values() for h in hs if h), default=1)
-        target = folder / f"convergence-{file_stem(name)}.png"
-        plots.convergence(histories, float(cell["optimum"].iloc[0]), target,
-                          f"{name} ({model} model): best-so-far cost", budget)
-        files["convergence"].append(f"plots/{target.name}")
-    return files
+        path = folder / f"convergence-{file_stem(name)}.png"
+        figures.append(Figure("convergence", path, profile_plots.gap_convergence,
+                              (gap_bands(cell, tables.histories), path, f"{name} ({model} model): best-so-far gap",
+                               colors)))
+    return draw_all(figures)

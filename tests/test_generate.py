@@ -35,3 +35,37 @@ def test_an_instance_does_not_depend_on_how_many_are_drawn(tmp_path):
 def test_bad_parameters(args, match):
     with pytest.raises(ValueError, match=match):
         generate_instance(*args)
+
+
+@pytest.mark.parametrize("args, kwargs, match", [
+    (("uniform", 3, 3, 1, 0, 0), dict(side=-5.0), "--field: must be a positive number"),
+    (("uniform", 3, 3, 1, 0, 0), dict(radius=(30.0, 10.0)), "--radius: need 0 < LOW <= HIGH"),
+    (("uniform", 3, 3, 1, 0, 0), dict(side=100.0, radius=(10.0, 40.0)), "--radius: 40 is too large"),
+])
+def test_bad_field_and_radius(args, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        generate_instance(*args, **kwargs)
+
+
+def test_field_and_radius_range_are_honoured_and_recorded():
+    doc = generate_instance("uniform", 30, 30, 100, 4, 0, side=10_000.0, radius=(15.0, 45.0))
+    inst = parse_instance(doc, "x")
+    assert inst.n_zones == 100 and (inst.zone_radii >= 15).all() and (inst.zone_radii <= 45).all()
+    points = np.concatenate([inst.uavs, inst.tasks])
+    assert (points >= 0).all() and (points <= 10_000).all() and points.max() > 1000  # the whole field is used
+    assert doc["generator"]["field"] == 10_000 and doc["generator"]["radius"] == [15, 45]
+    assert "-f10000-r15-45-" in doc["name"]
+    # the defaults write exactly the documents they always did (the committed suite is unchanged)
+    assert "field" not in generate_instance("uniform", 4, 4, 1, 0, 0)["generator"]
+
+
+def test_generate_cli_field_and_radius(tmp_path):
+    from test_comparisons import cli
+    proc = cli("generate", "--family", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--zones", "20",
+               "--field", "5000", "--radius", "10", "30", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    inst = load_instance(proc.stdout.split()[0])
+    assert inst.generator["field"] == 5000 and inst.zone_radii.max() <= 30
+    bad = cli("generate", "--family", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--radius", "10",
+              "--out", tmp_path)
+    assert bad.returncode == 2 and "--radius" in bad.stderr and "Traceback" not in bad.stderr
