@@ -313,3 +313,46 @@ def test_many_overlapping_zones_between_polygon_bounds():
         else:
             assert math.isinf(outer)
         checked += 1
+
+
+def _points_outside(rng, count, centers, radii, side):
+    out = np.zeros((0, 2))
+    while len(out) < count:
+        batch = rng.uniform(0, side, (4 * count, 2))
+        dist = np.hypot(batch[:, None, 0] - centers[None, :, 0], batch[:, None, 1] - centers[None, :, 1])
+        out = np.concatenate([out, batch[(dist > radii * 1.001).all(axis=1)]])
+    return out[:count]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
+    """The tiled, culled, threaded matrix against the whole-matrix reference, entry for entry: random
+    zones (overlapping where they fall so), a touching pair, and a task walled in by a ring of zones."""
+    from allocbench.geometry.blocked import blocked_distance_matrix
+    rng = np.random.default_rng(seed)
+    side = 1000.0
+    centers = rng.uniform(100, 900, (12, 2))
+    radii = rng.uniform(20, 90, 12)
+    touching = np.array([[200.0, 500.0], [200.0 + 50.0 + 30.0, 500.0]])       # centre distance = r1 + r2
+    ring = np.array([[700 + 60 * math.cos(a), 250 + 60 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 9)[:-1]])
+    centers = np.concatenate([centers, touching, ring])
+    radii = np.concatenate([radii, [50.0, 30.0], np.full(8, 30.0)])
+    uavs = _points_outside(rng, 23, centers, radii, side)
+    tasks = np.concatenate([_points_outside(rng, 30, centers, radii, side), [[700.0, 250.0]]])  # walled in
+    graph = ZoneGraph(centers, radii)
+    reference = graph.distance_matrix_reference(uavs, tasks)
+    assert np.isinf(reference[:, -1]).all() and np.isfinite(reference[:, 0]).any()
+    for workers, rows, cols in ((1, 4, 7), (2, 5, 3), (2, 128, 512)):
+        blocked = blocked_distance_matrix(graph, uavs, tasks, workers=workers, row_block=rows, col_block=cols)
+        np.testing.assert_array_equal(blocked, reference)
+    np.testing.assert_array_equal(graph.distance_matrix(uavs, tasks), reference)
+
+
+def test_blocked_matrix_without_zones_and_with_empty_sides():
+    from allocbench.geometry.blocked import blocked_distance_matrix, morton_order
+    graph = ZoneGraph(np.zeros((0, 2)), np.zeros(0))
+    points = np.random.default_rng(1).uniform(0, 10, (9, 2))
+    np.testing.assert_array_equal(blocked_distance_matrix(graph, points, points[:4], row_block=2, col_block=3),
+                                  euclidean_matrix(points, points[:4]))
+    assert blocked_distance_matrix(graph, points[:0], points).shape == (0, 9)
+    assert sorted(morton_order(points)) == list(range(9))

@@ -268,8 +268,22 @@ class ZoneGraph:
         return _Slots(circles, directions, angle, tangent, visible, reach, node, node_cost)
 
     # -- distances --------------------------------------------------------------------------
-    def distance_matrix(self, uavs: NDArray[np.float64], tasks: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Shortest zone-avoiding flight length for every UAV (rows) and task (columns); inf if none."""
+    def distance_matrix(self, uavs: NDArray[np.float64], tasks: NDArray[np.float64],
+                        workers: int | None = None) -> NDArray[np.float64]:
+        """Shortest zone-avoiding flight length for every UAV (rows) and task (columns); inf if none.
+
+        Computed tile by tile with zones culled per tile, on ``workers`` threads (default: every CPU
+        this process may use), by :func:`allocbench.geometry.blocked.blocked_distance_matrix`; the
+        result equals :meth:`distance_matrix_reference` entry for entry.
+        """
+        from .blocked import blocked_distance_matrix
+        uavs = np.asarray(uavs, dtype=float).reshape(-1, 2)
+        tasks = np.asarray(tasks, dtype=float).reshape(-1, 2)
+        return blocked_distance_matrix(self, uavs, tasks, workers=workers)
+
+    def distance_matrix_reference(self, uavs: NDArray[np.float64], tasks: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The whole-matrix computation (every zone against every pair at once): the reference the
+        blocked one is tested and benchmarked against. Memory grows as about ten n x m arrays."""
         uavs = np.asarray(uavs, dtype=float).reshape(-1, 2)
         tasks = np.asarray(tasks, dtype=float).reshape(-1, 2)
         straight = np.hypot(uavs[:, None, 0] - tasks[None, :, 0], uavs[:, None, 1] - tasks[None, :, 1])
