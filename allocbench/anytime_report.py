@@ -131,7 +131,7 @@ def profile_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
            f"Dolan-More profiles over the {cells} instance x models with a proven optimum: for a solver, the share "
            "of instance x models on which its measure is within a factor tau of the best solver's there. "
            "`final cost` is the mean final cost of its runs (so tau - 1 is a relative excess over the best "
-           "mean); `time to optimum` is its expected wall time to the optimum (seconds spent, to the optimum or "
+           "mean; within 1e-9 of the best is a tie); `time to optimum` is its expected wall time to the optimum (seconds spent, to the optimum or "
            "to the end, per run that reached it; infinite without one, so that curve never reaches 1).", ""]
     out += [f"![performance profiles]({p})" for p in files.get("profiles", [])] + [""]
     for measure in MEASURES:
@@ -154,7 +154,8 @@ def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05)
                  if test.nemenyi_p.loc[a, b] < alpha]
     out = ["## Across instances: Friedman test and critical differences", "",
            f"Friedman's test over {test.blocks} instance x models (blocks) of the mean final gap of "
-           f"{len(test.solvers)} heuristics (a failed run counts as an infinite gap; ties share a rank), "
+           f"{len(test.solvers)} heuristics (a failed run counts as an infinite gap, a gap within the success "
+           "tolerance as 0; ties share a rank), "
            "followed by Nemenyi's all-pairs test (scikit-posthocs); Demsar (2006).", "",
            f"Friedman chi-square = {test.statistic:.3f}, p = {test.p:.3g}, Kendall's W = {test.kendall_w:.3f}. "
            "Mean ranks (1 = smallest mean gap): " + ", ".join(f"{s} {r:.2f}" for s, r in ranks) + ".", ""]

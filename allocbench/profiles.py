@@ -209,7 +209,8 @@ def performance_ratios(results: pd.DataFrame, hits: pd.DataFrame) -> pd.DataFram
     """Dolan-More ratios per instance x model x heuristic, for two measures:
 
     * ``final cost``: the mean final cost over the runs, over the best such mean of any solver
-      (= (1 + mean gap) / (1 + least mean gap)); a failed run makes it infinite;
+      (= (1 + mean gap) / (1 + least mean gap)); a failed run makes it infinite, and a ratio within
+      the success tolerance (1e-9) of 1 is a tie, 1;
     * ``time to optimum``: the expected wall time to the optimum (ERT in seconds: all time spent, to
       the optimum or to the end, per success), over the least; infinite without a success.
 
@@ -238,6 +239,8 @@ def performance_ratios(results: pd.DataFrame, hits: pd.DataFrame) -> pd.DataFram
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(np.isfinite(frame["value"]), frame["value"] / best, np.inf)
         ratio = np.where(frame["value"] == best, 1.0, ratio)  # also 0/0 when two solvers tie at no time
+    # costs equal but for rounding (two optimal assignments summed in another order) tie
+    ratio = np.where((frame["measure"] == "final cost") & (ratio <= 1 + SUCCESS_RTOL), 1.0, ratio)
     frame["ratio"] = ratio
     return frame[PROFILE_COLUMNS]
 
@@ -276,7 +279,8 @@ def _q_alpha(k: int, alpha: float = 0.05) -> float:
 
 def friedman(results: pd.DataFrame, hits: pd.DataFrame) -> RankTest | None:
     """Friedman's test of the heuristics that ran on every instance x model, blocks being the cells and
-    the measure each solver's mean final gap there (a failed run counts as infinite), with Nemenyi's
+    the measure each solver's mean final gap there (a failed run counts as infinite, a gap within the
+    success tolerance as 0, so that optima found by different assignments tie), with Nemenyi's
     all-pairs post-hoc test (scikit-posthocs) and the critical difference at alpha = 0.05. None when
     fewer than three solvers or two blocks are comparable."""
     from scipy.stats import friedmanchisquare
@@ -285,7 +289,9 @@ def friedman(results: pd.DataFrame, hits: pd.DataFrame) -> RankTest | None:
     solvers, left_out = complete_solvers(hits)
     heur = results[(results["kind"] == "heuristic") & results["solver"].isin(solvers)
                    & (results["status"] != "skipped") & np.isfinite(results["optimum"].astype(float))]
-    gaps = heur.assign(gap=np.where(heur["failed"].to_numpy(bool), np.inf, heur["gap"].to_numpy(float)))
+    gap = heur["gap"].to_numpy(float)
+    gap = np.where(gap <= SUCCESS_RTOL, 0.0, gap)  # within the success tolerance is optimal: ties rank as ties
+    gaps = heur.assign(gap=np.where(heur["failed"].to_numpy(bool), np.inf, gap))
     table = gaps.pivot_table(index=["instance", "model"], columns="solver", values="gap", aggfunc="mean")
     table = table[solvers].dropna()
     k, n = len(solvers), len(table)

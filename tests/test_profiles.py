@@ -170,7 +170,8 @@ def test_a_sweep_writes_the_figures_at_150_dpi_and_the_tables(tmp_path):
     assert (heur["gap_mean"] <= heur["gap_mean_ci_high"] + 1e-15).all()
     # the Friedman row can be recomputed from results.csv
     results = pd.read_csv(out / "results.csv")
-    heur_runs = results[results["kind"] == "heuristic"]
+    heur_runs = results[results["kind"] == "heuristic"].copy()
+    heur_runs["gap"] = heur_runs["gap"].where(heur_runs["gap"] > SUCCESS_RTOL, 0.0)  # optimal ties
     table = heur_runs.pivot_table(index=["instance", "model"], columns="solver", values="gap", aggfunc="mean")
     row = tests[tests["test"] == "friedman"].iloc[0]
     solvers = row["solver"].split()
