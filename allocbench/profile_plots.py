@@ -120,13 +120,14 @@ def gap_convergence(bands: dict[str, Band], path: Path, title: str, colors: dict
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     colors = _colors(list(bands), colors)
     for solver, band in sorted(bands.items()):
-        shown = np.isfinite(band.median)
+        within = band.evals <= band.spend  # a curve ends where its runs' budget did
+        shown = np.isfinite(band.median) & within
         label = f"{solver} (median of {band.runs}, quartiles shaded)"
-        ax.plot(band.evals[shown], band.median[shown], color=colors[solver], lw=1.6, label=label)
-        both = np.isfinite(band.q25) & np.isfinite(band.q75)
-        upper = np.where(np.isfinite(band.q75), band.q75, np.nan)
-        ax.fill_between(band.evals, np.where(both | np.isfinite(band.q25), band.q25, np.nan), upper,
-                        color=colors[solver], alpha=0.18, lw=0)
+        ax.plot(band.evals[shown], band.median[shown], color=colors[solver], lw=1.6, label=label,
+                marker="o" if shown.sum() == 1 else None)
+        upper = np.where(np.isfinite(band.q75) & within, band.q75, np.nan)
+        lower = np.where(np.isfinite(band.q25) & within, band.q25, np.nan)
+        ax.fill_between(band.evals, lower, upper, color=colors[solver], alpha=0.18, lw=0)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_ylim(GAP_FLOOR / 3, None)

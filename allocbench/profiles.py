@@ -176,6 +176,7 @@ class Band:
     median: np.ndarray
     q75: np.ndarray
     runs: int
+    spend: float = math.inf   # the most evaluations any of the runs used: the curve ends there
 
 
 def gap_bands(cell: pd.DataFrame, histories: Histories, points: int = 120) -> dict[str, Band]:
@@ -198,7 +199,9 @@ def gap_bands(cell: pd.DataFrame, histories: Histories, points: int = 120) -> di
             rows.append(np.maximum(curve, GAP_FLOOR))
         data = np.array(rows)
         q25, median, q75 = np.quantile(data, [0.25, 0.5, 0.75], axis=0, method="inverted_cdf")
-        bands[str(solver)] = Band(evals=grid, q25=q25, median=median, q75=q75, runs=len(rows))
+        spent = pd.to_numeric(runs["nfe"], errors="coerce").max()
+        bands[str(solver)] = Band(evals=grid, q25=q25, median=median, q75=q75, runs=len(rows),
+                                  spend=float(spent) if np.isfinite(spent) else math.inf)
     return bands
 
 
