@@ -342,8 +342,10 @@ def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
     graph = ZoneGraph(centers, radii)
     reference = graph.distance_matrix_reference(uavs, tasks)
     assert np.isinf(reference[:, -1]).all() and np.isfinite(reference[:, 0]).any()
-    for workers, rows, cols in ((1, 4, 7), (2, 5, 3), (2, 128, 512)):
-        blocked = blocked_distance_matrix(graph, uavs, tasks, workers=workers, row_block=rows, col_block=cols)
+    for workers, rows, cols, compiled in ((1, 4, 7, False), (2, 5, 3, True), (2, 128, 512, False),
+                                          (1, 128, 512, True)):
+        blocked = blocked_distance_matrix(graph, uavs, tasks, workers=workers, row_block=rows, col_block=cols,
+                                          compiled=compiled)
         np.testing.assert_array_equal(blocked, reference)
     np.testing.assert_array_equal(graph.distance_matrix(uavs, tasks), reference)
 
@@ -356,3 +358,26 @@ def test_blocked_matrix_without_zones_and_with_empty_sides():
                                   euclidean_matrix(points, points[:4]))
     assert blocked_distance_matrix(graph, points[:0], points).shape == (0, 9)
     assert sorted(morton_order(points)) == list(range(9))
+
+
+def test_the_compiled_segment_test_gives_the_numpy_booleans():
+    """numba's kernels against segment_free, with tangent segments and points on the boundaries,
+    where rounding decides: the same arithmetic must give the same answer bit for bit."""
+    from allocbench.geometry.kernels import free_pairs, free_segments
+    from allocbench.geometry.segments import SAFE_RTOL, segment_free
+    rng = np.random.default_rng(5)
+    centers = rng.uniform(0, 100, (15, 2))
+    radii = rng.uniform(3, 15, 15)
+    angles = rng.uniform(0, 2 * math.pi, 40)
+    which = np.arange(40) % 15
+    on_boundary = centers[which] + radii[which][:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+    starts = np.concatenate([rng.uniform(-20, 120, (60, 2)), on_boundary])
+    ends = np.concatenate([rng.uniform(-20, 120, (50, 2)), on_boundary[::-1], starts[:5]])  # and zero length
+    limits = (radii * (1 - SAFE_RTOL)) ** 2
+    no_links = np.zeros((0, 2), dtype=np.int64)
+    expected = segment_free(starts[:, None, :], ends[None, :, :], centers, radii, no_links)
+    np.testing.assert_array_equal(free_pairs(starts, ends, centers, limits), expected)
+    k = min(len(starts), len(ends))
+    np.testing.assert_array_equal(free_segments(starts[:k], ends[:k], centers, limits),
+                                  segment_free(starts[:k], ends[:k], centers, radii, no_links))
+    assert expected.any() and not expected.all()

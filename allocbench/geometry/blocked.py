@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 
 ROW_BLOCK = 128
 COL_BLOCK = 512
+KERNEL_WORK = 20_000_000  # pair x zone tests from which the compiled kernel is used
 
 
 def morton_order(points: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -66,7 +67,7 @@ def zones_near(a: NDArray[np.float64], b: NDArray[np.float64], centers: NDArray[
     return gap < radii + max(ra, rb) + 1e-9 * scale
 
 
-def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots):
+def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1):
     """Entry and exit nodes, their positions per slot, and entry x exit graph distances."""
     from .exact import _DIST_BLOCK
     entry_nodes = np.unique(su.node[su.node >= 0])
@@ -75,22 +76,37 @@ def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots):
         return None
     entry_pos = np.searchsorted(entry_nodes, np.maximum(su.node, 0))
     exit_pos = np.minimum(np.searchsorted(exit_nodes, np.maximum(st.node, 0)), len(exit_nodes) - 1)
-    step = max(1, _DIST_BLOCK // max(1, graph.n_nodes))
-    between = np.concatenate([shortest_path(graph.graph, method="D", directed=False,
-                                            indices=entry_nodes[lo:lo + step])[:, exit_nodes]
-                              for lo in range(0, len(entry_nodes), step)])
-    return entry_pos, exit_pos, between
+    step = max(1, min(_DIST_BLOCK // max(1, graph.n_nodes), -(-len(entry_nodes) // max(1, workers))))
+
+    def distances(lo: int) -> NDArray[np.float64]:
+        return shortest_path(graph.graph, method="D", directed=False, indices=entry_nodes[lo:lo + step])[:, exit_nodes]
+    starts = range(0, len(entry_nodes), step)
+    if workers > 1 and len(starts) > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(distances, starts))
+    else:
+        parts = [distances(lo) for lo in starts]
+    return entry_pos, exit_pos, np.concatenate(parts)
 
 
-def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, reach) -> NDArray[np.float64]:
+def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, reach, kernel=None
+          ) -> NDArray[np.float64]:
     """Distances of one tile (rows x cols, original indices), as the whole-matrix code computes them."""
     from .exact import ANGLE_TOL, _wrap
     start, end = uavs[rows], tasks[cols]
     straight = np.hypot(start[:, None, 0] - end[None, :, 0], start[:, None, 1] - end[None, :, 1])
     near = zones_near(start, end, graph.centers, graph.radii)
     links = graph.links[near[graph.links].all(axis=1)] if len(graph.links) else graph.links
-    free = segment_free(start[:, None, :], end[None, :, :], graph.centers[near], graph.radii[near],
-                        np.searchsorted(np.flatnonzero(near), links) if len(links) else links)
+    if kernel is None:
+        free = segment_free(start[:, None, :], end[None, :, :], graph.centers[near], graph.radii[near],
+                            np.searchsorted(np.flatnonzero(near), links) if len(links) else links)
+    else:
+        from .segments import SAFE_RTOL, segment_crosses_link
+        kept = np.flatnonzero(near)
+        kept = kept[np.argsort(-graph.radii[kept], kind="stable")]  # big zones first: earlier exits
+        free = kernel(start, end, graph.centers[kept], (graph.radii[kept] * (1 - SAFE_RTOL)) ** 2)
+        for a, b in links:
+            free &= ~segment_crosses_link(start[:, None, :], end[None, :, :], graph.centers[a], graph.centers[b])
     out = np.where(free, straight, np.inf)
     if not graph.alive.any():
         return out
@@ -109,7 +125,10 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
         cost = su.tangent[s, ri][:, None] + graph.radii[su.circle[s]] * sweep + st.tangent[partner, cj][None, :]
         block = out[np.ix_(r_local, c_local)]
         out[np.ix_(r_local, c_local)] = np.where(ok, np.minimum(block, cost), block)
-    if reach is not None:
+    if reach is not None and kernel is not None:
+        from .kernels import exit_min
+        exit_min(reach[0], st.node_cost, reach[1], cols, out)
+    elif reach is not None:
         reach_rows, exit_pos = reach
         for s in range(len(st.circle)):  # entry -> graph path -> exit
             c_local = np.flatnonzero(np.isfinite(st.node_cost[s, cols]))
@@ -132,20 +151,35 @@ def _reach_rows(su: _Slots, rows, entry_pos, between) -> NDArray[np.float64]:
     return reach
 
 
+def compiled_kernel():
+    """numba's compiled pair-against-zones test, or None where numba cannot be imported."""
+    try:
+        from .kernels import free_pairs
+    except ImportError:  # numba missing or broken on this platform: the numpy path gives the same answers
+        return None
+    return free_pairs
+
+
 def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: NDArray[np.float64],
                             workers: int | None = None, row_block: int = ROW_BLOCK,
-                            col_block: int = COL_BLOCK) -> NDArray[np.float64]:
+                            col_block: int = COL_BLOCK, compiled: bool | None = None) -> NDArray[np.float64]:
     """Shortest zone-avoiding flight lengths, UAVs x tasks, tile by tile over ``workers`` threads
-    (default: the CPUs this process may use)."""
+    (default: the CPUs this process may use). ``compiled`` chooses numba's kernel for the straight
+    segments (True), the numpy one (False), or by size (None: the kernel from KERNEL_WORK pair-zone
+    tests on, where it repays numba's 0.3 s import)."""
     n, m = len(uavs), len(tasks)
     out = np.empty((n, m))
     if n == 0 or m == 0:
         return out
+    use_kernel = compiled if compiled is not None else n * m * len(graph.radii) >= KERNEL_WORK
+    kernel = compiled_kernel() if use_kernel else None
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     alive = bool(graph.alive.any())
     su = st = tables = None
     if alive:
-        su, st = graph._slots(uavs), graph._slots(tasks)
-        tables = _exit_tables(graph, su, st)
+        su, st = graph._slots(uavs, kernel is not None), graph._slots(tasks, kernel is not None)
+        tables = _exit_tables(graph, su, st, workers)
     row_order, col_order = morton_order(uavs), morton_order(tasks)
     col_blocks = [col_order[k:k + col_block] for k in range(0, m, col_block)]
 
@@ -153,13 +187,15 @@ def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: 
         reach = None
         if tables is not None:
             entry_pos, exit_pos, between = tables
-            reach = (_reach_rows(su, rows, entry_pos, between), exit_pos)
+            if kernel is not None:
+                from .kernels import reach_rows
+                reach = (reach_rows(su.node_cost, entry_pos, between, rows), exit_pos)
+            else:
+                reach = (_reach_rows(su, rows, entry_pos, between), exit_pos)
         for cols in col_blocks:
-            out[np.ix_(rows, cols)] = _tile(graph, uavs, tasks, su, st, rows, cols, reach)
+            out[np.ix_(rows, cols)] = _tile(graph, uavs, tasks, su, st, rows, cols, reach, kernel)
 
     blocks = [row_order[k:k + row_block] for k in range(0, n, row_block)]
-    if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     workers = max(1, min(workers, len(blocks)))
     if workers == 1:
         for rows in blocks:

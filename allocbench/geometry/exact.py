@@ -225,7 +225,22 @@ class ZoneGraph:
         return len(self.node_circle)
 
     # -- attaching points -------------------------------------------------------------------
-    def _slots(self, points: NDArray[np.float64]) -> _Slots:
+    def _free(self, starts: NDArray[np.float64], ends: NDArray[np.float64], compiled: bool) -> NDArray[np.bool_]:
+        """:func:`segment_free` of segments starts[k] -> ends[k]; by numba's kernel when ``compiled``
+        (the same arithmetic, so the same booleans)."""
+        if compiled:
+            from .blocked import compiled_kernel
+            if compiled_kernel() is not None:
+                from .kernels import free_segments
+                from .segments import segment_crosses_link
+                order = np.argsort(-self.radii, kind="stable")  # big zones first: earlier exits
+                free = free_segments(starts, ends, self.centers[order], (self.radii[order] * (1 - SAFE_RTOL)) ** 2)
+                for a, b in self.links:
+                    free &= ~segment_crosses_link(starts, ends, self.centers[a], self.centers[b])
+                return free
+        return segment_free(starts, ends, self.centers, self.radii, self.links)
+
+    def _slots(self, points: NDArray[np.float64], compiled: bool = False) -> _Slots:
         c, r = self.centers, self.radii
         live = np.flatnonzero(self.alive)
         p = len(points)
@@ -250,7 +265,7 @@ class ZoneGraph:
             touch = c[i] + r[i] * np.column_stack([np.cos(alpha), np.sin(alpha)])
             angle[s] = alpha
             tangent[s] = length
-            visible[s] = outside & segment_free(points, touch, c, r, self.links)
+            visible[s] = outside & self._free(points, touch, compiled)
             reach[s] = self._reach(int(i), alpha, int(d))
             visible[s] &= reach[s] > 0
             ids, node_angles = self._circle_nodes[i], self._circle_angles[i]

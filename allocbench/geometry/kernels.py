@@ -1,0 +1,125 @@
+"""Compiled kernels (numba) for the exact model's hot loop: the straight segments of a tile tested
+against its zones in one pass per pair, stopping at the first zone that blocks it.
+
+The arithmetic is :func:`allocbench.geometry.segments.segment_free`'s, operation for operation
+(numba compiles without fast-math, so no reassociation or fused multiply-add), so the booleans are
+identical; the tests compare the two. Imported only where it is used: numba costs about 0.3 s to
+import, which `allocbench matrix` and `solve` on small inputs do not pay.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def _free_pairs(start, end, centers, limits, out):  # pragma: no cover - compiled
+    for a in range(start.shape[0]):
+        sx = start[a, 0]
+        sy = start[a, 1]
+        for b in range(end.shape[0]):
+            dx = end[b, 0] - sx
+            dy = end[b, 1] - sy
+            length2 = dx * dx + dy * dy
+            inverse = 1.0 / length2 if length2 > 0 else 0.0
+            free = True
+            for z in range(centers.shape[0]):
+                ax = centers[z, 0] - sx
+                ay = centers[z, 1] - sy
+                t = (ax * dx + ay * dy) * inverse
+                if t < 0.0:
+                    t = 0.0
+                elif t > 1.0:
+                    t = 1.0
+                ex = ax - t * dx
+                ey = ay - t * dy
+                if not (ex * ex + ey * ey >= limits[z]):
+                    free = False
+                    break
+            out[a, b] = free
+
+
+def free_pairs(start: np.ndarray, end: np.ndarray, centers: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """True where the segment start[a] -> end[b] enters none of the zones (squared limits given)."""
+    out = np.empty((len(start), len(end)), dtype=np.bool_)
+    _free_pairs(np.ascontiguousarray(start, dtype=np.float64), np.ascontiguousarray(end, dtype=np.float64),
+                np.ascontiguousarray(centers, dtype=np.float64), np.ascontiguousarray(limits, dtype=np.float64), out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _free_segments(start, end, centers, limits, out):  # pragma: no cover - compiled
+    for k in range(start.shape[0]):
+        sx = start[k, 0]
+        sy = start[k, 1]
+        dx = end[k, 0] - sx
+        dy = end[k, 1] - sy
+        length2 = dx * dx + dy * dy
+        inverse = 1.0 / length2 if length2 > 0 else 0.0
+        free = True
+        for z in range(centers.shape[0]):
+            ax = centers[z, 0] - sx
+            ay = centers[z, 1] - sy
+            t = (ax * dx + ay * dy) * inverse
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            ex = ax - t * dx
+            ey = ay - t * dy
+            if not (ex * ex + ey * ey >= limits[z]):
+                free = False
+                break
+        out[k] = free
+
+
+def free_segments(start: np.ndarray, end: np.ndarray, centers: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """True where the segment start[k] -> end[k] enters none of the zones (squared limits given)."""
+    out = np.empty(len(start), dtype=np.bool_)
+    _free_segments(np.ascontiguousarray(start, dtype=np.float64), np.ascontiguousarray(end, dtype=np.float64),
+                   np.ascontiguousarray(centers, dtype=np.float64), np.ascontiguousarray(limits, dtype=np.float64),
+                   out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _reach_rows(node_cost, entry_pos, between, rows, reach):  # pragma: no cover - compiled
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        for s in range(node_cost.shape[0]):
+            cost = node_cost[s, r]
+            if cost == np.inf:
+                continue
+            e = entry_pos[s, r]
+            for y in range(between.shape[1]):
+                value = cost + between[e, y]
+                if value < reach[k, y]:
+                    reach[k, y] = value
+
+
+def reach_rows(node_cost: np.ndarray, entry_pos: np.ndarray, between: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Least entry cost + graph distance from each UAV of ``rows`` to each exit node."""
+    reach = np.full((len(rows), between.shape[1]), np.inf)
+    _reach_rows(node_cost, entry_pos, between, np.ascontiguousarray(rows, dtype=np.int64), reach)
+    return reach
+
+
+@njit(cache=True, nogil=True)
+def _exit_min(reach, node_cost, exit_pos, cols, out):  # pragma: no cover - compiled
+    for s in range(node_cost.shape[0]):
+        for k in range(cols.shape[0]):
+            cost = node_cost[s, cols[k]]
+            if cost == np.inf:
+                continue
+            y = exit_pos[s, cols[k]]
+            for r in range(reach.shape[0]):
+                value = reach[r, y] + cost
+                if value < out[r, k]:
+                    out[r, k] = value
+
+
+def exit_min(reach: np.ndarray, node_cost: np.ndarray, exit_pos: np.ndarray, cols: np.ndarray,
+             out: np.ndarray) -> None:
+    """out[r, k] = min(out[r, k], min over exit slots s of reach[r, exit node] + exit cost), in place."""
+    _exit_min(reach, node_cost, exit_pos, np.ascontiguousarray(cols, dtype=np.int64), out)
