@@ -24,7 +24,9 @@ It is feasible exactly when the graph with an edge sigma(i) -> j of weight c_ij 
 (plus a source tied to the unserved tasks) has no negative cycle; a negative cycle is an
 alternating cycle, or an alternating path from an unserved task, that lowers the cost, i.e. the
 assignment is not optimal [2]_. Bellman-Ford from the source gives the shortest-path potentials v
-in at most n_tasks + 1 rounds; each round is one vectorised (n_uavs x n_tasks) relaxation.
+in at most n_tasks + 1 rounds; each round is one vectorised (n_uavs x n_tasks) relaxation. From
+COMPILED_FROM tasks on, a compiled queue-based Bellman-Ford (SPFA, in
+:mod:`allocbench.certificate_kernel`) finds the same potentials in a fraction of the time.
 
 When n_uavs > n_tasks the roles swap: we certify the transposed problem and swap (u, v) back,
 so there u_i <= 0 and u_i = 0 for every UAV left without a task.
@@ -53,6 +55,8 @@ from numpy.typing import NDArray
 
 ROUNDING = 16 * np.finfo(float).eps  # bound on the relative rounding of a few float64 additions
 GAP_RTOL = 1e-9                      # sum u + sum v must equal the cost within this relative tolerance
+COMPILED_FROM = 200                  # tasks from which the compiled search (numba) finds the potentials
+VERIFY_ROWS = 64                     # rows of the cost matrix checked at a time
 
 
 @dataclass(frozen=True)
@@ -80,17 +84,18 @@ def _to_rows(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> 
     return sigma
 
 
-def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
+def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...], compiled: bool | None = None
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
     """Shortest-path dual potentials (u, v) for ``assignment``; None if it is provably not optimal
-    (a negative alternating cycle exists) or not a complete assignment."""
+    (a negative alternating cycle exists) or not a complete assignment. ``compiled`` chooses the
+    compiled search (True), the numpy rounds (False) or by size (None: from COMPILED_FROM tasks)."""
     costs = np.asarray(costs, dtype=float)
     if costs.shape[0] > costs.shape[1]:
         sigma_t: list[int | None] = [None] * costs.shape[1]
         for i, j in enumerate(assignment):
             if j is not None and 0 <= j < costs.shape[1]:
                 sigma_t[j] = i
-        found = potentials(costs.T, tuple(sigma_t))
+        found = potentials(costs.T, tuple(sigma_t), compiled)
         return None if found is None else (found[1], found[0])
     sigma = _to_rows(costs, assignment)
     if sigma is None:
@@ -99,6 +104,14 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...]
     own = costs[np.arange(n_uavs), sigma]
     if not np.isfinite(own).all():
         return None
+    if compiled if compiled is not None else n_tasks >= COMPILED_FROM:
+        try:
+            from .certificate_kernel import spfa_potentials
+        except ImportError:  # numba unavailable: the numpy rounds below find the same potentials
+            pass
+        else:
+            v = spfa_potentials(costs, sigma, own, ROUNDING)
+            return None if v is None else (own - v[sigma], v)
     weight = costs - own[:, None]  # inf stays inf: no edge
     unserved = np.ones(n_tasks, dtype=bool)
     unserved[sigma] = False
@@ -147,13 +160,20 @@ def verify(costs: NDArray[np.float64], assignment: tuple[int | None, ...],
     v = np.asarray(v, dtype=float)
     if u.shape != (n_uavs,) or v.shape != (n_tasks,) or not (np.isfinite(u).all() and np.isfinite(v).all()):
         return Certificate(False, u, v, primal, float("nan"), float("inf"), "potentials have the wrong shape")
-    finite = np.isfinite(costs)
-    with np.errstate(invalid="ignore"):
-        slack = np.where(finite, costs - u[:, None] - v[None, :], np.inf)
-        bound = np.where(finite, ROUNDING * (np.abs(costs) + np.abs(u)[:, None] + np.abs(v)[None, :]), 0.0)
-    excess = -slack - bound  # > 0: violated by more than rounding can explain
-    violation = max(0.0, float(-slack.min()))
-    worst = float(excess.max())
+    if np.isnan(costs).any() or (costs == -np.inf).any():
+        return Certificate(False, u, v, primal, float("nan"), float("inf"), "costs hold NaN or -inf")
+    # In row blocks that stay in cache. A forbidden pair (c = inf) has slack inf and excess -inf,
+    # so it constrains nothing, as it must.
+    worst, least_slack = -np.inf, np.inf
+    abs_v = np.abs(v)[None, :]
+    for lo in range(0, n_uavs, VERIFY_ROWS):
+        block, u_block = costs[lo:lo + VERIFY_ROWS], u[lo:lo + VERIFY_ROWS, None]
+        slack = block - u_block - v[None, :]
+        bound = ROUNDING * (np.abs(block) + np.abs(u_block) + abs_v)
+        excess = -slack - bound  # > 0: violated by more than rounding can explain
+        worst = max(worst, float(excess.max()))
+        least_slack = min(least_slack, float(slack.min()))
+    violation = max(0.0, -least_slack)
     sign = v if n_uavs < n_tasks else u if n_uavs > n_tasks else np.zeros(0)
     if sign.size and float(sign.max()) > 0:
         worst = max(worst, float(sign.max()))

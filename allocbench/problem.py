@@ -93,6 +93,16 @@ class Problem:
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
         matrix.setflags(write=False)
+        deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
+        for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
+                            ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
+                            ("_rows", np.arange(matrix.shape[0]))):
+            object.__setattr__(self, name, value)
+
+    def _tables(self) -> None:
+        """The evaluation tables, built on the first evaluation: an exact solver that only reads
+        ``costs`` never pays for them (three passes over the matrix)."""
+        matrix = self._costs
         n_uavs, n_tasks = matrix.shape
         finite = np.isfinite(matrix)
         largest = float(np.abs(matrix[finite]).max()) if finite.any() else 1.0
@@ -101,11 +111,7 @@ class Problem:
         lookup[:, :n_tasks] = np.where(finite, matrix, penalty)
         forbidden = np.zeros((n_uavs, n_tasks + 1), dtype=bool)
         forbidden[:, :n_tasks] = ~finite
-        deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
-        for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
-                            ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
-                            ("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty),
-                            ("_rows", np.arange(n_uavs))):
+        for name, value in (("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty)):
             object.__setattr__(self, name, value)
 
     # -- data --------------------------------------------------------------------------------
@@ -132,6 +138,8 @@ class Problem:
     @property
     def penalty(self) -> float:
         """What :meth:`evaluate` charges for each forbidden pair: more than any feasible total."""
+        if self._lookup is None:
+            self._tables()
         return self._penalty
 
     # -- counting ----------------------------------------------------------------------------
@@ -193,6 +201,8 @@ class Problem:
             raise self._exhausted()
         batch = tasks[:room]
         self._validate(batch)
+        if self._lookup is None:
+            self._tables()
         values = self._lookup[self._rows, batch].sum(axis=1)
         start = log.used
         log.used += len(batch)
@@ -224,6 +234,8 @@ class Problem:
         if assignment is not None:
             tasks = as_task_array(assignment, self.n_uavs)
             self._validate(tasks[None, :])
+            if self._lookup is None:
+                self._tables()
             value = float(self._lookup[np.arange(self.n_uavs), tasks].sum())
             if _improves(value, log.best_value):
                 self._record(tasks, value, log.used)

@@ -205,3 +205,31 @@ def test_scaled_ortools_reports_when_its_optimum_is_not_the_float_optimum():
         assert result.cost == pytest.approx(allocbench.solve(costs, solver="lsa").cost, rel=0, abs=1e-6)
     else:
         assert "not optimal" in result.message or "infeasible" in result.message
+
+
+@pytest.mark.parametrize("seed, shape", [(0, (250, 250)), (1, (220, 300)), (2, (300, 240)), (3, (60, 60))])
+def test_compiled_potentials_prove_every_optimum_and_reject_a_perturbed_one(seed, shape):
+    """The compiled search (numba SPFA) against the numpy Bellman-Ford rounds: both potentials
+    verify the LSA optimum, agree to rounding, and no potentials prove a worsened assignment."""
+    from scipy.optimize import linear_sum_assignment
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0, 1000, (shape[0], 2)), rng.uniform(0, 1000, (shape[1], 2))
+    costs = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    costs[rng.random(shape) < 0.05] = np.inf  # forbidden pairs
+    costs[0, :] = np.where(np.isinf(costs[0]), 1e6, costs[0])  # keep it feasible
+    rows, cols = linear_sum_assignment(np.where(np.isinf(costs), 1e12, costs))
+    assignment = [None] * shape[0]
+    for i, j in zip(rows, cols):
+        assignment[i] = int(j)
+    assignment = tuple(assignment)
+    compiled, numpy_rounds = potentials(costs, assignment, compiled=True), potentials(costs, assignment, compiled=False)
+    assert verify(costs, assignment, *compiled).proven and verify(costs, assignment, *numpy_rounds).proven
+    np.testing.assert_allclose(compiled[1], numpy_rounds[1], rtol=0, atol=1e-9 * np.abs(costs[np.isfinite(costs)]).max())
+    served = [i for i, j in enumerate(assignment) if j is not None]
+    for i, k in zip(served[:5], served[5:10]):  # swapping two UAVs' tasks: never proven
+        worse = list(assignment)
+        worse[i], worse[k] = worse[k], worse[i]
+        if np.isfinite(costs[i, worse[i]]) and np.isfinite(costs[k, worse[k]]) and \
+                costs[i, worse[i]] + costs[k, worse[k]] > costs[i, assignment[i]] + costs[k, assignment[k]] + 1e-6:
+            assert potentials(costs, tuple(worse), compiled=True) is None
+            assert not certify(costs, tuple(worse)).proven

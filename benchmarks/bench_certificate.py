@@ -1,0 +1,49 @@
+"""The certificate and `solve(costs, "lsa")` against scipy's LSA called directly, side by side in one
+process: the compiled potentials (numba SPFA warm-started on each row's cheapest columns) and the
+numpy Bellman-Ford rounds they replaced, each followed by the same independent verification.
+
+    python benchmarks/bench_certificate.py [--sizes 1000 2000 5000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE), str(HERE.parent)]
+
+import allocbench  # noqa: E402
+from allocbench.certificate import certify, potentials, verify  # noqa: E402
+from common import best_of  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", nargs="+", type=int, default=[1000, 2000, 5000])
+    args = parser.parse_args()
+    certify(np.eye(300) + 1, tuple(range(300)))  # numba compiles (or loads its cache) outside the timings
+    print("| n | scipy LSA | solve(lsa) incl. certificate | certificate (compiled) | certificate (numpy "
+          "Bellman-Ford, the reference) |")
+    print("|---|---|---|---|---|")
+    for n in args.sizes:
+        rng = np.random.default_rng(n)
+        uavs, tasks = rng.uniform(0, 1000, (n, 2)), rng.uniform(0, 1000, (n, 2))
+        costs = np.hypot(uavs[:, None, 0] - tasks[None, :, 0], uavs[:, None, 1] - tasks[None, :, 1])
+        lsa = best_of(lambda: linear_sum_assignment(costs))
+        assignment = tuple(int(j) for j in linear_sum_assignment(costs)[1])
+        result = allocbench.solve(costs, "lsa")
+        assert result.proven
+        solve = best_of(lambda: allocbench.solve(costs, "lsa"))
+        compiled = best_of(lambda: verify(costs, assignment, *potentials(costs, assignment, compiled=True)))
+        reference = best_of(lambda: verify(costs, assignment, *potentials(costs, assignment, compiled=False)),
+                            repeat=1)
+        print(f"| {n} | {lsa:.3f} s | {solve / lsa:.2f}× | {compiled / lsa:.2f}× | {reference / lsa:.2f}× |")
+
+
+if __name__ == "__main__":
+    main()
