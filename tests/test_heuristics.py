@@ -169,3 +169,21 @@ def test_user_callable_solver_through_the_api():
     result = allocbench.solve([[1.0, 2.0], [1.0, 5.0]], solver=first_free)
     assert result.assignment == (0, 1) and result.cost == 6.0 and not result.proven
     assert result.nfe == 1 and result.read_costs  # the harness counted its one result and saw it read costs
+
+
+def test_compiled_two_exchange_makes_the_numpy_loops_swaps():
+    """The numba 2-exchange against the numpy loop it replaced: the same permutation, cost, local-
+    optimum flag and entries charged, on random matrices with ties and with budgets that run out."""
+    from allocbench.solvers.memetic_de import two_exchange_numpy
+    rng = np.random.default_rng(11)
+    for trial in range(150):
+        n = int(rng.integers(2, 20))
+        costs = rng.uniform(0, 100, (n, n))
+        if trial % 3 == 0:
+            costs = np.round(costs / 10)  # many equal deltas: the first minimum must be the same one
+        start = rng.permutation(n)
+        evals = int(rng.integers(1, 100))
+        compiled, numpy_loop = EntryBudget(evals, n), EntryBudget(evals, n)
+        a = two_exchange(costs, start, compiled)
+        b = two_exchange_numpy(costs, start, numpy_loop)
+        assert np.array_equal(a[0], b[0]) and a[1] == b[1] and a[2] == b[2] and compiled.used == numpy_loop.used

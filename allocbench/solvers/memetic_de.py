@@ -79,8 +79,36 @@ def two_exchange(costs: NDArray[np.float64], perm: NDArray[np.int64], budget: En
                  tol: float = 1e-12) -> tuple[NDArray[np.int64], float, bool]:
     """Best-improvement 2-exchange from ``perm`` until no swap improves (or the budget runs out).
 
-    Returns the permutation, its cost and whether it is a 2-exchange local optimum.
+    Returns the permutation, its cost and whether it is a 2-exchange local optimum. Runs the
+    compiled loop of :mod:`allocbench.solvers.two_exchange_kernel` (the same swaps, the same
+    values), charging its swaps in one call, or :func:`two_exchange_numpy` where numba is missing.
     """
+    try:
+        from .two_exchange_kernel import two_exchange_steps
+    except ImportError:
+        return two_exchange_numpy(costs, perm, budget, tol)
+    size = len(perm)
+    perm = np.array(perm, dtype=np.int64)
+    cost = float(costs[np.arange(size), perm].sum())
+    if size < 2:
+        return perm, cost, True
+    first = size * (size - 1) // 2 * 4
+    if budget is not None:
+        if not budget.can(first):
+            return perm, cost, False
+        budget.spend(first)
+    step = (2 * (size - 2) + 1) * 4
+    used, limit = (budget.used, budget.limit) if budget is not None else (0, np.iinfo(np.int64).max)
+    cost, local, swaps = two_exchange_steps(np.ascontiguousarray(costs, dtype=np.float64), perm, cost,
+                                            tol * max(1.0, abs(cost)), used, limit, step)
+    if budget is not None and swaps:
+        budget.spend(swaps * step)
+    return perm, float(cost), bool(local)
+
+
+def two_exchange_numpy(costs: NDArray[np.float64], perm: NDArray[np.int64], budget: EntryBudget | None = None,
+                       tol: float = 1e-12) -> tuple[NDArray[np.int64], float, bool]:
+    """:func:`two_exchange` in numpy, the reference the compiled loop is tested against."""
     size = len(perm)
     perm = perm.copy()
     if size < 2:
