@@ -202,6 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     scale.add_argument("--solvers", nargs="+", metavar="SOLVER", help=f"solvers ({solvers}; default: lsa and "
                                                                       "every heuristic)")
     scale.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed")
+    scale.add_argument("--zones", nargs="+", type=_int_at_least(0), default=[2], metavar="K",
+                       help="zones per instance: one count for every size, or one per size (more than 20 "
+                            "zones get radii 15 to 45)")
     scale.add_argument("--out", default="reports/latest-scaling", help="output folder")
     scale.add_argument("--workers", type=_int_at_least(0), default=0, help="local processes (0: one per CPU)")
     scale.add_argument("--quiet", action="store_true", help="no progress output")
@@ -513,7 +516,7 @@ def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
         with interrupts_stop_the_sweep():
             report = run_scaling(sizes=args.sizes, per_size=args.per_size, runs=args.runs, solvers=args.solvers,
                                  seed=args.seed, out=args.out, budget=args.budget, workers=_workers(args.workers),
-                                 time_limit_s=args.time_limit,
+                                 time_limit_s=args.time_limit, zones=args.zones,
                                  command="allocbench " + " ".join(shlex.quote(a) for a in argv),
                                  progress=progress_for(args.quiet, "allocbench scaling"), say=_say(args.quiet))
     except SweepInterrupted as exc:
