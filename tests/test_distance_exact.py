@@ -315,19 +315,11 @@ def test_many_overlapping_zones_between_polygon_bounds():
         checked += 1
 
 
-def _points_outside(rng, count, centers, radii, side):
-    out = np.zeros((0, 2))
-    while len(out) < count:
-        batch = rng.uniform(0, side, (4 * count, 2))
-        dist = np.hypot(batch[:, None, 0] - centers[None, :, 0], batch[:, None, 1] - centers[None, :, 1])
-        out = np.concatenate([out, batch[(dist > radii * 1.001).all(axis=1)]])
-    return out[:count]
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
     """The tiled, culled, threaded matrix against the whole-matrix reference, entry for entry: random
     zones (overlapping where they fall so), a touching pair, and a task walled in by a ring of zones."""
+    from allocbench.generate import _points_outside as points_outside
     from allocbench.geometry.blocked import blocked_distance_matrix
     rng = np.random.default_rng(seed)
     side = 1000.0
@@ -337,8 +329,8 @@ def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
     ring = np.array([[700 + 60 * math.cos(a), 250 + 60 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 9)[:-1]])
     centers = np.concatenate([centers, touching, ring])
     radii = np.concatenate([radii, [50.0, 30.0], np.full(8, 30.0)])
-    uavs = _points_outside(rng, 23, centers, radii, side)
-    tasks = np.concatenate([_points_outside(rng, 30, centers, radii, side), [[700.0, 250.0]]])  # walled in
+    uavs = points_outside(rng, 23, (0, side), side, centers, radii)
+    tasks = np.concatenate([points_outside(rng, 30, (0, side), side, centers, radii), [[700.0, 250.0]]])  # walled in
     graph = ZoneGraph(centers, radii)
     reference = graph.distance_matrix_reference(uavs, tasks)
     assert np.isinf(reference[:, -1]).all() and np.isfinite(reference[:, 0]).any()

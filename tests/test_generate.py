@@ -69,3 +69,15 @@ def test_generate_cli_field_and_radius(tmp_path):
     bad = cli("generate", "--family", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--radius", "10",
               "--out", tmp_path)
     assert bad.returncode == 2 and "--radius" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_scaling_generates_the_zones_asked_for_per_size(tmp_path):
+    from allocbench.scaling import run_scaling
+    report = run_scaling(sizes=[3, 4], per_size=1, runs=1, solvers=["lsa", "greedy"], seed=0, out=str(tmp_path),
+                         budget=50, workers=1, command="test", zones=[0, 25])
+    files = sorted((tmp_path / "instances").glob("*/*.json"))
+    counts = {load_instance(f).n_uavs: load_instance(f).n_zones for f in files}
+    assert counts == {3: 0, 4: 25} and "0 at n = 3, 25 at n = 4" in report.read_text()
+    with pytest.raises(ValueError, match="--zones: give one count"):
+        run_scaling(sizes=[3, 4], per_size=1, runs=1, solvers=["lsa"], seed=0, out=str(tmp_path / "x"), budget=50,
+                    workers=1, command="test", zones=[1, 2, 3])

@@ -13,31 +13,33 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _enters_none(sx, sy, ex, ey, centers, limits):  # pragma: no cover - compiled
+    """segment_free's test of one segment against the zones, stopping at the first it enters."""
+    dx = ex - sx
+    dy = ey - sy
+    length2 = dx * dx + dy * dy
+    inverse = 1.0 / length2 if length2 > 0 else 0.0
+    for z in range(centers.shape[0]):
+        ax = centers[z, 0] - sx
+        ay = centers[z, 1] - sy
+        t = (ax * dx + ay * dy) * inverse
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+        px = ax - t * dx
+        py = ay - t * dy
+        if not (px * px + py * py >= limits[z]):
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True)
 def _free_pairs(start, end, centers, limits, out):  # pragma: no cover - compiled
     for a in range(start.shape[0]):
-        sx = start[a, 0]
-        sy = start[a, 1]
         for b in range(end.shape[0]):
-            dx = end[b, 0] - sx
-            dy = end[b, 1] - sy
-            length2 = dx * dx + dy * dy
-            inverse = 1.0 / length2 if length2 > 0 else 0.0
-            free = True
-            for z in range(centers.shape[0]):
-                ax = centers[z, 0] - sx
-                ay = centers[z, 1] - sy
-                t = (ax * dx + ay * dy) * inverse
-                if t < 0.0:
-                    t = 0.0
-                elif t > 1.0:
-                    t = 1.0
-                ex = ax - t * dx
-                ey = ay - t * dy
-                if not (ex * ex + ey * ey >= limits[z]):
-                    free = False
-                    break
-            out[a, b] = free
+            out[a, b] = _enters_none(start[a, 0], start[a, 1], end[b, 0], end[b, 1], centers, limits)
 
 
 def free_pairs(start: np.ndarray, end: np.ndarray, centers: np.ndarray, limits: np.ndarray) -> np.ndarray:
@@ -51,27 +53,7 @@ def free_pairs(start: np.ndarray, end: np.ndarray, centers: np.ndarray, limits: 
 @njit(cache=True, nogil=True)
 def _free_segments(start, end, centers, limits, out):  # pragma: no cover - compiled
     for k in range(start.shape[0]):
-        sx = start[k, 0]
-        sy = start[k, 1]
-        dx = end[k, 0] - sx
-        dy = end[k, 1] - sy
-        length2 = dx * dx + dy * dy
-        inverse = 1.0 / length2 if length2 > 0 else 0.0
-        free = True
-        for z in range(centers.shape[0]):
-            ax = centers[z, 0] - sx
-            ay = centers[z, 1] - sy
-            t = (ax * dx + ay * dy) * inverse
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
-            ex = ax - t * dx
-            ey = ay - t * dy
-            if not (ex * ex + ey * ey >= limits[z]):
-                free = False
-                break
-        out[k] = free
+        out[k] = _enters_none(start[k, 0], start[k, 1], end[k, 0], end[k, 1], centers, limits)
 
 
 def free_segments(start: np.ndarray, end: np.ndarray, centers: np.ndarray, limits: np.ndarray) -> np.ndarray:
