@@ -78,7 +78,10 @@ def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
             text += (f"; from n = {worse[0]} its mean gap is worse than the deterministic greedy rule's "
                      f"(one evaluation)")
         big = rows.iloc[-1]
-        ratio = (f" ({big['time_vs_lsa']:.0f}x faster)" if not math.isnan(big["time_vs_lsa"]) else "")
+        ratio = ""
+        if not math.isnan(big["time_vs_lsa"]):  # the heuristic's mean run time over LSA's proof time
+            ratio = (f", {big['time_vs_lsa']:.1f}x faster than the heuristic's run" if big["time_vs_lsa"] >= 1
+                     else f"; the heuristic's run took {big['time_vs_lsa']:.2f}x that time")
         text += (f". At n = {int(big['n_uavs'])} its mean gap is {100 * big['gap_mean']:.2f}% after {budget} "
                  f"evaluations and {big['seconds_mean']:.3f} s, while LSA proves the optimum in "
                  f"{big['lsa_seconds']:.4f} s (solve {big['lsa_solve_s']:.4f} s + certificate "
