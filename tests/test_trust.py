@@ -361,7 +361,7 @@ def test_scaling_sweeps_exactly_the_sizes_asked_for(tmp_path):
     table = pd.read_csv(out / "scaling.csv")
     assert set(table["n_uavs"]) == {5} and set(table["instances"]) == {2}
     text = (out / "scaling.md").read_text()
-    assert "2 uniform instances with two zones per size (n = 5)" in text
+    assert "2 uniform instances per size (n = 5) with 2 zones each" in text
 
 
 def test_scaling_defaults_outside_the_committed_reports():
