@@ -16,17 +16,12 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import shortest_path
 
-from .segments import segment_free
-
-
-if TYPE_CHECKING:
-    from .exact import ZoneGraph, _Slots
+from .exact import _DIST_BLOCK, ANGLE_TOL, ZoneGraph, _Slots, _wrap
+from .segments import SAFE_RTOL, segment_crosses_link, segment_free
 
 ROW_BLOCK = 128
 COL_BLOCK = 512
@@ -69,7 +64,6 @@ def zones_near(a: NDArray[np.float64], b: NDArray[np.float64], centers: NDArray[
 
 def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1):
     """Entry and exit nodes, their positions per slot, and entry x exit graph distances."""
-    from .exact import _DIST_BLOCK
     entry_nodes = np.unique(su.node[su.node >= 0])
     exit_nodes = np.unique(st.node[st.node >= 0])
     if len(entry_nodes) == 0 or len(exit_nodes) == 0:
@@ -92,7 +86,6 @@ def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1):
 def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, reach, kernel=None
           ) -> NDArray[np.float64]:
     """Distances of one tile (rows x cols, original indices), as the whole-matrix code computes them."""
-    from .exact import ANGLE_TOL, _wrap
     start, end = uavs[rows], tasks[cols]
     straight = np.hypot(start[:, None, 0] - end[None, :, 0], start[:, None, 1] - end[None, :, 1])
     near = zones_near(start, end, graph.centers, graph.radii)
@@ -101,7 +94,6 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
         free = segment_free(start[:, None, :], end[None, :, :], graph.centers[near], graph.radii[near],
                             np.searchsorted(np.flatnonzero(near), links) if len(links) else links)
     else:
-        from .segments import SAFE_RTOL, segment_crosses_link
         kept = np.flatnonzero(near)
         kept = kept[np.argsort(-graph.radii[kept], kind="stable")]  # big zones first: earlier exits
         free = kernel(start, end, graph.centers[kept], (graph.radii[kept] * (1 - SAFE_RTOL)) ** 2)
