@@ -43,6 +43,14 @@ def figures(folder: Path, tables: Tables) -> list[Figure]:
     if tables.rank_test is not None:
         path = folder / "critical-difference.png"
         out.append(Figure("cd", path, pp.critical_difference, (tables.rank_test, path, colors)))
+    for family, parts in sorted(tables.families.items()):
+        panel = parts.get("ecdf")
+        if panel is not None and panel.curves:
+            path = folder / f"ecdf-{family}.png"
+            out.append(Figure(f"ecdf_{family}", path, pp.ecdf, (panel, path, colors)))
+        if parts.get("rank_test") is not None:
+            path = folder / f"critical-difference-{family}.png"
+            out.append(Figure(f"cd_{family}", path, pp.critical_difference, (parts["rank_test"], path, colors)))
     return out
 
 
@@ -145,14 +153,17 @@ def profile_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     return out + [""]
 
 
-def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05) -> list[str]:
-    test = tables.rank_test
+def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05, family: str = "lap") -> list[str]:
+    """Friedman, Nemenyi and the critical-difference diagram of one problem family."""
+    test = tables.rank_test if family == "lap" else tables.families.get(family, {}).get("rank_test")
     if test is None:
         return []
     ranks = sorted(test.mean_ranks.items(), key=lambda kv: kv[1])
     separated = [(a, b) for i, a in enumerate(test.solvers) for b in test.solvers[i + 1:]
                  if test.nemenyi_p.loc[a, b] < alpha]
-    out = ["## Across instances: Friedman test and critical differences", "",
+    heading = "##" if family == "lap" else "###"
+    scope = "" if family == "lap" else f" ({family})"
+    out = [f"{heading} Across instances{scope}: Friedman test and critical differences", "",
            f"Friedman's test over {test.blocks} instance x models (blocks) of the mean final gap of "
            f"{len(test.solvers)} heuristics (a failed run counts as an infinite gap, a gap within the success "
            "tolerance as 0; ties share a rank), "
@@ -169,7 +180,9 @@ def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05)
                    f"{test.critical_difference:.2f}), although Friedman's test rejects equal ranks.")
     if test.left_out:
         out[-1] += " Left out because they did not run on every instance x model: " + ", ".join(test.left_out) + "."
-    out += [""] + [f"![critical-difference diagram]({p})" for p in files.get("cd", [])] + [""]
-    out.append("The Friedman row and one Nemenyi row per pair are in `tests.csv` (`instance` = `(all)`; Nemenyi's "
+    key = "cd" if family == "lap" else f"cd_{family}"
+    out += [""] + [f"![critical-difference diagram]({p})" for p in files.get(key, [])] + [""]
+    label = "(all)" if family == "lap" else f"(all {family})"
+    out.append(f"The Friedman row and one Nemenyi row per pair are in `tests.csv` (`instance` = `{label}`; Nemenyi's "
                "p-values are already adjusted for all pairs, so they have no `p_holm`).")
     return out + [""]

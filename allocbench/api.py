@@ -16,18 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 from .certificate import certify
 from .problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment, as_task_array
 from .solvers import DEFAULT_BUDGET, SolveResult, SolverSpec, resolve_solver
-from .solvers.base import assignment_cost, check_cost_matrix
 
 FAILED_STATUSES = ("error", "crashed", "timeout", "infeasible", "unavailable")
-
-
-def _returned_assignment(value: Any, n_uavs: int) -> tuple[tuple[int | None, ...] | None, str, str]:
-    """(assignment or None, the solver's status, the solver's message) from what a solver returned."""
-    if value is None:
-        return None, "", ""
-    if isinstance(value, SolveResult):
-        return tuple(value.assignment), value.status, value.message
-    return as_assignment(as_task_array(value, n_uavs)), "", ""
 
 
 def _complete(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> str:
@@ -46,10 +36,11 @@ def _complete(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) ->
     return ""
 
 
-def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator | None = None,
+def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator | None = None,
           budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
-          params: dict[str, Any] | None = None) -> SolveResult:
-    """Solve the assignment problem ``costs`` (n_uavs x n_tasks, inf = forbidden) and certify it.
+          params: dict[str, Any] | None = None, problem: str | None = None, weights: ArrayLike | None = None,
+          capacities: ArrayLike | None = None) -> SolveResult:
+    """Solve an allocation problem with any solver, count its work, and check (certify) the answer.
 
     The solver sees a :class:`allocbench.problem.Problem` whose ``evaluate`` the harness counts;
     ``nfe``, ``nfe_to_best`` and ``history`` come from that count, never from the solver, and the
@@ -57,12 +48,15 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
 
     Parameters
     ----------
-    costs : array_like
-        Cost matrix; when n_uavs >= n_tasks every task gets one UAV, else every UAV one task.
-    solver : str or callable
+    costs : array_like or ProblemData
+        Cost matrix (n_uavs x n_tasks, inf or None = forbidden), or a
+        :class:`allocbench.families.ProblemData` (see :func:`allocbench.problem_data`). For lap
+        and bottleneck, when n_uavs >= n_tasks every task gets one UAV, else every UAV one task.
+    solver : str or callable, optional
         A registry name (``allocbench solvers`` lists them), ``package.module:callable``, or a
         callable ``solver(problem, rng)`` returning an assignment, a SolveResult, or None (then the
-        best assignment it evaluated is its result).
+        best assignment it evaluated is its result). Default: the family's exact solver (``lsa``,
+        ``milp-cvxpy`` for gap, ``bottleneck-threshold``).
     seed : int, Generator or None
         Normalised with ``numpy.random.default_rng``.
     budget : int
@@ -73,12 +67,17 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
         The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
         ``"paper-de[tie_break=random]"``; an unknown name or a bad value raises ValueError naming
         it. ``budget`` overrides ``budget`` for this solver.
+    problem : {"lap", "gap", "bottleneck"}, optional
+        The family (default lap); ``gap`` needs ``weights`` (n_uavs x n_tasks) and ``capacities``.
 
     Returns
     -------
     SolveResult
-        ``cost`` is recomputed from ``costs``; ``proven`` is True only when the dual certificate of
-        :mod:`allocbench.certificate`, computed from the costs and the assignment alone, verifies.
+        ``cost`` is recomputed from the data (the longest flight for bottleneck, with ``total``
+        beside it); ``assignment[i]`` is the task of UAV i, for gap ``assignment[j]`` the UAV of
+        task j. ``proven`` is True only when independent evidence holds: the dual certificate
+        (lap), the threshold certificate (bottleneck), or for gap an engine's zero-gap optimum
+        that the independent check accepts, or a cost equal to the certified lower bound.
 
     Examples
     --------
@@ -87,11 +86,16 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
     >>> sol.assignment, sol.cost, sol.proven
     ((1, 0), 3.0, True)
     """
+    from .families import DEFAULT_EXACT, as_data
     if int(budget) < 1:
         raise ValueError(f"budget must be at least 1 evaluation, got {budget}")
-    matrix = check_cost_matrix(costs)
-    spec = resolve_solver(solver, params)
-    problem = Problem(matrix, budget=int(spec.budget or budget), time_limit_s=time_limit_s, params=spec.params)
+    data = as_data(costs, problem, weights, capacities)
+    spec = resolve_solver(DEFAULT_EXACT[data.family] if solver is None else solver, params)
+    if not spec.supports(data.family):
+        raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
+                         f"{', '.join(spec.families)})")
+    counted = Problem.from_data(data, budget=int(spec.budget or budget), time_limit_s=time_limit_s,
+                                params=spec.params)
     rng = np.random.default_rng(seed)
     seed_value = int(seed) if isinstance(seed, (int, np.integer)) else None
     start = time.perf_counter()
@@ -99,13 +103,13 @@ def solve(costs: ArrayLike, solver: Any = "lsa", seed: int | np.random.Generator
     value: Any = None
     with warnings_recorded() as caught:
         try:
-            value = spec.function(problem, rng)
+            value = spec.function(counted, rng)
         except BudgetExhausted as exc:  # the problem stopped the solver: a clean end of the run
             stopped = str(exc)
             if isinstance(exc, TimeLimitReached):
                 stopped = f"time_limit: {stopped}"
         elapsed = time.perf_counter() - start
-        result = finish(matrix, spec, problem, value, elapsed, seed_value, stopped)
+        result = finish(data, spec, counted, value, elapsed, seed_value, stopped)
     if caught:
         result = replace(result, message="; ".join(m for m in (result.message, *caught) if m))
     return result
@@ -129,19 +133,40 @@ def warnings_recorded() -> Iterator[list[str]]:
 def _failed(spec: SolverSpec, problem: Problem, status: str, message: str, elapsed: float,
             seed: int | None) -> SolveResult:
     log = problem._log
-    return SolveResult(assignment=(None,) * problem.n_uavs, cost=math.inf, status=status, message=message,
-                       nfe=log.nfe, wall_time_s=elapsed, solver=spec.name, seed=seed, read_costs=log.read_costs)
+    return SolveResult(assignment=(None,) * problem.length, cost=math.inf, status=status, message=message,
+                       nfe=log.nfe, wall_time_s=elapsed, solver=spec.name, seed=seed, read_costs=log.read_costs,
+                       family=problem.family)
 
 
-def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, value: Any, elapsed: float,
+def _structure(data: Any, assignment: tuple[int | None, ...]) -> str:
+    """Why ``assignment`` is not an assignment of the family's shape ('' when it is)."""
+    if data.family != "gap":
+        return _complete(data.costs, assignment)
+    if len(assignment) != data.n_tasks:
+        return f"it has {len(assignment)} entries, expected one per task ({data.n_tasks})"
+    for j, i in enumerate(assignment):
+        if i is None or not 0 <= i < data.n_uavs:
+            return f"task {j} has no UAV ({i!r})"
+    return ""
+
+
+def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: float,
            seed: int | None, stopped: str = "") -> SolveResult:
     """Turn what a solver returned into a checked result: re-scored, counted, certified."""
+    from .families import ProblemData, check_solution
+    if not isinstance(data, ProblemData):
+        data = ProblemData("lap", np.asarray(data, dtype=float))
     log = problem._log
     try:
-        returned, claimed_status, claimed_message = _returned_assignment(value, problem.n_uavs)
+        if isinstance(value, SolveResult):
+            returned, claimed_status, claimed_message = tuple(value.assignment), value.status, value.message
+        elif value is None:
+            returned, claimed_status, claimed_message = None, "", ""
+        else:
+            returned, claimed_status, claimed_message = as_assignment(problem.as_tasks(value)), "", ""
     except ValueError as exc:
         return _failed(spec, problem, "error", f"the solver returned a malformed assignment: {exc}", elapsed, seed)
-    if returned is not None and (why := _complete(matrix, returned)):
+    if returned is not None and (why := _structure(data, returned)):
         if spec.kind == "exact" and claimed_status in FAILED_STATUSES + ("time_limit",):
             return _failed(spec, problem, claimed_status, claimed_message or why, elapsed, seed)
         return _failed(spec, problem, "error", f"the solver returned an invalid assignment: {why}", elapsed, seed)
@@ -155,8 +180,11 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
         history: tuple[tuple[float, ...], ...] = ()
     else:
         if returned is not None:
-            cost = assignment_cost(matrix, returned)
-            better = math.isfinite(cost) and cost < log.best_cost - 1e-12 * max(1.0, abs(cost))
+            checked = check_solution(data, returned)
+            cost = checked.cost
+            better = checked.feasible and (cost < log.best_cost - 1e-12 * max(1.0, abs(cost)) or
+                                           (data.family == "bottleneck" and cost <= log.best_cost
+                                            and checked.total < log.best_total - 1e-12 * max(1.0, abs(checked.total))))
             if better or log.best_tasks is None:
                 # a result the solver never evaluated through the problem: the harness counts it
                 if problem.remaining >= 1 - log.tolerance:
@@ -174,24 +202,43 @@ def finish(matrix: NDArray[np.float64], spec: SolverSpec, problem: Problem, valu
         history = tuple(log.history)
         if log.history and log.history[-1][0] < nfe:
             history += ((nfe, log.best_cost, elapsed),)
-    cost = assignment_cost(matrix, assignment)
-    if not math.isfinite(cost):
-        return SolveResult(assignment=assignment, cost=cost, status="infeasible", nfe=nfe, nfe_to_best=nfe_to_best,
-                           wall_time_s=elapsed, history=history, solver=spec.name, seed=seed,
-                           message="; ".join(messages + ["the assignment uses a forbidden pair"]),
-                           read_costs=log.read_costs)
+    checked = check_solution(data, assignment)
+    common = dict(assignment=assignment, nfe=nfe, nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history,
+                  solver=spec.name, seed=seed, read_costs=log.read_costs, family=data.family)
+    if not checked.feasible:
+        # on gap a heuristic that never met the capacities has found nothing: an outcome (unsuccessful,
+        # infinite gap), not a broken run; anywhere else an infeasible answer is a failure
+        outcome = "no_feasible" if data.family == "gap" and spec.kind == "heuristic" else "infeasible"
+        return SolveResult(cost=math.inf, status=outcome, message="; ".join(messages + [checked.why]), **common)
+    cost = checked.cost
     start = time.perf_counter()
-    witness = cheaper_assignment(matrix, cost) if spec.kind == "heuristic" else None
-    if witness is not None:
-        proven, verdict = False, f"not optimal: an assignment of cost {witness:.10g} exists"
+    bound = math.nan
+    if data.family == "lap":
+        witness = cheaper_assignment(data.costs, cost) if spec.kind == "heuristic" else None
+        if witness is not None:
+            proven, verdict = False, f"not optimal: an assignment of cost {witness:.10g} exists"
+        else:
+            certificate = certify(data.costs, assignment)
+            proven, verdict = certificate.proven, certificate.message
+    elif data.family == "bottleneck":
+        from .bounds import certify_bottleneck
+        evidence = certify_bottleneck(data.costs, assignment)
+        proven, verdict = evidence.proven, evidence.message
     else:
-        certificate = certify(matrix, assignment)
-        proven, verdict = certificate.proven, certificate.message
+        from .bounds import gap_lower_bound
+        lower = gap_lower_bound(data.costs, data.weights, data.capacities)
+        bound = lower.value
+        at_bound = cost <= bound + GAP_BOUND_RTOL * max(1.0, abs(bound))
+        claimed = spec.kind == "exact" and status == "optimal"
+        proven = bool(claimed or at_bound)
+        verdict = (f"feasible (checked independently); {'equals' if at_bound else 'above'} the certified LP "
+                   f"bound {bound:.10g}" + ("; the engine reports optimality at zero gap" if claimed else ""))
     certificate_s = time.perf_counter() - start
-    return SolveResult(assignment=assignment, cost=cost, status=status, proven=proven, nfe=nfe,
-                       nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history, solver=spec.name, seed=seed,
-                       message="; ".join(messages + [verdict]), read_costs=log.read_costs,
-                       certificate_s=certificate_s)
+    return SolveResult(cost=cost, status=status, proven=proven, message="; ".join(messages + [verdict]),
+                       certificate_s=certificate_s, total=checked.total, lower_bound=bound, **common)
+
+
+GAP_BOUND_RTOL = 1e-9  # a gap solution within this share of the certified bound is proven optimal
 
 
 def cheaper_assignment(costs: NDArray[np.float64], cost: float) -> float | None:

@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve = sub.add_parser("solve", help="solve one instance with one solver", formatter_class=_Help)
     solve.add_argument("file", help="instance file (*.json)")
     solve.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact, or matrix)")
-    solve.add_argument("--solver", default="lsa", help=f"solver: {solvers}, or package.module:callable")
+    solve.add_argument("--solver", help=f"solver: {solvers}, or package.module:callable (default: the family's "
+                                        "exact solver: lsa, milp-cvxpy for gap, bottleneck-threshold)")
     solve.add_argument("--seed", type=_int_at_least(0), default=0, help="the run's seed")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
     _add_budget(solve)
@@ -159,6 +160,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="edge of the square field [0, FIELD]^2 (distance units)")
     gen.add_argument("--radius", type=_positive_float, nargs=2, metavar=("LOW", "HIGH"), default=[40.0, 140.0],
                      help="zone radii are drawn uniformly from [LOW, HIGH]")
+    gen.add_argument("--problem", choices=["lap", "gap", "bottleneck"], default="lap",
+                     help="problem family written into the files")
+    gen.add_argument("--tightness", type=_positive_float, default=0.8,
+                     help="gap: each range is this share of the UAV's mean load (type C; 1 is loose), raised where "
+                          "needed so a feasible assignment exists")
     gen.add_argument("--out", required=True, help="folder to write into")
 
     check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed",
@@ -283,54 +289,72 @@ def cmd_matrix(args: argparse.Namespace) -> int:
     return 0
 
 
-def _optimum_beside(costs: Any, result: Any) -> float | None:
-    """The proven optimum to show beside a result: its own cost if proven, else LSA's when small enough."""
+def _optimum_beside(data: Any, result: Any) -> float | None:
+    """The proven optimum to show beside a result: its own cost if proven, else the family's exact
+    solver's when small enough (not for gap, whose exact solve is NP-hard: its bound is shown)."""
     if result.proven:
         return float(result.cost)
-    if costs.size > PROVE_MAX_PAIRS:
+    if data.costs.size > PROVE_MAX_PAIRS or data.family == "gap":
         return None
     from .api import solve
-    reference = solve(costs, solver="lsa")
+    reference = solve(data)
     return float(reference.cost) if reference.proven else None
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .api import FAILED_STATUSES, solve
+    from .families import problem_data
     from .harness import unreachable_problem
     instance = _load(args.file)
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
-    problem = unreachable_problem(instance, model, costs)
+    problem = unreachable_problem(instance, model, costs) if instance.problem != "gap" else None
     if problem:
         raise UsageError(problem)
     try:
-        result = solve(costs, solver=args.solver, seed=args.seed, budget=args.budget, time_limit_s=args.time_limit)
+        data = problem_data(instance, model, clearance=args.clearance)
+        result = solve(data, solver=args.solver, seed=args.seed, budget=args.budget, time_limit_s=args.time_limit)
     except ValueError as exc:
-        raise UsageError(f"{instance.path}: {exc}") from None
-    optimum = _optimum_beside(costs, result) if math.isfinite(result.cost) else None
+        text = str(exc)
+        raise UsageError(text if text.startswith(f"{instance.path}:") else f"{instance.path}: {text}") from None
+    optimum = _optimum_beside(data, result) if math.isfinite(result.cost) else None
     gap = None
     if optimum is not None:
         gap = (result.cost - optimum) / abs(optimum) if optimum else (0.0 if result.cost == 0 else math.inf)
     if args.json:
+        extra: dict[str, Any] = {} if data.family == "lap" else {"problem": data.family}  # lap: as design.md
+        if data.family == "bottleneck":
+            extra["total"] = result.total if math.isfinite(result.total) else None
+        if data.family == "gap":
+            extra["lower_bound"] = result.lower_bound if math.isfinite(result.lower_bound) else None
         json.dump({"instance": instance.name, "model": model, "solver": result.solver,
                    "cost": result.cost if math.isfinite(result.cost) else None,
                    "assignment": list(result.assignment), "proven": result.proven, "nfe": result.nfe,
                    "seconds": result.wall_time_s, "seed": args.seed, "optimum": optimum,
-                   "gap": gap if gap is not None and math.isfinite(gap) else None, "status": result.status},
-                  sys.stdout)
+                   "gap": gap if gap is not None and math.isfinite(gap) else None, "status": result.status,
+                   **extra}, sys.stdout)
         sys.stdout.write("\n")
     else:
-        shown = " ".join("-" if j is None else str(j + 1) for j in result.assignment)
+        offset = 1
+        shown = " ".join("-" if j is None else str(j + offset) for j in result.assignment)
         beside = ""
         if optimum is not None and not result.proven:
             beside = f"; proven optimum {optimum:.6f}, gap {100 * gap:.4f}%"
+        what = {"lap": "cost", "gap": "total cost", "bottleneck": "longest flight"}[data.family]
         if math.isfinite(result.cost):
-            print(f"{instance.name} [{model}] {result.solver}: cost {result.cost:.6f} "
+            print(f"{instance.name} [{model}, {data.family}] {result.solver}: {what} {result.cost:.6f} "
                   f"({'proven optimal' if result.proven else 'not proven optimal'}{beside}), status {result.status}")
+            if data.family == "bottleneck":
+                print(f"total flight length {result.total:.6f}")
+            if data.family == "gap" and math.isfinite(result.lower_bound):
+                print(f"certified lower bound {result.lower_bound:.6f}")
         else:
-            print(f"{instance.name} [{model}] {result.solver}: no cost: the solver found no complete, feasible "
-                  f"assignment, status {result.status}")
-        print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")
+            print(f"{instance.name} [{model}, {data.family}] {result.solver}: no cost: the solver found no complete, "
+                  f"feasible assignment, status {result.status}")
+        if data.family == "gap":
+            print(f"assignment (1-based UAV of task 1..{instance.n_tasks}): [{shown}]")
+        else:
+            print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")
         print(f"evaluations {result.nfe} (counted by the harness), best found at {result.nfe_to_best}, "
               f"{result.wall_time_s:.3f} s")
         if result.message:
@@ -413,7 +437,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     try:
         paths = write_family(args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out,
-                             side=args.field, radius=(args.radius[0], args.radius[1]))
+                             side=args.field, radius=(args.radius[0], args.radius[1]), problem=args.problem,
+                             tightness=args.tightness)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
@@ -436,8 +461,8 @@ def cmd_solvers(args: argparse.Namespace) -> int:
             return f"{key}={value}" + (f" ({options})" if options else "")
         params = ", ".join(shown(k, v) for k, v in spec.params.items()) or "-"
         limit = f"; run uses it up to {spec.max_pairs_in_run} pairs" if spec.max_pairs_in_run else ""
-        print(f"{spec.name:<{width}}  {spec.kind:<9}  {spec.summary}{limit}\n{pad}params: {params}\n"
-              f"{pad}accounting: {spec.accounting}")
+        print(f"{spec.name:<{width}}  {spec.kind:<9}  {spec.summary}{limit}\n{pad}families: "
+              f"{', '.join(spec.families)}\n{pad}params: {params}\n{pad}accounting: {spec.accounting}")
     return 0
 
 

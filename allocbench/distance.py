@@ -33,8 +33,17 @@ def cost_matrix(instance: Instance, model: str = "exact", clearance: float | Non
     Returns
     -------
     numpy.ndarray
-        float64, ``inf`` where a pair is unreachable (or forbidden).
+        float64, ``inf`` where a pair is unreachable (or forbidden). For a coordinate ``gap``
+        instance each entry is the round trip (twice the one-way distance), the cost ``c_ij``
+        of that family.
     """
+    if instance.problem == "gap" and not instance.is_matrix:
+        return 2.0 * one_way_matrix(instance, model, clearance)
+    return one_way_matrix(instance, model, clearance)
+
+
+def one_way_matrix(instance: Instance, model: str = "exact", clearance: float | None = None) -> NDArray[np.float64]:
+    """The one-way flight-distance matrix of ``instance`` under ``model`` (see :func:`cost_matrix`)."""
     if instance.is_matrix:
         if model != MATRIX_MODEL:
             raise ValueError(f"{instance.path}: model: a matrix-only instance has only model 'matrix', not {model!r}")

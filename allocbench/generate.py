@@ -57,13 +57,22 @@ def corridor_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones
 FAMILIES: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout}
 
 
+TIGHTNESS = 0.8  # gap ranges: this share of a UAV's mean round trip load, as in Martello-Toth's type C
+
+
 def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int,
-                      side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE) -> dict[str, Any]:
+                      side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE, problem: str = "lap",
+                      tightness: float = TIGHTNESS) -> dict[str, Any]:
     """One instance document; instance ``index`` of a family is independent of how many are drawn.
 
     ``side`` is the field's edge (the field is [0, side]^2) and ``radius`` the (low, high) range the
     zone radii are drawn from uniformly; both are recorded in the document when not the defaults.
+    ``problem`` is the family written (lap, gap, bottleneck); for gap see :func:`gap_ranges`.
     """
+    if problem not in ("lap", "gap", "bottleneck"):
+        raise ValueError(f"--problem: unknown problem {problem!r} (expected one of lap, gap, bottleneck)")
+    if problem == "gap" and not (np.isfinite(tightness) and 0 < tightness <= 1):
+        raise ValueError(f"--tightness: must be in (0, 1], got {tightness:g}")
     from .distance import cost_matrix
     from .harness import unreachable_problem
     from .instance import parse_instance
@@ -86,6 +95,10 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
     name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-s{seed}-{index:03d}"
     if custom:
         name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-f{side:g}-r{low:g}-{high:g}-s{seed}-{index:03d}"
+    if problem == "gap":
+        name = f"gap-{name.replace(f'-s{seed}-', f'-k{tightness:g}-s{seed}-')}"
+    elif problem != "lap":
+        name = f"{problem}-{name}"
     for attempt in range(100):
         uavs, tasks, centers, radii = FAMILIES[family](rng, n_uavs, n_tasks, n_zones, side, (low, high))
         doc = {"name": name,
@@ -99,14 +112,26 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
         if custom:
             doc["generator"].update(field=side, radius=[low, high])
             doc["description"] += f"; field {side:g} x {side:g}, radii {low:g} to {high:g}"
-        instance = parse_instance(doc, name)
+        if problem != "lap":
+            doc["problem"] = doc["generator"]["problem"] = problem
+            doc["description"] = f"{problem}: " + doc["description"]
+        instance = parse_instance({k: v for k, v in doc.items() if k != "problem"}, name)
         if not any(unreachable_problem(instance, m, cost_matrix(instance, m)) for m in ("exact",)):
+            if problem == "gap":
+                services = np.round(rng.uniform(0, 0.1 * side, n_tasks), 3)
+                doc["ranges"], raised = gap_ranges(instance, services, tightness)
+                doc["services"] = services.tolist()
+                doc["generator"].update(tightness=tightness, raised=raised)
+                doc["description"] += (f"; ranges {tightness:g} x each UAV's mean load (type C), {raised} raised "
+                                       "so that a feasible assignment exists under every model")
+                parse_instance(doc, name)
             return doc
     raise ValueError(f"could not place {n_zones} zones leaving every task reachable after 100 attempts")
 
 
 def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
-                 out: str | Path, side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE) -> list[Path]:
+                 out: str | Path, side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE,
+                 problem: str = "lap", tightness: float = TIGHTNESS) -> list[Path]:
     """Write ``count`` instance files into ``out``; the same arguments write the same files."""
     if count < 1:
         raise ValueError(f"--count: must be at least 1, got {count}")
@@ -114,8 +139,39 @@ def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for index in range(count):
-        doc = generate_instance(family, n_uavs, n_tasks, n_zones, seed, index, side, radius)
+        doc = generate_instance(family, n_uavs, n_tasks, n_zones, seed, index, side, radius, problem, tightness)
         path = folder / f"{doc['name']}.json"
         path.write_text(json.dumps(doc, indent=1) + "\n")
         paths.append(path)
     return paths
+
+
+def gap_ranges(instance: Any, services: np.ndarray, tightness: float) -> tuple[list[float], int]:
+    """Ranges that bind and leave a feasible assignment under every distance model.
+
+    The weight of a pair is its largest round trip over the three models plus the service, so an
+    assignment feasible for these weights is feasible under every model. Each range starts at
+    ``tightness`` x the UAV's mean load over all tasks (sum_j w_ij / n_uavs, Martello and Toth's type
+    C); tasks are then placed cheapest pair first where they fit, and a task that fits nowhere goes to
+    the UAV it overloads least, whose range is raised to fit it (counted in ``raised``).
+    """
+    from .distance import one_way_matrix
+    worst = np.max([one_way_matrix(instance, m) for m in ("euclidean", "fast", "exact")], axis=0)
+    weights = 2 * worst + services[None, :]
+    n_uavs, n_tasks = weights.shape
+    ranges = tightness * weights.sum(axis=1) / n_uavs
+    loads = np.zeros(n_uavs)
+    placed = np.zeros(n_tasks, dtype=bool)
+    for flat in np.argsort(weights, axis=None, kind="stable"):
+        i, j = divmod(int(flat), n_tasks)
+        if not placed[j] and loads[i] + weights[i, j] <= ranges[i]:
+            loads[i] += weights[i, j]
+            placed[j] = True
+    raised = set()
+    for j in np.flatnonzero(~placed):
+        i = int(np.argmin(loads + weights[:, j] - ranges))
+        loads[i] += weights[i, j]
+        ranges[i] = max(ranges[i], loads[i])
+        raised.add(i)
+    # rounded up at 3 decimals: never below a load
+    return [float(np.ceil(r * 1000) / 1000) for r in ranges], len(raised)

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .api import FAILED_STATUSES
-from .distance import cost_matrix
+from .families import problem_data
 from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
 from .solvers import DEFAULT_BUDGET, SOLVERS, resolve_solver
@@ -49,6 +49,7 @@ class RunSpec:
     time_limit_s: float | None
     code_id: str
     params: dict[str, Any] = field(default_factory=dict, compare=False)
+    problem: str = "lap"
 
 
 @dataclass
@@ -61,7 +62,8 @@ class Plan:
     notes: list[str] = field(default_factory=list)
     instances: dict[str, Instance] = field(default_factory=dict)
     matrices: dict[tuple[str, str], NDArray[np.float64]] = field(default_factory=dict)
-    by_hash: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    by_hash: dict[str, Any] = field(default_factory=dict)  # what a worker solves: a matrix, or ProblemData
+    data: dict[tuple[str, str], Any] = field(default_factory=dict)  # (instance, model) -> ProblemData
     files: int = 0
 
 
@@ -87,6 +89,16 @@ def run_key(instance_hash: str, matrix_hash: str, model: str, solver: str, repet
     text = json.dumps([instance_hash, matrix_hash, model, solver, repetition, seed, budget, time_limit_s,
                        params or {}], sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def data_hash(data: Any) -> str:
+    """Content hash of what a run solves: the matrix alone for lap (as before), else the family
+    and every array."""
+    if data.family == "lap":
+        return matrix_hash(data.costs)
+    parts = [data.family, matrix_hash(data.costs)]
+    parts += [matrix_hash(np.atleast_2d(a)) for a in (data.weights, data.capacities) if a is not None]
+    return hashlib.sha256("/".join(parts).encode()).hexdigest()[:16]
 
 
 def matrix_hash(costs: NDArray[np.float64]) -> str:
@@ -179,24 +191,32 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             plan.notes.append(f"{instance.name}: none of its models {list(instance.models)} was requested")
         for model in wanted:
             try:
-                costs = cost_matrix(instance, model, clearance=clearance)
+                data = problem_data(instance, model, clearance=clearance)
             except ValueError as exc:  # e.g. a point within the clearance of a zone
                 plan.errors.append(str(exc))
                 continue
-            problem = unreachable_problem(instance, model, costs)
+            costs = data.costs
+            problem = unreachable_problem(instance, model, costs) if data.family != "gap" else None
             if problem:
                 plan.errors.append(problem)
                 continue
             costs.setflags(write=False)
             plan.matrices[(instance.name, model)] = costs
-            key = matrix_hash(costs)
-            plan.by_hash[key] = costs
+            plan.data[(instance.name, model)] = data
+            key = data_hash(data)
+            plan.by_hash[key] = costs if data.family == "lap" else data
             pairs = costs.shape[0] * costs.shape[1]
             for spec in specs + (extra if instance.reference else []):
+                if not spec.supports(data.family):
+                    plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name, kind=spec.kind,
+                                             repetition=0, status="skipped", problem=data.family,
+                                             message=f"{spec.name} does not solve problem {data.family} (it solves: "
+                                                     f"{', '.join(spec.families)})"))
+                    continue
                 limit = spec.max_pairs_in_run if milp_max_pairs is None else milp_max_pairs
                 if spec.max_pairs_in_run is not None and limit is not None and pairs > limit:
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name,
-                                             kind=spec.kind, repetition=0, status="skipped",
+                                             kind=spec.kind, repetition=0, status="skipped", problem=data.family,
                                              message=f"{costs.shape[0]} x {costs.shape[1]} exceeds the "
                                                      f"{limit}-pair limit for this solver in run"))
                     continue
@@ -208,7 +228,8 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                                         spec.params),
                         instance=instance.name, instance_hash=digest, matrix_key=key, path=str(path), model=model,
                         solver=spec.name, kind=spec.kind, repetition=rep, seed=seed, budget=own_budget,
-                        time_limit_s=time_limit_s, code_id=identities[spec.name], params=dict(spec.params)))
+                        time_limit_s=time_limit_s, code_id=identities[spec.name], params=dict(spec.params),
+                        problem=data.family))
     return plan
 
 
@@ -226,7 +247,10 @@ def _warm_up(solver: str) -> None:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200, time_limit_s=10.0)
+            family = SOLVERS[solver].families[0]
+            gap = dict(weights=np.ones((2, 2)), capacities=np.ones(2)) if family == "gap" else {}
+            solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200, time_limit_s=10.0,
+                  problem=family, **gap)
     except Exception:  # noqa: BLE001 - the real run will record whatever goes wrong
         pass
 
@@ -237,7 +261,8 @@ def _base_record(spec: RunSpec) -> dict[str, Any]:
     return dict(run_key=spec.run_key, instance=spec.instance, instance_hash=spec.instance_hash,
                 matrix_hash=spec.matrix_key, path=spec.path, model=spec.model, solver=spec.solver, kind=spec.kind,
                 repetition=spec.repetition, seed=spec.seed, budget=spec.budget, time_limit_s=spec.time_limit_s,
-                code_id=spec.code_id, params=spec.params, version=__version__, commit_id=commit, dirty=dirty)
+                code_id=spec.code_id, params=spec.params, version=__version__, commit_id=commit, dirty=dirty,
+                problem=spec.problem)
 
 
 def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> dict[str, Any]:
@@ -248,7 +273,7 @@ def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> d
         finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
 
 
-def execute(spec: RunSpec, costs: NDArray[np.float64]) -> dict[str, Any]:
+def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
     """Run one unit and flatten it to a record; an exception becomes a failed run, recorded as data."""
     from .api import solve
     _warm_up(spec.solver)
@@ -267,6 +292,7 @@ def execute(spec: RunSpec, costs: NDArray[np.float64]) -> dict[str, Any]:
         proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
         seconds=float(result.wall_time_s), message=message, history=[list(point) for point in result.history],
         read_costs=bool(result.read_costs), certificate_s=float(result.certificate_s),
+        total=float(result.total), lower_bound=float(result.lower_bound),
         finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
 
 
@@ -631,7 +657,7 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
         say(f"writing the report to {out} ...")
         phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
         tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
-                         reference=config.reference)
+                         reference=config.reference, data=plan.data)
         phase_s["analyse"], clock = time.perf_counter() - clock, time.perf_counter()
         milp_limit = config.milp_max_pairs
         if milp_limit is None:

@@ -43,7 +43,8 @@ class Tables:
     ert: pd.DataFrame = field(default_factory=pd.DataFrame)           # ERT by family x n, bootstrap CIs
     ratios: pd.DataFrame = field(default_factory=pd.DataFrame)        # Dolan-More performance ratios
     ecdf: Any = None                                                  # (suite-wide panel, per family x n)
-    rank_test: Any = None                                             # Friedman + Nemenyi, or None
+    rank_test: Any = None                                             # Friedman + Nemenyi, or None (lap)
+    families: dict[str, dict[str, Any]] = field(default_factory=dict)  # gap, bottleneck: their own tests
 
     @property
     def failed_runs(self) -> int:
@@ -57,22 +58,25 @@ class Tables:
 
 
 SUCCESS_RTOL = 1e-9
+NO_FEASIBLE = "no_feasible"  # gap: a heuristic run that met the capacities nowhere (infinite gap, unsuccessful)
 AGREE_RTOL = 1e-9
 WILSON_Z = 1.959963984540054
 
 RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success", "nfe",
                   "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment",
-                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id", "certificate_s"]
+                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id", "certificate_s",
+                  "problem", "total", "best_known", "lower_bound", "gap_at_most"]
 SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
                    "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
                    "n_uavs", "n_tasks", "n_zones", "failed", "gap_mean_ci_low", "gap_mean_ci_high",
-                   "gap_median_ci_low", "gap_median_ci_high", "ert_ci_low", "ert_ci_high"]
+                   "gap_median_ci_low", "gap_median_ci_high", "ert_ci_low", "ert_ci_high", "problem", "best_known",
+                   "lower_bound", "gap_at_most_mean"]
 
 
 def is_failed(status: str, cost: float) -> bool:
     """A run failed when it produced no usable assignment: an error status or no finite cost."""
     from .api import FAILED_STATUSES
-    return status in FAILED_STATUSES or not math.isfinite(cost)
+    return status in FAILED_STATUSES or (not math.isfinite(cost) and status != NO_FEASIBLE)
 
 
 def relative_gap(cost: float, optimum: float) -> float:
@@ -84,17 +88,21 @@ def relative_gap(cost: float, optimum: float) -> float:
     return (cost - optimum) / abs(optimum)
 
 
-def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.ndarray]) -> list[str]:
-    """Recompute every stored run's cost from the harness's own matrix (in place); a stored cost
+def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.ndarray],
+            data: dict[tuple[str, str], Any] | None = None) -> list[str]:
+    """Recompute every stored run's cost from the harness's own data (in place): the family's
+    objective, checked independently (:func:`allocbench.families.check_solution`); a stored cost
     that is not its assignment's cost is replaced, its proof dropped, and reported."""
+    from .families import ProblemData, check_solution
     problems = []
     for r in records:
         costs = matrices.get((r["instance"], r["model"]))
         if costs is None or not r.get("assignment"):
             continue
+        family = (data or {}).get((r["instance"], r["model"])) or ProblemData("lap", costs)
         try:
             assignment = tuple(None if j is None else int(j) for j in r["assignment"])
-            value = assignment_cost(costs, assignment)
+            value = check_solution(family, assignment).cost
         except (TypeError, ValueError, IndexError):
             value = math.nan
         stored = r["cost"]
@@ -108,21 +116,47 @@ def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.nd
 
 
 def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
-    """Per (instance, model), the least cost whose dual certificate verified (any solver)."""
+    """Per (instance, model), the least proven cost (any solver): a verified certificate (lap,
+    bottleneck), or for gap a cost at the certified bound, or an engine's zero-gap optimum, but
+    for gap only when every exact engine that claims an optimum there agrees on it."""
     best: dict[tuple[str, str], float] = {}
+    claims: dict[tuple[str, str], list[float]] = {}
     for r in records:
+        key = (r["instance"], r["model"])
+        if r.get("problem", "lap") == "gap" and r["kind"] == "exact" and r["status"] == "optimal":
+            claims.setdefault(key, []).append(r["cost"])
         if r["proven"] and math.isfinite(r["cost"]):
-            key = (r["instance"], r["model"])
             best[key] = min(best.get(key, math.inf), r["cost"])
+    for key, values in claims.items():
+        lo, hi = min(values), max(values)
+        if not (math.isfinite(hi) and hi - lo <= AGREE_RTOL * max(1.0, abs(lo))):
+            best.pop(key, None)  # the engines disagree: nothing is proven (cross_check says so)
     return best
+
+
+def bound_figures(records: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[float, float]]:
+    """Per (instance, model) of gap: (best known feasible cost, certified lower bound)."""
+    out: dict[tuple[str, str], tuple[float, float]] = {}
+    for r in records:
+        if r.get("problem", "lap") != "gap":
+            continue
+        key = (r["instance"], r["model"])
+        known, bound = out.get(key, (math.inf, -math.inf))
+        cost = r["cost"] if math.isfinite(r["cost"]) and not is_failed(r["status"], r["cost"]) else math.inf
+        lower = r.get("lower_bound")
+        lower = float(lower) if lower is not None and math.isfinite(float(lower)) else -math.inf
+        out[key] = (min(known, cost), max(bound, lower))
+    return out
 
 
 def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] | None = None) -> pd.DataFrame:
     """One row per run (and per skipped solver), with the design's results.csv columns first."""
     best = optima(records)
+    bounds = bound_figures(records)
     rows = []
     for r in records + list(skipped or []):
         optimum = best.get((r["instance"], r["model"]), math.nan)
+        known, lower = bounds.get((r["instance"], r["model"]), (math.nan, math.nan))
         cost = r.get("cost", math.nan)
         ran = r.get("status") not in ("skipped",)
         gap = relative_gap(cost, optimum) if ran else math.nan
@@ -138,7 +172,11 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
             assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []) or []),
             failed=failed, read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
             run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id"),
-            certificate_s=r.get("certificate_s")))
+            certificate_s=r.get("certificate_s"), problem=r.get("problem", "lap"), total=r.get("total", math.nan),
+            best_known=known if math.isfinite(known) else math.nan,
+            lower_bound=lower if math.isfinite(lower) else math.nan,
+            gap_at_most=(relative_gap(cost, lower) if ran and not failed and math.isfinite(lower) and lower > 0
+                         else math.nan)))
     frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
                              ignore_index=True)
@@ -184,14 +222,21 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
         median_ci = median_interval(gaps, rng) if len(gaps) > 1 else (math.nan, math.nan)
         spent = np.where(success, cell["nfe_to_best"].to_numpy(float), cell["nfe"].to_numpy(float))
         ert_ci = ert_interval(success, spent, rng) if kind == "heuristic" and len(cell) > 1 else (math.nan, math.nan)
+        proven_optimum = bool(np.isfinite(cell["optimum"].astype(float)).all())
+        at_most = cell.loc[~failed, "gap_at_most"].to_numpy(float)
         rows.append(dict(
-            instance=name, model=model, solver=solver, runs=len(cell), success_rate=success.mean(),
-            success_ci_low=low, success_ci_high=high, failed=int(failed.sum()),
+            problem=cell["problem"].iloc[0], best_known=cell["best_known"].iloc[0],
+            lower_bound=cell["lower_bound"].iloc[0],
+            gap_at_most_mean=float(np.mean(at_most)) if len(at_most) and np.isfinite(at_most).all() else math.nan,
+            instance=name, model=model, solver=solver, runs=len(cell),
+            success_rate=success.mean() if proven_optimum else math.nan,
+            success_ci_low=low if proven_optimum else math.nan, success_ci_high=high if proven_optimum else math.nan,
+            failed=int(failed.sum()),
             gap_mean=float(np.mean(gaps)) if len(gaps) else math.nan,
             gap_median=float(np.median(gaps)) if len(gaps) else math.nan,
             gap_max=float(np.max(gaps)) if len(gaps) else math.nan,
             ert_nfe=(expected_running_time(success, cell["nfe"].to_numpy(float), cell["nfe_to_best"].to_numpy(float))
-                     if kind == "heuristic" else math.nan),
+                     if kind == "heuristic" and proven_optimum else math.nan),
             seconds_mean=float(cell["seconds"].mean()), kind=kind, optimum=cell["optimum"].iloc[0],
             n_uavs=inst.n_uavs if inst else None, n_tasks=inst.n_tasks if inst else None,
             n_zones=inst.n_zones if inst else None, gap_mean_ci_low=mean_ci[0], gap_mean_ci_high=mean_ci[1],
@@ -215,7 +260,12 @@ def cross_check(results: pd.DataFrame) -> list[str]:
             if hi - lo > AGREE_RTOL * max(1.0, abs(lo)):
                 values = ", ".join(f"{s}={c:.12g}" for s, c in zip(finite["solver"], finite["cost"]))
                 problems.append(f"{name} / {model}: exact solvers disagree on the optimum ({values})")
-        if not cell["proven"].any():
+        if cell["problem"].iloc[0] == "gap" and not np.isfinite(cell["optimum"].astype(float)).any():
+            known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
+            problems.append(f"{name} / {model}: gap: no engine proved the optimum (within the time limit, or they "
+                            f"disagree); best known {known:.10g}, certified lower bound {lower:.10g} "
+                            f"(gap at most {relative_gap(known, lower):.3%}); it is never called optimal")
+        elif not cell["proven"].any():
             problems.append(f"{name} / {model}: no exact solver produced a proven optimum")
     return problems
 
@@ -319,7 +369,7 @@ def model_error(instances: dict[str, Instance], results: pd.DataFrame,
     """How much the paper's fast model misleads the allocation, measured in exact flight length."""
     rows = []
     for name, inst in sorted(instances.items()):
-        if inst.is_matrix or inst.n_zones == 0:
+        if inst.is_matrix or inst.n_zones == 0 or inst.problem != "lap":
             continue
         fast, exact = matrices.get((name, "fast")), matrices.get((name, "exact"))
         fast_assign = optimal_assignment(results, name, "fast")
@@ -368,6 +418,12 @@ def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])
 
 
+def _family(inst: Instance) -> str:
+    """The generator family, prefixed by the problem family unless lap (they are never pooled)."""
+    layout = str(inst.generator.get("family", "?"))
+    return layout if inst.problem == "lap" else f"{inst.problem} {layout}"
+
+
 SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "gap_mean",
                  "instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max", "seconds_mean"]
 
@@ -375,7 +431,7 @@ SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "su
 def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
     """Heuristics over the generated instances, by generator family, size and model (never pooled
     across families), with the spread of the per-instance mean gaps beside the pooled mean."""
-    family = {name: str(inst.generator.get("family", "?")) for name, inst in instances.items() if inst.generator}
+    family = {name: _family(inst) for name, inst in instances.items() if inst.generator}
     cell = summary[summary["instance"].isin(family) & (summary["kind"] == "heuristic")]
     if cell.empty:
         return pd.DataFrame(columns=SUITE_COLUMNS)
@@ -400,7 +456,7 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
     """The random suite at equal wall time: in each instance x model, every heuristic's best-so-far at
     the median wall time of ``paper-de``'s runs there, from the time-stamped histories, so that
     neither evaluation accounting alone decides a comparison."""
-    family = {name: str(inst.generator.get("family", "?")) for name, inst in instances.items() if inst.generator}
+    family = {name: _family(inst) for name, inst in instances.items() if inst.generator}
     heuristic = results[results["instance"].isin(family) & (results["kind"] == "heuristic")
                         & (results["status"] != "skipped")]
     rows = []
@@ -432,25 +488,37 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
             matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
-            notes: list[str] | None = None, reference: str = "paper-de") -> Tables:
+            notes: list[str] | None = None, reference: str = "paper-de",
+            data: dict[tuple[str, str], Any] | None = None) -> Tables:
     """All tables of a report from the run records (computing only; rendering is report.py)."""
     from .comparisons import cell_tests
     from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
     from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
-    tampered = rescore(records, matrices)
+    tampered = rescore(records, matrices, data)
     results = results_frame(records, skipped)
     summary = summary_frame(results, instances)
     figures = reference_figures(instances, matrices)
     histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
     hits = hitting_times(results, histories, instances)
-    rank_test = friedman(results, hits)
+    lap_results, lap_hits = _of_family(results, hits, "lap")
+    rank_test = friedman(lap_results, lap_hits)
     tests = cell_tests(results, reference)
-    if rank_test is not None:
-        across = pd.DataFrame(rank_test_rows(rank_test), columns=tests.columns)
+    across_rows = rank_test_rows(rank_test) if rank_test is not None else []
+    families: dict[str, dict[str, Any]] = {}
+    for family in sorted(set(results["problem"]) - {"lap"}):
+        sub_results, sub_hits = _of_family(results, hits, family)
+        family_test = friedman(sub_results, sub_hits)
+        families[family] = dict(rank_test=family_test, ecdf=ecdf_panels(sub_hits)[0])
+        if family_test is not None:
+            across_rows += [{**row, "instance": f"(all {family})"} for row in rank_test_rows(family_test)]
+    if across_rows:
+        across = pd.DataFrame(across_rows, columns=tests.columns)
         tests = pd.concat([tests, across], ignore_index=True) if len(tests) else across
-    return Tables(hits=hits, ert=ert_by_size(hits), ratios=performance_ratios(results, hits), ecdf=ecdf_panels(hits),
-                  rank_test=rank_test,
+    lap_ecdf = ecdf_panels(lap_hits)
+    ecdf = (lap_ecdf[0], ecdf_panels(hits)[1])
+    return Tables(hits=hits, ert=ert_by_size(hits), ratios=performance_ratios(lap_results, lap_hits), ecdf=ecdf,
+                  rank_test=rank_test, families=families,
                   results=results, summary=summary, problems=tampered + cross_check(results),
                   proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
                   figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
@@ -462,3 +530,10 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   model_error=model_error(instances, results, matrices),
                   suite=suite_by_size(summary, instances), histories=histories,
                   errors=list(errors or []), notes=list(notes or []))
+
+
+def _of_family(results: pd.DataFrame, hits: pd.DataFrame, family: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The runs and hitting times of one problem family."""
+    chosen = results[results["problem"] == family]
+    names = set(chosen["instance"])
+    return chosen, hits[hits["instance"].isin(names)] if "instance" in hits else hits

@@ -20,7 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
-FAMILIES = ("lap",)
+FAMILIES = ("lap", "gap", "bottleneck")
+CAPACITY_RTOL = 1e-9  # a load may exceed its capacity by this share (at least 1e-9 absolute): rounding
 _RTOL = 1e-9  # fractional charges are summed in floating point: compare within this share of the budget
 
 
@@ -42,6 +43,7 @@ class EvaluationLog:
     best_cost: float = math.inf            # the best feasible cost seen
     best_value: float = math.inf           # the best penalised value seen (feasible or not)
     best_tasks: NDArray[np.int64] | None = None
+    best_total: float = math.inf           # bottleneck: the total of the best, its tie-breaker
     nfe_to_best: float = 0.0
     history: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best, seconds)
     started: float = field(default_factory=time.perf_counter)
@@ -61,9 +63,19 @@ class EvaluationLog:
 class Problem:
     """One instance of an assignment family as a solver sees it.
 
-    ``family`` is ``"lap"``: each UAV at most one task, each task at most one UAV, and
-    ``min(n_uavs, n_tasks)`` pairs served; minimise the total cost. An assignment is a sequence of
-    length ``n_uavs`` holding the 0-based task of each UAV, or ``-1`` (``None``) for a UAV left idle.
+    ``family`` is one of
+
+    * ``"lap"``: each UAV at most one task, each task at most one UAV, and ``min(n_uavs, n_tasks)``
+      pairs served; minimise the total cost. An assignment is a sequence of length ``n_uavs``
+      holding the 0-based task of each UAV, or ``-1`` (``None``) for a UAV left idle.
+    * ``"bottleneck"``: the same assignments; :meth:`evaluate` returns the longest single flight
+      (the largest cost used), and the harness breaks ties in it by the least total.
+    * ``"gap"``: every task flown by exactly one UAV, a UAV may fly several; task j on UAV i costs
+      ``costs[i, j]`` and uses ``weights[i, j]`` of UAV i's ``capacities[i]``. An assignment is a
+      sequence of length ``n_tasks`` holding the 0-based UAV of each task. :meth:`evaluate` returns
+      the total cost of a feasible one; an assignment that overloads a UAV scores
+      ``penalty * (1 + overload / sum(capacities))`` on top of its cost, so every infeasible
+      assignment is worse than every feasible one, and less overload is better.
 
     Parameters
     ----------
@@ -75,6 +87,9 @@ class Problem:
         Wall time the run may take; past it the next evaluation stops the solver.
     params : dict, optional
         The solver's parameters for this run.
+    _weights, _capacities : array_like, optional
+        ``gap`` only: ``n_uavs x n_tasks`` weights (``inf`` where forbidden) and ``n_uavs``
+        capacities. :meth:`from_data` builds a problem from a :class:`allocbench.families.ProblemData`.
     """
 
     _costs: ArrayLike = field(repr=False)
@@ -87,12 +102,36 @@ class Problem:
     _forbidden: NDArray[np.bool_] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _penalty: float = field(default=1.0, repr=False, compare=False)
     _rows: NDArray[np.int64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+    _weights: ArrayLike | None = field(default=None, repr=False)
+    _capacities: ArrayLike | None = field(default=None, repr=False)
+    _load_table: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+
+    @classmethod
+    def from_data(cls, data: Any, budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
+                  params: dict[str, Any] | None = None) -> Problem:
+        """The counted problem of a :class:`allocbench.families.ProblemData`."""
+        return cls(data.costs, budget=budget, time_limit_s=time_limit_s, family=data.family,
+                   params=dict(params or {}), _weights=data.weights, _capacities=data.capacities)
 
     def __post_init__(self) -> None:
         matrix = np.array(self._costs, dtype=float)  # a private copy: nothing a solver does reaches the caller
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
         matrix.setflags(write=False)
+        if self.family not in FAMILIES:
+            raise ValueError(f"unknown problem family {self.family!r} (expected one of {', '.join(FAMILIES)})")
+        if self.family == "gap":
+            if self._weights is None or self._capacities is None:
+                raise ValueError("a gap problem needs weights and capacities")
+            weights = np.array(self._weights, dtype=float)
+            capacities = np.array(self._capacities, dtype=float).ravel()
+            if weights.shape != matrix.shape or capacities.shape != (matrix.shape[0],):
+                raise ValueError(f"gap: weights must be {matrix.shape} and capacities ({matrix.shape[0]},), got "
+                                 f"{weights.shape} and {capacities.shape}")
+            weights.setflags(write=False)
+            capacities.setflags(write=False)
+            object.__setattr__(self, "_weights", weights)
+            object.__setattr__(self, "_capacities", capacities)
         deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
         for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
                             ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
@@ -106,7 +145,16 @@ class Problem:
         n_uavs, n_tasks = matrix.shape
         finite = np.isfinite(matrix)
         largest = float(np.abs(matrix[finite]).max()) if finite.any() else 1.0
-        penalty = 1.0 + 2.0 * min(n_uavs, n_tasks) * max(largest, 1.0)
+        served = n_tasks if self.family == "gap" else min(n_uavs, n_tasks)
+        penalty = 1.0 + 2.0 * served * max(largest, 1.0)
+        if self.family == "gap":
+            weights = self._weights
+            usable = finite & np.isfinite(weights)
+            lookup = np.where(usable, matrix, penalty)
+            for name, value in (("_lookup", lookup), ("_forbidden", ~usable), ("_penalty", penalty),
+                                ("_load_table", np.where(usable, weights, 0.0))):
+                object.__setattr__(self, name, value)
+            return
         lookup = np.zeros((n_uavs, n_tasks + 1))  # column n_tasks (index -1) is "idle": it costs nothing
         lookup[:, :n_tasks] = np.where(finite, matrix, penalty)
         forbidden = np.zeros((n_uavs, n_tasks + 1), dtype=bool)
@@ -133,7 +181,28 @@ class Problem:
 
     @property
     def n_pairs(self) -> int:
-        return min(self.n_uavs, self.n_tasks)
+        """Pairs a complete assignment serves: min(n_uavs, n_tasks), or n_tasks for gap."""
+        return self.n_tasks if self.family == "gap" else min(self.n_uavs, self.n_tasks)
+
+    @property
+    def length(self) -> int:
+        """Entries of an assignment: one per UAV (lap, bottleneck) or one per task (gap)."""
+        return self.n_tasks if self.family == "gap" else self.n_uavs
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """gap: the range task j uses on UAV i (read-only; reading is recorded like ``costs``)."""
+        if self.family != "gap":
+            raise AttributeError(f"a {self.family} problem has no weights")
+        self._log.read_costs = True
+        return self._weights  # type: ignore[return-value]
+
+    @property
+    def capacities(self) -> NDArray[np.float64]:
+        """gap: each UAV's capacity (its range), read-only."""
+        if self.family != "gap":
+            raise AttributeError(f"a {self.family} problem has no capacities")
+        return self._capacities  # type: ignore[return-value]
 
     @property
     def penalty(self) -> float:
@@ -162,7 +231,15 @@ class Problem:
         return BudgetExhausted(f"stopped at the budget of {self.budget} evaluations")
 
     def _validate(self, tasks: NDArray[np.int64]) -> None:
-        """Every row a valid assignment: tasks in range, none twice, min(n_uavs, n_tasks) served."""
+        """Every row a valid assignment: lap and bottleneck, tasks in range, none twice, and
+        min(n_uavs, n_tasks) served; gap, a UAV in range for every task."""
+        if self.family == "gap":
+            low, high = int(tasks.min()), int(tasks.max())
+            if low < 0 or high >= self.n_uavs:
+                bad = low if low < 0 else high
+                raise ValueError(f"a gap assignment holds UAV {bad}, outside 0..{self.n_uavs - 1} (every task "
+                                 "is flown by one UAV)")
+            return
         n_tasks = self.n_tasks
         low, high = int(tasks.min()), int(tasks.max())
         if low < -1 or high >= n_tasks:
@@ -181,18 +258,46 @@ class Problem:
             raise ValueError(f"an assignment serves {int(served[served != self.n_pairs][0])} pairs, "
                              f"expected {self.n_pairs}")
 
+    def _score(self, batch: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+        """(value, feasible, total) of each row of a validated batch."""
+        if self._lookup is None:
+            self._tables()
+        if self.family == "gap":
+            columns = np.arange(self.n_tasks)
+            values = self._lookup[batch, columns].sum(axis=1)
+            feasible = ~self._forbidden[batch, columns].any(axis=1)
+            k, m = len(batch), self.n_uavs
+            flat = (batch + np.arange(k)[:, None] * m).ravel()
+            loads = np.bincount(flat, weights=self._load_table[batch, columns].ravel(), minlength=k * m).reshape(k, m)
+            capacities = self._capacities
+            overload = np.maximum(loads - capacities - CAPACITY_RTOL * np.maximum(1.0, capacities), 0.0).sum(axis=1)
+            over = overload > 0
+            if over.any():
+                scale = max(1.0, float(capacities.sum()))
+                values = values + np.where(over, self._penalty * (1.0 + overload / scale), 0.0)
+            return values, feasible & ~over, values
+        picked = self._lookup[self._rows, batch]
+        totals = picked.sum(axis=1)
+        feasible = ~self._forbidden[self._rows, batch].any(axis=1)
+        if self.family == "bottleneck":
+            idle = batch < 0
+            peaks = np.where(idle, -np.inf, picked).max(axis=1) if idle.any() else picked.max(axis=1)
+            return peaks, feasible, totals
+        return totals, feasible, totals
+
     def evaluate_many(self, assignments: ArrayLike) -> NDArray[np.float64]:
-        """Costs of a batch of assignments (rows); each row is one counted evaluation.
+        """Values of a batch of assignments (rows); each row is one counted evaluation.
 
         A forbidden pair costs :attr:`penalty`, so every infeasible row is worse than every feasible
-        one. When the batch is larger than what remains of the budget, the rows the budget allows
-        are evaluated and recorded, then :class:`BudgetExhausted` is raised.
+        one (for gap, overloading a UAV too, see the class notes). When the batch is larger than
+        what remains of the budget, the rows the budget allows are evaluated and recorded, then
+        :class:`BudgetExhausted` is raised.
         """
         tasks = np.asarray(assignments)
         if tasks.ndim == 1:
             tasks = tasks[None, :]
-        if tasks.ndim != 2 or tasks.shape[1] != self.n_uavs or not np.issubdtype(tasks.dtype, np.integer):
-            raise ValueError(f"assignments must be integers of shape (k, {self.n_uavs}), got "
+        if tasks.ndim != 2 or tasks.shape[1] != self.length or not np.issubdtype(tasks.dtype, np.integer):
+            raise ValueError(f"assignments must be integers of shape (k, {self.length}), got "
                              f"{tasks.dtype} {tasks.shape}")
         self._check_clock()
         log = self._log
@@ -201,24 +306,28 @@ class Problem:
             raise self._exhausted()
         batch = tasks[:room]
         self._validate(batch)
-        if self._lookup is None:
-            self._tables()
-        values = self._lookup[self._rows, batch].sum(axis=1)
+        values, feasible, totals = self._score(batch)
         start = log.used
         log.used += len(batch)
         # every best-so-far improvement within the batch, in evaluation order (an IOHprofiler trace):
-        # only entries below the running minimum of what came before them can improve
+        # only entries at or below the running minimum of what came before them can improve
         before = np.minimum.accumulate(np.concatenate(([log.best_value], values[:-1])))
-        for k in np.flatnonzero(values < before):
-            if _improves(float(values[k]), log.best_value):
-                self._record(batch[k], float(values[k]), start + k + 1)
+        candidates = values <= before if self.family == "bottleneck" else values < before
+        for k in np.flatnonzero(candidates):
+            if self._better(float(values[k]), float(totals[k])):
+                self._record(batch[k], float(values[k]), start + k + 1, bool(feasible[k]), float(totals[k]))
         if len(batch) < len(tasks):
             raise self._exhausted()
         return values
 
     def evaluate(self, assignment: ArrayLike) -> float:
-        """Cost of one assignment (one counted evaluation); ``None`` or -1 marks an idle UAV."""
-        return float(self.evaluate_many(as_task_array(assignment, self.n_uavs)[None, :])[0])
+        """Value of one assignment (one counted evaluation); for lap and bottleneck ``None`` or -1
+        marks an idle UAV."""
+        return float(self.evaluate_many(self.as_tasks(assignment)[None, :])[0])
+
+    def as_tasks(self, assignment: ArrayLike) -> NDArray[np.int64]:
+        """An assignment of this family as an int64 array (ValueError if malformed)."""
+        return as_task_array(assignment, self.length, allow_idle=self.family != "gap")
 
     def charge(self, evaluations: float, assignment: ArrayLike | None = None) -> None:
         """Declared accounting: charge ``evaluations`` (may be fractional) for work a solver did by
@@ -232,18 +341,24 @@ class Problem:
             raise self._exhausted()
         log.used += evaluations
         if assignment is not None:
-            tasks = as_task_array(assignment, self.n_uavs)
+            tasks = self.as_tasks(assignment)
             self._validate(tasks[None, :])
-            if self._lookup is None:
-                self._tables()
-            value = float(self._lookup[np.arange(self.n_uavs), tasks].sum())
-            if _improves(value, log.best_value):
-                self._record(tasks, value, log.used)
+            values, feasible, totals = self._score(tasks[None, :])
+            if self._better(float(values[0]), float(totals[0])):
+                self._record(tasks, float(values[0]), log.used, bool(feasible[0]), float(totals[0]))
 
-    def _record(self, tasks: NDArray[np.int64], value: float, at: float) -> None:
+    def _better(self, value: float, total: float) -> bool:
+        """A new best: a lower value, or (bottleneck) the same longest flight with a lower total."""
         log = self._log
-        log.best_value, log.best_tasks = value, tasks.copy()
-        if not self._forbidden[np.arange(self.n_uavs), tasks].any():
+        if _improves(value, log.best_value):
+            return True
+        return (self.family == "bottleneck" and not _improves(log.best_value, value)
+                and _improves(total, log.best_total))
+
+    def _record(self, tasks: NDArray[np.int64], value: float, at: float, feasible: bool, total: float) -> None:
+        log = self._log
+        log.best_value, log.best_tasks, log.best_total = value, tasks.copy(), total
+        if feasible:
             log.best_cost, log.nfe_to_best = value, at
             log.history.append((int(math.ceil(at - log.tolerance)), value, time.perf_counter() - log.started))
 
@@ -253,20 +368,25 @@ def _improves(value: float, best: float) -> bool:
     return value < best - 1e-12 * max(1.0, abs(value))
 
 
-def as_task_array(assignment: Any, n_uavs: int) -> NDArray[np.int64]:
-    """An assignment (task of each UAV, None or -1 for idle) as an int64 array; ValueError if malformed."""
+def as_task_array(assignment: Any, n_uavs: int, allow_idle: bool = True) -> NDArray[np.int64]:
+    """An assignment (task of each UAV, None or -1 for idle; for gap, the UAV of each task, ``n_uavs``
+    entries then meaning one per task) as an int64 array; ValueError if malformed."""
     if isinstance(assignment, np.ndarray) and assignment.ndim == 1 and np.issubdtype(assignment.dtype, np.integer):
         if len(assignment) != n_uavs:
-            raise ValueError(f"an assignment needs one entry per UAV ({n_uavs}), got {len(assignment)}")
+            raise ValueError(f"an assignment needs one entry per {'UAV' if allow_idle else 'task'} ({n_uavs}), "
+                             f"got {len(assignment)}")
         return assignment.astype(np.int64, copy=False)
     try:
         items = list(assignment)
     except TypeError:
         raise ValueError(f"an assignment must be a sequence of task indices, got {type(assignment).__name__}") from None
     if len(items) != n_uavs:
-        raise ValueError(f"an assignment needs one entry per UAV ({n_uavs}), got {len(items)}")
+        raise ValueError(f"an assignment needs one entry per {'UAV' if allow_idle else 'task'} ({n_uavs}), "
+                         f"got {len(items)}")
     out = np.empty(n_uavs, dtype=np.int64)
     for i, j in enumerate(items):
+        if j is None and not allow_idle:
+            raise ValueError(f"assignment[{i}] is None: every task must be flown by a UAV")
         if j is None:
             out[i] = -1
         elif isinstance(j, (bool, np.bool_)) or not isinstance(j, (int, np.integer)):

@@ -49,9 +49,10 @@ def family_of(inst: Instance | None) -> str:
     """The generator family of a generated instance; "paper" for one with published figures; else "given"."""
     if inst is None:
         return "given"
+    prefix = "" if inst.problem == "lap" else f"{inst.problem} "  # problem families are never pooled
     if inst.generator:
-        return str(inst.generator.get("family", "generated"))
-    return "paper" if inst.reference else "given"
+        return prefix + str(inst.generator.get("family", "generated"))
+    return prefix + ("paper" if inst.reference else "given")
 
 
 def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[str, Instance],

@@ -270,8 +270,12 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out += [f"- {p}" for p in tables.problems] + [""]
     else:
         n_cells = len(tables.proven)
-        out += [f"All {n_cells} instance x model optima are proven by a dual certificate checked "
-                "independently of every solver, and all exact solvers that ran agree on them.", ""]
+        families = sorted(set(tables.results["problem"])) if "problem" in tables.results else ["lap"]
+        evidence = {"lap": "a dual certificate (lap)", "bottleneck": "a threshold certificate (bottleneck)",
+                    "gap": "agreeing zero-gap engines checked independently, or the certified bound (gap)"}
+        out += [f"All {n_cells} instance x model optima are proven, by "
+                + ", ".join(evidence[f] for f in families if f in evidence)
+                + ", checked independently of every solver, and all exact solvers that ran agree on them.", ""]
     if tables.errors:
         out += ["Input errors (these files or models were skipped; the rest ran):", ""]
         out += [f"- {md_text(e)}" for e in tables.errors] + [""]
@@ -391,6 +395,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                           for _, r in frame.iterrows()]
         out.append(markdown_table(frame, {"solver": ("solver", ""), "kind": ("kind", ""),
                                           "reads": ("reads the matrix", ""), "accounting": ("accounting", "")}))
+    from .family_report import family_lines
+    out += family_lines(tables, plot_files)
     out += ["## Which solvers proved each optimum", ""]
     out.append(markdown_table(tables.proven, {
         "instance": ("instance", ""), "model": ("model", ""), "optimum": ("optimum", ".6f"),
@@ -462,7 +468,7 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance]) -> dict
         claimed = [ref.model for ref in inst.reference if ref.model in models]
         if not inst.is_matrix and claimed:
             model = claimed[0]
-        if not inst.is_matrix:
+        if not inst.is_matrix and inst.problem != "gap":  # a map draws one flight per UAV
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
                 path = folder / f"map-{file_stem(name)}.png"

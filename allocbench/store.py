@@ -13,9 +13,9 @@ from typing import Any
 COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
            "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
            "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
-           "commit_id", "dirty", "read_costs", "certificate_s")
+           "commit_id", "dirty", "read_costs", "certificate_s", "problem", "total", "lower_bound")
 _JSON = ("assignment", "history", "params")
-_NUMBERS = ("cost", "seconds", "time_limit_s", "certificate_s")
+_NUMBERS = ("cost", "seconds", "time_limit_s", "certificate_s", "total", "lower_bound")
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (
@@ -121,6 +121,7 @@ class ResultStore:
                         record[column] = float(record[column])
                 record["proven"] = bool(record["proven"])
                 record["read_costs"] = bool(record["read_costs"])
+                record["problem"] = record["problem"] or "lap"
                 out.append(record)
         except sqlite3.DatabaseError as exc:
             raise self.damaged(exc) from None

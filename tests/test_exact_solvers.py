@@ -14,7 +14,7 @@ from allocbench.certificate import certify, potentials, verify
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import InfeasibleError, check_cost_matrix
 
-EXACT = [name for name, spec in SOLVERS.items() if spec.kind == "exact"]
+EXACT = [name for name, spec in SOLVERS.items() if spec.kind == "exact" and spec.supports("lap")]
 INF = math.inf
 
 # (name, costs, optimum, one optimal assignment or None when ties make it ambiguous)

@@ -13,7 +13,7 @@ from allocbench.solvers.base import AssignmentProblem, assignment_cost
 from allocbench.solvers.memetic_de import EntryBudget, two_exchange
 from allocbench.solvers.paper_de import DEConfig, distinct_donors, rank_repair, run_paper_de
 
-HEURISTICS = [name for name, spec in SOLVERS.items() if spec.kind == "heuristic"]
+HEURISTICS = [name for name, spec in SOLVERS.items() if spec.kind == "heuristic" and spec.supports("lap")]
 
 PAPER_D = np.array([[9, 5, 3, 2, 3], [3, 5, 6, 7, 2], [3, 2, 8, 9, 6], [4, 1, 3, 7, 4], [3, 7, 8, 3, 1]], float)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import baselines, exact, memetic_de, paper_de  # noqa: F401 - importing registers the solvers
+from . import baselines, bottleneck, exact, gap_heuristics, memetic_de, paper_de  # noqa: F401 - registers the solvers
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
                    SolverSpec, register)
 
@@ -46,7 +46,8 @@ def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> S
 def _resolve_plain(solver: str | Any) -> SolverSpec:
     if callable(solver):
         name = getattr(solver, "__name__", type(solver).__name__)
-        return SolverSpec(name, "heuristic", solver, "user callable", accounting=USER_ACCOUNTING, builtin=False)
+        return SolverSpec(name, "heuristic", solver, "user callable", accounting=USER_ACCOUNTING, builtin=False,
+                          families=declared_families(solver))
     if not isinstance(solver, str):
         raise ValueError(f"solver must be a name or a callable, got {type(solver).__name__}")
     if solver in SOLVERS:
@@ -65,9 +66,28 @@ def _resolve_plain(solver: str | Any) -> SolverSpec:
         function = getattr(module, attribute, None)
         if not callable(function):
             raise ValueError(f"solver {solver!r}: {module_name} has no callable {attribute!r}")
-        return SolverSpec(solver, "heuristic", function, "user callable", accounting=USER_ACCOUNTING, builtin=False)
+        return SolverSpec(solver, "heuristic", function, "user callable", accounting=USER_ACCOUNTING, builtin=False,
+                          families=declared_families(function))
     raise ValueError(f"unknown solver {solver!r}{did_you_mean(solver, SOLVERS)} (known: {', '.join(SOLVERS)}; "
                      "or give package.module:callable)")
+
+
+def declared_families(function: Any) -> tuple[str, ...]:
+    """The families a user callable declares in its ``families`` attribute (default: lap only)."""
+    from ..problem import FAMILIES
+    declared = getattr(function, "families", ("lap",))
+    if isinstance(declared, str):
+        declared = (declared,)
+    try:
+        declared = tuple(str(f) for f in declared)
+    except TypeError:
+        raise ValueError(f"solver {getattr(function, '__name__', function)!r}: families must be a list of "
+                         f"{', '.join(FAMILIES)}") from None
+    unknown = [f for f in declared if f not in FAMILIES]
+    if unknown or not declared:
+        raise ValueError(f"solver {getattr(function, '__name__', function)!r}: unknown family "
+                         f"{unknown[0] if unknown else '(none)'!r} in its families (expected {', '.join(FAMILIES)})")
+    return declared
 
 
 def did_you_mean(word: str, choices: Any) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Protocol
 
@@ -37,6 +38,9 @@ class SolveResult:
     seed: int | None = None
     read_costs: bool = False    # the solver read problem.costs outside the counted evaluate
     certificate_s: float = 0.0  # time spent computing and checking the dual certificate
+    total: float = math.nan     # bottleneck: the total flight length beside the longest flight (cost)
+    lower_bound: float = math.nan  # gap: the certified lower bound (LP relaxation), or an engine's proven bound
+    family: str = "lap"
 
 
 class Solver(Protocol):
@@ -69,6 +73,10 @@ class SolverSpec:
     builtin: bool = True
     choices: dict[str, tuple[Any, ...]] = field(default_factory=dict)  # allowed values of a parameter
     budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
+    families: tuple[str, ...] = ("lap",)  # the problem families it solves
+
+    def supports(self, family: str) -> bool:
+        return family in self.families
 
 
 SOLVERS: dict[str, SolverSpec] = {}
@@ -77,13 +85,15 @@ SOLVERS: dict[str, SolverSpec] = {}
 def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None = None,
              max_pairs_in_run: int | None = None, deterministic: bool = False,
              accounting: str | None = None, reads_costs: bool | None = None,
-             choices: dict[str, tuple[Any, ...]] | None = None) -> Callable[[Solver], Solver]:
+             choices: dict[str, tuple[Any, ...]] | None = None,
+             families: tuple[str, ...] = ("lap",)) -> Callable[[Solver], Solver]:
     """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once.
 
     ``params`` are the solver's settable parameters with their defaults (it reads them from
     ``problem.params``); ``choices`` lists the allowed values of a parameter where its default's
     type is not enough. ``accounting`` states how the solver's work is charged; a solver that reads
-    ``problem.costs`` outside ``evaluate`` must say so (``reads_costs=True``).
+    ``problem.costs`` outside ``evaluate`` must say so (``reads_costs=True``). ``families`` are
+    the problem families (lap, gap, bottleneck) it solves; a sweep runs it on no other.
     """
     def add(function: Solver) -> Solver:
         if name in SOLVERS:
@@ -93,7 +103,7 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
                                    deterministic, accounting or (EXACT_ACCOUNTING if exact else COUNTED),
                                    exact if reads_costs is None else reads_costs,
                                    builtin=function.__module__.startswith("allocbench."),
-                                   choices=dict(choices or {}))
+                                   choices=dict(choices or {}), families=tuple(families))
         return function
     return add
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import NDArray
 
 from ..problem import Problem
 from .base import register
@@ -11,9 +14,21 @@ from .encoding import permutations
 _CHUNK = 2048
 
 
-@register("random-search", "heuristic", "the best of `budget` uniformly random permutations")
-def random_search(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
-    """Evaluate ``budget`` uniform random permutations (counted by the harness) and keep the best."""
+@register("random-search", "heuristic", "the best of `budget` uniformly random permutations (gap: task -> UAV vectors)",
+          families=("lap", "gap", "bottleneck"))
+def random_search(problem: Problem, rng: np.random.Generator) -> Any:
+    """Evaluate ``budget`` uniform random permutations, or for gap uniform task -> UAV vectors
+    (counted by the harness), and keep the best."""
+    if problem.family == "gap":
+        from .gap_heuristics import random_vectors
+        best_value, best_vector, nfe = np.inf, None, 0
+        while nfe < problem.budget:
+            vectors = random_vectors(rng, min(_CHUNK, problem.budget - nfe), problem)
+            values = problem.evaluate_many(vectors)
+            if values.min() < best_value:
+                best_value, best_vector = float(values.min()), vectors[int(np.argmin(values))]
+            nfe += len(vectors)
+        return best_vector
     codec = permutations(problem)
     best_cost, best_perm, nfe = np.inf, np.arange(codec.size), 0
     while nfe < problem.budget:
@@ -27,11 +42,14 @@ def random_search(problem: Problem, rng: np.random.Generator) -> tuple[int | Non
     return codec.assignment(best_perm)
 
 
-@register("greedy", "heuristic", "cheapest remaining UAV-task pair first; deterministic, one evaluation",
-          deterministic=True, reads_costs=True,
+@register("greedy", "heuristic", "cheapest remaining UAV-task pair first (gap: that still fits); deterministic",
+          deterministic=True, reads_costs=True, families=("lap", "gap", "bottleneck"),
           accounting="reads the matrix directly to rank pairs (not counted); its result costs 1 evaluation")
-def greedy(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
-    """Repeatedly take the cheapest pair whose UAV and task are both still free."""
+def greedy(problem: Problem, rng: np.random.Generator) -> Any:
+    """Repeatedly take the cheapest pair whose UAV and task are both still free; for gap, the
+    cheapest pair whose task is unplaced and whose UAV still has room for it."""
+    if problem.family == "gap":
+        return _greedy_gap(problem)
     codec = permutations(problem)
     costs = problem.costs
     order = np.argsort(costs, axis=None, kind="stable")
@@ -54,3 +72,19 @@ def greedy(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]
     perm[perm < 0] = np.setdiff1d(np.arange(codec.size), perm[perm >= 0])
     codec.evaluate(problem, perm[None])
     return codec.assignment(perm)
+
+
+def _greedy_gap(problem: Problem) -> NDArray[np.int64] | None:
+    costs, weights, capacities = problem.costs, problem.weights, problem.capacities
+    usable = np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
+    order = np.argsort(np.where(usable, costs, np.inf), axis=None, kind="stable")[: int(usable.sum())]
+    owner = np.full(problem.n_tasks, -1)
+    loads = np.zeros(problem.n_uavs)
+    for i, j in zip(*np.unravel_index(order, costs.shape)):
+        if owner[j] < 0 and loads[i] + weights[i, j] <= capacities[i]:
+            owner[j], loads[i] = i, loads[i] + weights[i, j]
+    if (owner < 0).any():  # no room left for some task: put it on its cheapest UAV (infeasible, penalised)
+        left = owner < 0
+        owner[left] = np.where(usable, costs, np.inf)[:, left].argmin(axis=0)
+    problem.evaluate(owner)
+    return owner

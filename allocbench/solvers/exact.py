@@ -160,14 +160,21 @@ def build_cvxpy_model(problem: AssignmentProblem):  # -> (cvxpy.Problem, variabl
     return cp.Problem(cp.Minimize(weights @ x), constraints), x, rows, cols
 
 
-@register("milp-cvxpy", "exact", "boolean MILP through cvxpy, solved by HiGHS",
-          max_pairs_in_run=MILP_MAX_PAIRS)
+@register("milp-cvxpy", "exact", "boolean MILP through cvxpy, solved by HiGHS (zero gap for gap)",
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck"))
 def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
-    """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check)."""
+    """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check); for gap the GAP
+    MILP, for bottleneck the min-max MILP then the least total at that value."""
     try:
         import cvxpy as cp
     except ImportError as exc:  # pragma: no cover
         return _failure(problem, "unavailable", f"cvxpy is not installed: {exc}")
+    if problem.family == "gap":
+        from .gap_exact import gap_cvxpy
+        return gap_cvxpy(problem)
+    if problem.family == "bottleneck":
+        from .bottleneck import bottleneck_milp
+        return bottleneck_milp(problem, "cvxpy")
     if "HIGHS" not in cp.installed_solvers():
         return _failure(problem, "unavailable", "cvxpy has no HiGHS solver (pip install highspy)")
     refused = _too_large_for_milp(problem, "HiGHS")
@@ -226,12 +233,18 @@ def build_ortools_model(problem: AssignmentProblem, backend: str = "SCIP"):  # -
     return solver, xs, rows, cols
 
 
-@register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP",
-          max_pairs_in_run=MILP_MAX_PAIRS)
+@register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP (zero gap for gap)",
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck"))
 def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from ``milp-cvxpy`` (HiGHS), so the two cross-check each other (CP-SAT cannot
-    prove n = 100 within 30 s on two workers)."""
+    prove n = 100 within 30 s on two workers). gap and bottleneck as in ``milp-cvxpy``."""
+    if problem.family == "gap":
+        from .gap_exact import gap_ortools
+        return gap_ortools(problem)
+    if problem.family == "bottleneck":
+        from .bottleneck import bottleneck_milp
+        return bottleneck_milp(problem, "ortools")
     refused = _too_large_for_milp(problem, "SCIP")
     if refused:
         return refused
@@ -261,3 +274,11 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
     assignment = _assignment_from_x(problem, rows, cols, np.array([v.solution_value() for v in xs]))
     label = "optimal" if status == pywraplp.Solver.OPTIMAL else "time_limit"
     return _result(problem, assignment, label, f"SCIP {'OPTIMAL' if label == 'optimal' else 'FEASIBLE'}; {timing}")
+
+
+@register("cpsat", "exact", "the GAP as an OR-Tools CP-SAT model (a third engine; exact on integral data)",
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("gap",))
+def cpsat(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
+    """CP-SAT on the GAP; see :func:`allocbench.solvers.gap_exact.gap_cpsat`."""
+    from .gap_exact import gap_cpsat
+    return gap_cpsat(problem)

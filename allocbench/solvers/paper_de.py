@@ -158,9 +158,23 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
 @register("paper-de", "heuristic",
           "the paper's permutation DE: DE/rand/1 + rank repair, whole-vector crossover, greedy selection",
           params={"population": 100, "F": 0.5, "CR": 0.9, "tie_break": "stable", "donors": "exclude-target",
-                  "generations": "auto"},
+                  "generations": "auto", "constraints": "penalty"},
           choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
-                   "generations": ("auto", int)})
-def paper_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
-    """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices)."""
-    return run_paper_de(problem, rng, DEConfig.from_params(problem.params))
+                   "generations": ("auto", int), "constraints": ("penalty", "repair")},
+          families=("lap", "gap", "bottleneck"))
+def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
+    """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices).
+
+    lap and bottleneck: permutations with the rank repair (the bottleneck value is the fitness).
+    gap: integer task -> UAV vectors (:func:`allocbench.solvers.gap_heuristics.run_gap_de`) with
+    the same DE/rand/1, crossover and selection; ``constraints`` is ``penalty`` (the counted,
+    penalised evaluate) or ``repair`` (tasks moved off overloaded UAVs before evaluating; the
+    repair reads the weights, which the run records). ``tie_break`` has no meaning there."""
+    config = DEConfig.from_params(problem.params)
+    if problem.family == "gap":
+        from .gap_heuristics import run_gap_de
+        if problem.budget < config.population:
+            raise ValueError(f"budget {problem.budget} is smaller than the population {config.population}")
+        return run_gap_de(problem, rng, config.population, config.scale_factor, config.crossover, config.donors,
+                          config.generations, str(problem.params.get("constraints", "penalty")))
+    return run_paper_de(problem, rng, config)

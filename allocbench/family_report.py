@@ -1,0 +1,107 @@
+"""The report's section per problem family beyond lap (gap, bottleneck): what "proven" means there,
+each instance's evidence (engines, agreement, certified bound), and the heuristics against it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import anytime_report
+from .metrics import NO_FEASIBLE, Tables, relative_gap
+
+MEANING = {
+    "gap": ("Each task is flown by one UAV as a round trip from its base; a UAV may fly several within its "
+            "range. An optimum is **proven** when an engine (HiGHS through cvxpy, SCIP through OR-Tools, CP-SAT on "
+            "integral data) reports optimality at a zero gap, the independent check (feasibility and cost "
+            "recomputed by code that shares nothing with the solvers) accepts it, and every engine that claims "
+            "an optimum there agrees; or when a solution's cost equals the certified lower bound. The lower bound "
+            "is the LP relaxation (scipy's linprog) evaluated as a Lagrangian bound L(u) with the LP's capacity "
+            "duals, so it holds even if the LP solve were inaccurate. Where nothing is proven the instance shows "
+            "its best known cost and the bound, and heuristic gaps are *at most* figures: relative to the bound."),
+    "bottleneck": ("The same one-to-one assignments as lap; the cost is the longest single flight (the time until "
+                   "the last UAV arrives when all fly at once), ties broken by the least total. An optimum is "
+                   "**proven** by the threshold certificate: a set of rows and columns covering every pair "
+                   "shorter than the longest flight with fewer lines than pairs to serve (Koenig: no complete "
+                   "assignment is shorter), and the dual certificate of the least total among the pairs no "
+                   "longer; both checked without any solver. The MILPs (min-max, then least total) cross-check it."),
+}
+
+
+def _fmt(value: float, spec: str = ".6g") -> str:
+    if value is None or math.isnan(float(value)):
+        return "-"
+    return "inf" if math.isinf(float(value)) else format(float(value), spec)
+
+
+def _evidence_rows(ran: pd.DataFrame) -> list[str]:
+    lines = ["| instance | model | n_uavs x n_tasks | optimum | proven by | engines (status, cost) | best known | "
+             "certified lower bound | bound gap |", "|---|---|---|---|---|---|---|---|---|"]
+    for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
+        exact = cell[cell["kind"] == "exact"]
+        optimum = float(cell["optimum"].iloc[0])
+        proven_by = ", ".join(sorted(set(cell.loc[cell["proven"], "solver"]))) if math.isfinite(optimum) else "none"
+        engines = "; ".join(f"{r['solver']} {r['status']} {_fmt(r['cost'], '.10g')}" for _, r in exact.iterrows())
+        known, lower = float(cell["best_known"].iloc[0]), float(cell["lower_bound"].iloc[0])
+        shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}" if "n_uavs" in cell else ""
+        lines.append(f"| {name} | {model} | {shape} | {_fmt(optimum, '.10g')} | {proven_by} | {engines or '-'} | "
+                     f"{_fmt(known, '.10g')} | {_fmt(lower, '.10g')} | "
+                     f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower), '.3%')} |")
+    return lines + [""]
+
+
+def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
+    heur = summary[summary["kind"] == "heuristic"]
+    lines = ["| solver | instance x models | runs | failed | no feasible found | success on proven optima | "
+             "mean gap (proven) | mean gap at most (unproven, vs bound) | mean s |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for solver, cell in heur.groupby("solver", sort=True):
+        mine = results[(results["solver"] == solver) & results["instance"].isin(set(cell["instance"]))]
+        nothing = int((mine["status"] == NO_FEASIBLE).sum())
+        proven = cell[np.isfinite(cell["optimum"].astype(float))]
+        unproven = cell[~np.isfinite(cell["optimum"].astype(float))]
+        wins = float((proven["success_rate"] * proven["runs"]).sum())
+        rate = f"{wins / proven['runs'].sum():.1%} of {int(proven['runs'].sum())}" if len(proven) else "-"
+        gap = _fmt(proven["gap_mean"].mean(), ".3%") if len(proven) else "-"
+        at_most = _fmt(unproven["gap_at_most_mean"].mean(), ".3%") if len(unproven) else "-"
+        lines.append(f"| {solver} | {len(cell)} | {int(cell['runs'].sum())} | {int(cell['failed'].sum())} | "
+                     f"{nothing} | {rate} | "
+                     f"{gap} | {at_most} | {_fmt(cell['seconds_mean'].mean(), '.3f')} |")
+    return lines + [""]
+
+
+def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
+    """One section per problem family other than lap that the sweep ran."""
+    results, summary = tables.results, tables.summary
+    out: list[str] = []
+    for family in ("gap", "bottleneck"):
+        ran = results[(results["problem"] == family) & (results["status"] != "skipped")]
+        if ran.empty:
+            continue
+        sizes = summary[["instance", "n_uavs", "n_tasks"]].drop_duplicates("instance")
+        ran = ran.merge(sizes, on="instance", how="left")
+        cells = ran[["instance", "model"]].drop_duplicates()
+        proven = int(np.isfinite(ran.drop_duplicates(["instance", "model"])["optimum"].astype(float)).sum())
+        out += [f"## Problem family: {family}", "", MEANING[family], "",
+                f"{proven} of {len(cells)} instance x models have a proven optimum"
+                + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
+                   "certified lower bound, and are never called optimal."), ""]
+        out += _evidence_rows(ran)
+        out += [f"Heuristics on {family} (cost `{'longest flight' if family == 'bottleneck' else 'total'}`; "
+                "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
+        out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family])
+        if family == "gap":
+            out += ["A run with *no feasible found* met the ranges nowhere in its budget: it counts as "
+                    "unsuccessful with an infinite gap, and as an outcome, not a failure of the run.", ""]
+        skipped = results[(results["problem"] == family) & (results["status"] == "skipped")]
+        not_run = sorted(set(skipped.loc[skipped["message"].str.contains("does not solve"), "solver"]))
+        if not_run:
+            out += [f"Not run on {family} because they do not solve it (each listed in results.csv as `skipped`): "
+                    + ", ".join(not_run) + ".", ""]
+        panel = tables.families.get(family, {}).get("ecdf")
+        if panel is not None and panel.curves:
+            out += [anytime_report._ecdf_sentence(panel), ""]
+            out += [f"![ECDF {family}]({p})" for p in files.get(f"ecdf_{family}", [])] + [""]
+        out += anytime_report.rank_lines(tables, files, family=family)
+    return out
