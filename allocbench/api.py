@@ -181,11 +181,7 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
     else:
         if returned is not None:
             checked = check_solution(data, returned)
-            cost = checked.cost
-            better = checked.feasible and (cost < log.best_cost - 1e-12 * max(1.0, abs(cost)) or
-                                           (data.family == "bottleneck" and cost <= log.best_cost
-                                            and checked.total < log.best_total - 1e-12 * max(1.0, abs(checked.total))))
-            if better or log.best_tasks is None:
+            if checked.feasible and problem._better(checked.cost, checked.total) or log.best_tasks is None:
                 # a result the solver never evaluated through the problem: the harness counts it
                 if problem.remaining >= 1 - log.tolerance:
                     problem.evaluate(returned)

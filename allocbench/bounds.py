@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .certificate import certify
+from .families import usable_pairs
 
 ROUNDING = 16 * np.finfo(float).eps
 
@@ -48,7 +49,7 @@ def lagrangian_bound(costs: NDArray[np.float64], weights: NDArray[np.float64], c
     """L(u) for u = max(multipliers, 0), less a floating-point rounding margin (-inf if a task has
     no usable pair)."""
     u = np.maximum(np.asarray(multipliers, dtype=float), 0.0)
-    usable = np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
+    usable = usable_pairs(costs, weights, capacities)
     priced = np.where(usable, costs + u[:, None] * np.where(usable, weights, 0.0), np.inf)
     best = priced.min(axis=0)
     if not np.isfinite(best).all():
@@ -58,13 +59,27 @@ def lagrangian_bound(costs: NDArray[np.float64], weights: NDArray[np.float64], c
     return value - margin
 
 
+_BOUNDS: dict[bytes, Bound] = {}  # a sweep checks every run of an instance against the same bound
+
+
 def gap_lower_bound(costs: NDArray[np.float64], weights: NDArray[np.float64],
                     capacities: NDArray[np.float64]) -> Bound:
-    """The LP-relaxation bound of a GAP, certified as L(u) with the LP's capacity duals."""
+    """The LP-relaxation bound of a GAP, certified as L(u) with the LP's capacity duals (solved
+    once per distinct data in a process)."""
+    import hashlib
+    key = hashlib.sha256(b"".join(np.ascontiguousarray(a, dtype=float).tobytes() + repr(np.shape(a)).encode()
+                                  for a in (costs, weights, capacities))).digest()
+    if key not in _BOUNDS:
+        if len(_BOUNDS) >= 16:
+            _BOUNDS.pop(next(iter(_BOUNDS)))
+        _BOUNDS[key] = _lp_bound(costs, weights, capacities)
+    return _BOUNDS[key]
+
+
+def _lp_bound(costs: NDArray[np.float64], weights: NDArray[np.float64], capacities: NDArray[np.float64]) -> Bound:
     from scipy.optimize import linprog
     from scipy.sparse import csr_matrix
-    usable = np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
-    rows, cols = np.nonzero(usable)
+    rows, cols = np.nonzero(usable_pairs(costs, weights, capacities))
     k = len(rows)
     n_uavs, n_tasks = costs.shape
     by_task = csr_matrix((np.ones(k), (cols, np.arange(k))), shape=(n_tasks, k))

@@ -308,7 +308,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     instance = _load(args.file)
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
-    problem = unreachable_problem(instance, model, costs) if instance.problem != "gap" else None
+    problem = unreachable_problem(instance, model, costs)
     if problem:
         raise UsageError(problem)
     try:

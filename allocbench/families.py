@@ -28,6 +28,13 @@ FAMILIES = PROBLEMS
 DEFAULT_EXACT = {"lap": "lsa", "gap": "milp-cvxpy", "bottleneck": "bottleneck-threshold"}
 
 
+def usable_pairs(costs: NDArray[np.float64], weights: NDArray[np.float64],
+                 capacities: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """gap: the pairs any feasible solution may use (finite cost and weight, weight within the
+    UAV's capacity); every engine, bound and heuristic restricts itself to these."""
+    return np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
+
+
 @dataclass(frozen=True)
 class ProblemData:
     """A family and its arrays: ``costs`` (n_uavs x n_tasks, inf = forbidden); for gap also
@@ -59,7 +66,7 @@ class ProblemData:
 def as_data(data: Any, family: str | None = None, weights: ArrayLike | None = None,
             capacities: ArrayLike | None = None) -> ProblemData:
     """A ProblemData from one, or from a cost matrix plus the family's arrays (validated)."""
-    from .solvers.base import check_cost_matrix
+    from .solvers.base import as_cost_array, check_cost_matrix
     if isinstance(data, ProblemData):
         if family not in (None, data.family) or weights is not None or capacities is not None:
             raise ValueError("give either a ProblemData or costs with problem/weights/capacities, not both")
@@ -71,10 +78,10 @@ def as_data(data: Any, family: str | None = None, weights: ArrayLike | None = No
         if weights is not None or capacities is not None:
             raise ValueError(f"weights and capacities belong to problem 'gap', not {family!r}")
         return ProblemData(family, check_cost_matrix(data))
-    costs = _matrix(data, "costs")
+    costs = as_cost_array(data, "costs")
     if weights is None or capacities is None:
         raise ValueError("problem 'gap' needs weights (n_uavs x n_tasks) and capacities (one per UAV)")
-    load = _matrix(weights, "weights")
+    load = as_cost_array(weights, "weights")
     if load.shape != costs.shape:
         raise ValueError(f"weights have shape {load.shape}, expected {costs.shape} like the costs")
     if (load < 0).any():
@@ -85,27 +92,11 @@ def as_data(data: Any, family: str | None = None, weights: ArrayLike | None = No
         raise ValueError(f"capacities need one entry per UAV ({costs.shape[0]}), got {budget.size}")
     if not np.isfinite(budget).all() or (budget < 0).any():
         raise ValueError("capacities must be finite numbers >= 0")
-    fits = np.isfinite(costs) & np.isfinite(load) & (load <= budget[:, None])
-    dead = np.flatnonzero(~fits.any(axis=0))
+    dead = np.flatnonzero(~usable_pairs(costs, load, budget).any(axis=0))
     if len(dead):
         from .solvers.base import InfeasibleError
         raise InfeasibleError(f"problem is infeasible: task {dead[0]} fits no UAV within its capacity")
     return ProblemData("gap", costs, load, budget)
-
-
-def _matrix(value: ArrayLike, what: str) -> NDArray[np.float64]:
-    try:
-        array = np.array(value, dtype=object)
-        array[np.equal(array, None)] = np.inf
-        array = array.astype(float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a rectangular 2-D array of numbers") from None
-    if array.ndim != 2 or 0 in array.shape:
-        raise ValueError(f"{what} must be 2-D and non-empty, got shape {array.shape}")
-    if np.isnan(array).any() or np.isneginf(array).any():
-        i, j = np.argwhere(np.isnan(array) | np.isneginf(array))[0]
-        raise ValueError(f"{what} contains {array[i, j]} at [{i}, {j}]")
-    return array
 
 
 def problem_data(instance: Instance, model: str, clearance: float | None = None) -> ProblemData:
@@ -142,7 +133,6 @@ class Checked:
     cost: float
     total: float
     why: str = ""
-    loads: tuple[float, ...] = ()
 
 
 def check_solution(data: ProblemData, assignment: Any) -> Checked:
@@ -174,8 +164,8 @@ def check_solution(data: ProblemData, assignment: Any) -> Checked:
         for i, (load, cap) in enumerate(zip(loads, data.capacities)):
             if load > cap + CAPACITY_RTOL * max(1.0, float(cap)):
                 return Checked(False, math.inf, math.inf, f"UAV {i} carries {load:.10g}, over its capacity "
-                                                           f"{float(cap):.10g}", tuple(loads))
-        return Checked(True, total, total, "", tuple(loads))
+                                                           f"{float(cap):.10g}")
+        return Checked(True, total, total)
     served = [(i, j) for i, j in enumerate(entries) if j is not None]
     tasks = [j for _, j in served]
     if any(isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < data.n_tasks for j in tasks):
@@ -187,11 +177,6 @@ def check_solution(data: ProblemData, assignment: Any) -> Checked:
     flights = [float(costs[i, j]) for i, j in served]
     if not all(math.isfinite(f) for f in flights):
         return Checked(False, math.inf, math.inf, "the assignment uses a forbidden pair")
-    total = float(costs[[i for i, _ in served], tasks].sum()) if served else 0.0
+    total = float(np.sum(flights))  # numpy's pairwise sum, as the harness's assignment_cost
     cost = max(flights) if data.family == "bottleneck" and flights else total
     return Checked(True, cost, total)
-
-
-def objective(data: ProblemData, assignment: Any) -> float:
-    """The family's cost of an assignment (inf if infeasible)."""
-    return check_solution(data, assignment).cost

@@ -44,7 +44,7 @@ def _evidence_rows(ran: pd.DataFrame) -> list[str]:
         proven_by = ", ".join(sorted(set(cell.loc[cell["proven"], "solver"]))) if math.isfinite(optimum) else "none"
         engines = "; ".join(f"{r['solver']} {r['status']} {_fmt(r['cost'], '.10g')}" for _, r in exact.iterrows())
         known, lower = float(cell["best_known"].iloc[0]), float(cell["lower_bound"].iloc[0])
-        shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}" if "n_uavs" in cell else ""
+        shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}"
         lines.append(f"| {name} | {model} | {shape} | {_fmt(optimum, '.10g')} | {proven_by} | {engines or '-'} | "
                      f"{_fmt(known, '.10g')} | {_fmt(lower, '.10g')} | "
                      f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower), '.3%')} |")

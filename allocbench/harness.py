@@ -136,7 +136,11 @@ def find_instance_files(directory: str | Path) -> list[Path]:
 
 
 def unreachable_problem(instance: Instance, model: str, costs: NDArray[np.float64]) -> str | None:
-    """A one-line ``FILE: FIELD[index]: problem`` if no complete assignment exists, else None."""
+    """A one-line ``FILE: FIELD[index]: problem`` if no complete assignment exists, else None.
+    (gap has no such test: a UAV may stay idle, and a task no UAV can fly within its range is
+    refused by :func:`allocbench.families.problem_data`.)"""
+    if instance.problem == "gap":
+        return None
     try:
         check_cost_matrix(costs)
     except InfeasibleError as exc:
@@ -196,7 +200,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                 plan.errors.append(str(exc))
                 continue
             costs = data.costs
-            problem = unreachable_problem(instance, model, costs) if data.family != "gap" else None
+            problem = unreachable_problem(instance, model, costs)
             if problem:
                 plan.errors.append(problem)
                 continue

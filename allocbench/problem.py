@@ -99,7 +99,6 @@ class Problem:
     params: dict[str, Any] = field(default_factory=dict)
     _log: EvaluationLog = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _lookup: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
-    _forbidden: NDArray[np.bool_] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _penalty: float = field(default=1.0, repr=False, compare=False)
     _rows: NDArray[np.int64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
     _weights: ArrayLike | None = field(default=None, repr=False)
@@ -151,15 +150,13 @@ class Problem:
             weights = self._weights
             usable = finite & np.isfinite(weights)
             lookup = np.where(usable, matrix, penalty)
-            for name, value in (("_lookup", lookup), ("_forbidden", ~usable), ("_penalty", penalty),
+            for name, value in (("_lookup", lookup), ("_penalty", penalty),
                                 ("_load_table", np.where(usable, weights, 0.0))):
                 object.__setattr__(self, name, value)
             return
         lookup = np.zeros((n_uavs, n_tasks + 1))  # column n_tasks (index -1) is "idle": it costs nothing
         lookup[:, :n_tasks] = np.where(finite, matrix, penalty)
-        forbidden = np.zeros((n_uavs, n_tasks + 1), dtype=bool)
-        forbidden[:, :n_tasks] = ~finite
-        for name, value in (("_lookup", lookup), ("_forbidden", forbidden), ("_penalty", penalty)):
+        for name, value in (("_lookup", lookup), ("_penalty", penalty)):
             object.__setattr__(self, name, value)
 
     # -- data --------------------------------------------------------------------------------
@@ -258,14 +255,20 @@ class Problem:
             raise ValueError(f"an assignment serves {int(served[served != self.n_pairs][0])} pairs, "
                              f"expected {self.n_pairs}")
 
-    def _score(self, batch: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
-        """(value, feasible, total) of each row of a validated batch."""
+    def _feasible(self, value: float) -> bool:
+        """Whether a value is that of a feasible assignment. A feasible total is at most
+        served x max(|cost|, 1) = (penalty - 1) / 2; a forbidden pair or an overload adds at least
+        ``penalty`` while the other entries take away at most that much less one, so every
+        infeasible value lies above it."""
+        return value <= (self._penalty - 1.0) / 2.0
+
+    def _score(self, batch: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(value, total) of each row of a validated batch."""
         if self._lookup is None:
             self._tables()
         if self.family == "gap":
             columns = np.arange(self.n_tasks)
             values = self._lookup[batch, columns].sum(axis=1)
-            feasible = ~self._forbidden[batch, columns].any(axis=1)
             k, m = len(batch), self.n_uavs
             flat = (batch + np.arange(k)[:, None] * m).ravel()
             loads = np.bincount(flat, weights=self._load_table[batch, columns].ravel(), minlength=k * m).reshape(k, m)
@@ -275,15 +278,14 @@ class Problem:
             if over.any():
                 scale = max(1.0, float(capacities.sum()))
                 values = values + np.where(over, self._penalty * (1.0 + overload / scale), 0.0)
-            return values, feasible & ~over, values
+            return values, values
         picked = self._lookup[self._rows, batch]
         totals = picked.sum(axis=1)
-        feasible = ~self._forbidden[self._rows, batch].any(axis=1)
         if self.family == "bottleneck":
             idle = batch < 0
             peaks = np.where(idle, -np.inf, picked).max(axis=1) if idle.any() else picked.max(axis=1)
-            return peaks, feasible, totals
-        return totals, feasible, totals
+            return peaks, totals
+        return totals, totals
 
     def evaluate_many(self, assignments: ArrayLike) -> NDArray[np.float64]:
         """Values of a batch of assignments (rows); each row is one counted evaluation.
@@ -306,7 +308,7 @@ class Problem:
             raise self._exhausted()
         batch = tasks[:room]
         self._validate(batch)
-        values, feasible, totals = self._score(batch)
+        values, totals = self._score(batch)
         start = log.used
         log.used += len(batch)
         # every best-so-far improvement within the batch, in evaluation order (an IOHprofiler trace):
@@ -315,7 +317,7 @@ class Problem:
         candidates = values <= before if self.family == "bottleneck" else values < before
         for k in np.flatnonzero(candidates):
             if self._better(float(values[k]), float(totals[k])):
-                self._record(batch[k], float(values[k]), start + k + 1, bool(feasible[k]), float(totals[k]))
+                self._record(batch[k], float(values[k]), start + k + 1, float(totals[k]))
         if len(batch) < len(tasks):
             raise self._exhausted()
         return values
@@ -343,9 +345,9 @@ class Problem:
         if assignment is not None:
             tasks = self.as_tasks(assignment)
             self._validate(tasks[None, :])
-            values, feasible, totals = self._score(tasks[None, :])
+            values, totals = self._score(tasks[None, :])
             if self._better(float(values[0]), float(totals[0])):
-                self._record(tasks, float(values[0]), log.used, bool(feasible[0]), float(totals[0]))
+                self._record(tasks, float(values[0]), log.used, float(totals[0]))
 
     def _better(self, value: float, total: float) -> bool:
         """A new best: a lower value, or (bottleneck) the same longest flight with a lower total."""
@@ -355,10 +357,10 @@ class Problem:
         return (self.family == "bottleneck" and not _improves(log.best_value, value)
                 and _improves(total, log.best_total))
 
-    def _record(self, tasks: NDArray[np.int64], value: float, at: float, feasible: bool, total: float) -> None:
+    def _record(self, tasks: NDArray[np.int64], value: float, at: float, total: float) -> None:
         log = self._log
         log.best_value, log.best_tasks, log.best_total = value, tasks.copy(), total
-        if feasible:
+        if self._feasible(value):
             log.best_cost, log.nfe_to_best = value, at
             log.history.append((int(math.ceil(at - log.tolerance)), value, time.perf_counter() - log.started))
 

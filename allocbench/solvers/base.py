@@ -108,32 +108,40 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
     return add
 
 
-def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
-    """Validate a cost matrix: 2-D, non-empty, no NaN or -inf, and a complete assignment exists.
-
-    ``None`` entries (JSON ``null``) mean a forbidden pair, like ``inf``.
-    """
+def as_cost_array(costs: Any, what: str = "cost matrix") -> NDArray[np.float64]:
+    """A float64 2-D, non-empty matrix with no NaN or -inf, and no entry so large that a total of
+    ``min(shape)`` of them overflows; ``None`` (JSON ``null``) becomes ``inf``. ValueError naming
+    ``what`` otherwise."""
     try:
         if not isinstance(costs, np.ndarray):
             costs = np.array(costs, dtype=object)
             costs[np.equal(costs, None)] = np.inf
         array = np.asarray(costs, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError("cost matrix must be a rectangular 2-D array of numbers") from None
+        raise ValueError(f"{what} must be a rectangular 2-D array of numbers") from None
     if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
-        raise ValueError(f"cost matrix must be 2-D and non-empty, got shape {array.shape}")
+        raise ValueError(f"{what} must be 2-D and non-empty, got shape {array.shape}")
     if np.isnan(array).any():
         i, j = np.argwhere(np.isnan(array))[0]
-        raise ValueError(f"cost matrix contains NaN at [{i}, {j}]")
+        raise ValueError(f"{what} contains NaN at [{i}, {j}]")
     if np.isneginf(array).any():
         i, j = np.argwhere(np.isneginf(array))[0]
-        raise ValueError(f"cost matrix contains -inf at [{i}, {j}]")
-    finite = np.isfinite(array)
-    too_large = finite & (np.abs(array) > MAX_ABS_COST / min(array.shape))
+        raise ValueError(f"{what} contains -inf at [{i}, {j}]")
+    too_large = np.isfinite(array) & (np.abs(array) > MAX_ABS_COST / min(array.shape))
     if too_large.any():
         i, j = np.argwhere(too_large)[0]
-        raise ValueError(f"cost matrix entry [{i}, {j}] = {array[i, j]:.3g} is too large: a total of "
+        raise ValueError(f"{what} entry [{i}, {j}] = {array[i, j]:.3g} is too large: a total of "
                          f"{min(array.shape)} such costs would overflow float64")
+    return array
+
+
+def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
+    """Validate a cost matrix: 2-D, non-empty, no NaN or -inf, and a complete assignment exists.
+
+    ``None`` entries (JSON ``null``) mean a forbidden pair, like ``inf``.
+    """
+    array = as_cost_array(costs)
+    finite = np.isfinite(array)
     if finite.all():
         return array
     if array.shape[0] >= array.shape[1]:

@@ -75,8 +75,9 @@ def greedy(problem: Problem, rng: np.random.Generator) -> Any:
 
 
 def _greedy_gap(problem: Problem) -> NDArray[np.int64] | None:
+    from ..families import usable_pairs
     costs, weights, capacities = problem.costs, problem.weights, problem.capacities
-    usable = np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
+    usable = usable_pairs(costs, weights, capacities)
     order = np.argsort(np.where(usable, costs, np.inf), axis=None, kind="stable")[: int(usable.sum())]
     owner = np.full(problem.n_tasks, -1)
     loads = np.zeros(problem.n_uavs)

@@ -75,28 +75,25 @@ def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveRes
 def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     """Phase 1, min t subject to every served flight <= t (a MILP); phase 2, the least total among
     the pairs no longer than t (the assignment MILP on those pairs), both on the same engine."""
-    from .exact import _native_stdout_silenced, milp_cvxpy, milp_ortools
+    from .exact import _native_stdout_silenced, highs_options, members_of, milp_cvxpy, milp_ortools, rows_of, scip_zero_gap
     start = time.perf_counter()
     costs = problem.costs
     rows, cols = np.nonzero(np.isfinite(costs))
     weights = costs[rows, cols]
     uav_side = problem.n_uavs <= problem.n_tasks  # the fully served side carries the flight-length rows
+    served_of, other_of = (rows, cols) if uav_side else (cols, rows)
+    served_count, other_count = ((problem.n_uavs, problem.n_tasks) if uav_side
+                                 else (problem.n_tasks, problem.n_uavs))
     limit = problem.time_limit_s
     if engine == "cvxpy":
         import cvxpy as cp
-        from scipy.sparse import csr_matrix
-        k = len(rows)
-        x, peak = cp.Variable(k, boolean=True), cp.Variable()
-        by_uav = csr_matrix((np.ones(k), (rows, np.arange(k))), shape=(problem.n_uavs, k))
-        by_task = csr_matrix((np.ones(k), (cols, np.arange(k))), shape=(problem.n_tasks, k))
-        served, other = (by_uav, by_task) if uav_side else (by_task, by_uav)
-        flights = csr_matrix((weights, ((rows if uav_side else cols), np.arange(k))), shape=served.shape)
-        model = cp.Problem(cp.Minimize(peak), [served @ x == 1, other @ x <= 1, flights @ x <= peak])
-        options: dict[str, float | bool] = {"output_flag": False, "mip_rel_gap": 0.0, "mip_abs_gap": 0.0}
-        if limit is not None:
-            options["time_limit"] = float(limit)
+        x, peak = cp.Variable(len(rows), boolean=True), cp.Variable()
+        served = rows_of(served_of, served_count)
+        flights = rows_of(served_of, served_count, weights)
+        model = cp.Problem(cp.Minimize(peak), [served @ x == 1, rows_of(other_of, other_count) @ x <= 1,
+                                               flights @ x <= peak])
         with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **options)
+            model.solve(solver=cp.HIGHS, **highs_options(limit, zero_gap=True))
         chosen = None if x.value is None else np.asarray(x.value) > 0.5
         optimal = model.status == cp.OPTIMAL
         label = f"HiGHS {model.status}"
@@ -105,13 +102,8 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         solver = pywraplp.Solver.CreateSolver("SCIP")
         xs = [solver.BoolVar(f"x{k}") for k in range(len(rows))]
         peak_var = solver.NumVar(-solver.infinity(), solver.infinity(), "t")
-        served_of = rows if uav_side else cols
-        other_of = cols if uav_side else rows
-        for side, equal in ((served_of, True), (other_of, False)):
-            groups: dict[int, list[int]] = {}
-            for k, owner in enumerate(side.tolist()):
-                groups.setdefault(owner, []).append(k)
-            for members in groups.values():
+        for side, count, equal in ((served_of, served_count, True), (other_of, other_count, False)):
+            for members in filter(None, members_of(side, count)):
                 total = solver.Sum([xs[k] for k in members])
                 solver.Add(total == 1 if equal else total <= 1)
                 if equal:
@@ -119,10 +111,8 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         solver.Minimize(peak_var)
         if limit is not None:
             solver.SetTimeLimit(max(1, int(limit * 1000)))
-        settings = pywraplp.MPSolverParameters()
-        settings.SetDoubleParam(pywraplp.MPSolverParameters.RELATIVE_MIP_GAP, 0.0)
         with _native_stdout_silenced():
-            status = solver.Solve(settings)
+            status = solver.Solve(scip_zero_gap())
         has = status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE)
         chosen = np.array([v.solution_value() > 0.5 for v in xs]) if has else None
         optimal = status == pywraplp.Solver.OPTIMAL

@@ -133,6 +133,41 @@ def _native_stdout_silenced() -> Iterator[None]:
             os.close(fd)
 
 
+def highs_options(time_limit_s: float | None, zero_gap: bool = False) -> dict[str, bool | float]:
+    """HiGHS options through cvxpy: silent, the run's time limit, and with ``zero_gap`` no
+    relative or absolute MIP gap (HiGHS stops at 1e-4 relative by default)."""
+    options: dict[str, bool | float] = {"output_flag": False}
+    if zero_gap:
+        options.update(mip_rel_gap=0.0, mip_abs_gap=0.0)
+    if time_limit_s is not None:
+        options["time_limit"] = float(time_limit_s)
+    return options
+
+
+def scip_zero_gap():  # -> pywraplp.MPSolverParameters
+    """Solve parameters asking OR-Tools' SCIP for a relative MIP gap of 0 (its default is 1e-4)."""
+    from ortools.linear_solver import pywraplp
+    settings = pywraplp.MPSolverParameters()
+    settings.SetDoubleParam(pywraplp.MPSolverParameters.RELATIVE_MIP_GAP, 0.0)
+    return settings
+
+
+def rows_of(owners: NDArray[np.int64], count: int, values: NDArray[np.float64] | None = None):  # -> csr_matrix
+    """The (count x k) sparse matrix with ``values`` (default 1) at (owners[k], k): one
+    constraint row per UAV or task over the k pair variables."""
+    from scipy.sparse import csr_matrix
+    k = len(owners)
+    return csr_matrix((np.ones(k) if values is None else values, (owners, np.arange(k))), shape=(count, k))
+
+
+def members_of(owners: NDArray[np.int64], count: int) -> list[list[int]]:
+    """The pair variables of each of ``count`` UAVs or tasks, for OR-Tools' row-by-row models."""
+    members: list[list[int]] = [[] for _ in range(count)]
+    for k, owner in enumerate(owners.tolist()):
+        members[owner].append(k)
+    return members
+
+
 def _incidence(problem: AssignmentProblem) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     rows, cols = np.nonzero(np.isfinite(problem.costs))
     return rows, cols, problem.costs[rows, cols]
@@ -147,12 +182,9 @@ def _assignment_from_x(problem: AssignmentProblem, rows: NDArray[np.int64], cols
 def build_cvxpy_model(problem: AssignmentProblem):  # -> (cvxpy.Problem, variable, rows, cols)
     """Boolean assignment variables for the finite pairs; equality on the side that is fully served."""
     import cvxpy as cp
-    from scipy.sparse import csr_matrix
     rows, cols, weights = _incidence(problem)
-    k = len(rows)
-    x = cp.Variable(k, boolean=True)
-    by_uav = csr_matrix((np.ones(k), (rows, np.arange(k))), shape=(problem.n_uavs, k))
-    by_task = csr_matrix((np.ones(k), (cols, np.arange(k))), shape=(problem.n_tasks, k))
+    x = cp.Variable(len(rows), boolean=True)
+    by_uav, by_task = rows_of(rows, problem.n_uavs), rows_of(cols, problem.n_tasks)
     if problem.n_uavs <= problem.n_tasks:
         constraints = [by_uav @ x == 1, by_task @ x <= 1]
     else:
@@ -183,12 +215,9 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
     start = time.perf_counter()
     model, x, rows, cols = build_cvxpy_model(problem)
     built = time.perf_counter()
-    options: dict[str, bool | float] = {"output_flag": False}
-    if problem.time_limit_s is not None:
-        options["time_limit"] = float(problem.time_limit_s)
     try:
         with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **options)
+            model.solve(solver=cp.HIGHS, **highs_options(problem.time_limit_s))
     except cp.error.SolverError as exc:
         return _failure(problem, "error", f"HiGHS via cvxpy: {exc}")
     total = time.perf_counter() - built
@@ -214,11 +243,7 @@ def build_ortools_model(problem: AssignmentProblem, backend: str = "SCIP"):  # -
         raise ImportError(f"OR-Tools has no {backend} backend")
     rows, cols, weights = _incidence(problem)
     xs = [solver.BoolVar(f"x{k}") for k in range(len(rows))]
-    by_uav: list[list[int]] = [[] for _ in range(problem.n_uavs)]
-    by_task: list[list[int]] = [[] for _ in range(problem.n_tasks)]
-    for k, (i, j) in enumerate(zip(rows, cols)):
-        by_uav[i].append(k)
-        by_task[j].append(k)
+    by_uav, by_task = members_of(rows, problem.n_uavs), members_of(cols, problem.n_tasks)
     uav_equal = problem.n_uavs <= problem.n_tasks
     for members in by_uav:
         total = solver.Sum([xs[k] for k in members])

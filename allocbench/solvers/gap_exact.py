@@ -19,18 +19,17 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import families
 from ..problem import Problem
 from .base import SolveResult
-from .exact import MILP_INFINITY, _native_stdout_silenced
+from .exact import MILP_INFINITY, _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap
 
 CPSAT_WORKERS = 2  # this machine's cores; CP-SAT is a portfolio and is weak on one worker
 
 
 def usable_pairs(problem: Problem) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """(rows, cols) of the pairs a solution may use: finite cost and weight within the capacity."""
-    costs, weights, capacities = problem.costs, problem.weights, problem.capacities
-    usable = np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
-    return np.nonzero(usable)
+    return np.nonzero(families.usable_pairs(problem.costs, problem.weights, problem.capacities))
 
 
 def _failure(problem: Problem, status: str, message: str, bound: float = math.nan) -> SolveResult:
@@ -61,7 +60,6 @@ def _refused(problem: Problem, engine: str) -> SolveResult | None:
 def gap_cvxpy(problem: Problem) -> SolveResult:
     """The GAP MILP in cvxpy, solved by HiGHS with mip_rel_gap = mip_abs_gap = 0."""
     import cvxpy as cp
-    from scipy.sparse import csr_matrix
     if "HIGHS" not in cp.installed_solvers():
         return _failure(problem, "unavailable", "cvxpy has no HiGHS solver (pip install highspy)")
     refused = _refused(problem, "HiGHS")
@@ -69,18 +67,14 @@ def gap_cvxpy(problem: Problem) -> SolveResult:
         return refused
     start = time.perf_counter()
     rows, cols = usable_pairs(problem)
-    k = len(rows)
-    x = cp.Variable(k, boolean=True)
-    by_task = csr_matrix((np.ones(k), (cols, np.arange(k))), shape=(problem.n_tasks, k))
-    by_uav = csr_matrix((problem.weights[rows, cols], (rows, np.arange(k))), shape=(problem.n_uavs, k))
+    x = cp.Variable(len(rows), boolean=True)
+    by_task = rows_of(cols, problem.n_tasks)
+    by_uav = rows_of(rows, problem.n_uavs, problem.weights[rows, cols])
     model = cp.Problem(cp.Minimize(problem.costs[rows, cols] @ x),
                        [by_task @ x == 1, by_uav @ x <= problem.capacities])
-    options: dict[str, float | bool] = {"output_flag": False, "mip_rel_gap": 0.0, "mip_abs_gap": 0.0}
-    if problem.time_limit_s is not None:
-        options["time_limit"] = float(problem.time_limit_s)
     try:
         with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **options)
+            model.solve(solver=cp.HIGHS, **highs_options(problem.time_limit_s, zero_gap=True))
     except cp.error.SolverError as exc:
         return _failure(problem, "error", f"HiGHS via cvxpy: {exc}")
     info = model.solver_stats.extra_stats if model.solver_stats is not None else None
@@ -109,11 +103,7 @@ def gap_ortools(problem: Problem) -> SolveResult:
     start = time.perf_counter()
     rows, cols = usable_pairs(problem)
     xs = [solver.BoolVar(f"x{k}") for k in range(len(rows))]
-    by_task: list[list[int]] = [[] for _ in range(problem.n_tasks)]
-    by_uav: list[list[int]] = [[] for _ in range(problem.n_uavs)]
-    for k, (i, j) in enumerate(zip(rows.tolist(), cols.tolist())):
-        by_task[j].append(k)
-        by_uav[i].append(k)
+    by_task, by_uav = members_of(cols, problem.n_tasks), members_of(rows, problem.n_uavs)
     weights, capacities = problem.weights, problem.capacities
     for members in by_task:
         solver.Add(solver.Sum([xs[k] for k in members]) == 1)
@@ -126,10 +116,8 @@ def gap_ortools(problem: Problem) -> SolveResult:
     objective.SetMinimization()
     if problem.time_limit_s is not None:
         solver.SetTimeLimit(max(1, int(problem.time_limit_s * 1000)))
-    settings = pywraplp.MPSolverParameters()
-    settings.SetDoubleParam(pywraplp.MPSolverParameters.RELATIVE_MIP_GAP, 0.0)
     with _native_stdout_silenced():
-        status = solver.Solve(settings)
+        status = solver.Solve(scip_zero_gap())
     timing = f"{time.perf_counter() - start:.3f} s"
     if status == pywraplp.Solver.INFEASIBLE:
         return _failure(problem, "infeasible", f"SCIP: no assignment within the capacities ({timing})")
@@ -172,11 +160,7 @@ def gap_cpsat(problem: Problem) -> SolveResult:
         int_caps = np.floor(capacities * wscale).astype(np.int64)
     model = cp_model.CpModel()
     xs = [model.new_bool_var(f"x{k}") for k in range(len(rows))]
-    by_task: list[list[int]] = [[] for _ in range(problem.n_tasks)]
-    by_uav: list[list[int]] = [[] for _ in range(problem.n_uavs)]
-    for k, (i, j) in enumerate(zip(rows.tolist(), cols.tolist())):
-        by_task[j].append(k)
-        by_uav[i].append(k)
+    by_task, by_uav = members_of(cols, problem.n_tasks), members_of(rows, problem.n_uavs)
     for members in by_task:
         model.add_exactly_one(xs[k] for k in members)
     for i, members in enumerate(by_uav):

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..families import usable_pairs
 from ..problem import Problem
 from .base import register
 
@@ -23,8 +24,7 @@ def random_vectors(rng: np.random.Generator, count: int, problem: Problem) -> ND
 
 
 def _usable(problem: Problem) -> NDArray[np.bool_]:
-    costs, weights = problem.costs, problem.weights
-    return np.isfinite(costs) & np.isfinite(weights) & (weights <= problem.capacities[:, None])
+    return usable_pairs(problem.costs, problem.weights, problem.capacities)
 
 
 def _loads(problem: Problem, weights: NDArray[np.float64], vector: NDArray[np.int64]) -> NDArray[np.float64]:
