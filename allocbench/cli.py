@@ -420,6 +420,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
           f"report: {outcome.report}", file=sys.stderr)
     for problem in outcome.problems:
         print(f"allocbench: cross-check failed: {problem}", file=sys.stderr)
+    for line in outcome.unproven:
+        print(f"allocbench: bounds only: {line}", file=sys.stderr)
     if outcome.failed_runs:
         print(f"allocbench: {outcome.failed_runs} runs failed (see Failures in {outcome.report}):", file=sys.stderr)
         for line in outcome.failures[:10]:

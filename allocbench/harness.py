@@ -575,6 +575,7 @@ class SweepOutcome:
     kept: int = 0
     set_aside: list[str] = field(default_factory=list)
     phase_s: dict[str, float] = field(default_factory=dict)  # wall time of plan, execute, analyse, render
+    unproven: list[str] = field(default_factory=list)  # gap cells beyond the engines: bounds only
 
 
 class NoInstancesError(ValueError):
@@ -678,7 +679,8 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
         phase_s["render"] = time.perf_counter() - clock
     return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
                         problems=tables.problems, failures=tables.failure_lines, failed_runs=tables.failed_runs,
-                        kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s)
+                        kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s,
+                        unproven=tables.unproven)
 
 
 def _set_damaged_store_aside(path: Path) -> None:

@@ -45,6 +45,7 @@ class Tables:
     ecdf: Any = None                                                  # (suite-wide panel, per family x n)
     rank_test: Any = None                                             # Friedman + Nemenyi, or None (lap)
     families: dict[str, dict[str, Any]] = field(default_factory=dict)  # gap, bottleneck: their own tests
+    unproven: list[str] = field(default_factory=list)  # gap cells no engine proved: bounds only
 
     @property
     def failed_runs(self) -> int:
@@ -260,14 +261,28 @@ def cross_check(results: pd.DataFrame) -> list[str]:
             if hi - lo > AGREE_RTOL * max(1.0, abs(lo)):
                 values = ", ".join(f"{s}={c:.12g}" for s, c in zip(finite["solver"], finite["cost"]))
                 problems.append(f"{name} / {model}: exact solvers disagree on the optimum ({values})")
-        if cell["problem"].iloc[0] == "gap" and not np.isfinite(cell["optimum"].astype(float)).any():
-            known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
-            problems.append(f"{name} / {model}: gap: no engine proved the optimum (within the time limit, or they "
-                            f"disagree); best known {known:.10g}, certified lower bound {lower:.10g} "
-                            f"(gap at most {relative_gap(known, lower):.3%}); it is never called optimal")
-        elif not cell["proven"].any():
+        if cell["problem"].iloc[0] == "gap":
+            continue  # disagreeing claims are problems (above); no claim at all is bounds_only's
+        if not cell["proven"].any():
             problems.append(f"{name} / {model}: no exact solver produced a proven optimum")
     return problems
+
+
+def bounds_only(results: pd.DataFrame) -> list[str]:
+    """gap instance x models where no engine claimed an optimum (each stopped at the time limit or
+    failed): expected beyond the engines' reach, reported with best known cost and bound, never
+    called optimal, and not a failed cross-check."""
+    lines = []
+    exact = results[(results["kind"] == "exact") & (results["status"] != "skipped") & (results["problem"] == "gap")]
+    for (name, model), cell in exact.groupby(["instance", "model"], sort=True):
+        if np.isfinite(cell["optimum"].astype(float)).any() or (cell["status"] == "optimal").any():
+            continue
+        known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
+        lines.append(f"{name} / {model}: gap: no engine proved the optimum within the time limit "
+                     f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
+                     f"{known:.10g}, certified lower bound {lower:.10g} (gap at most {relative_gap(known, lower):.3%}); "
+                     "it is never called optimal")
+    return lines
 
 
 def proven_by(results: pd.DataFrame) -> pd.DataFrame:
@@ -520,6 +535,7 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
     return Tables(hits=hits, ert=ert_by_size(hits), ratios=performance_ratios(lap_results, lap_hits), ecdf=ecdf,
                   rank_test=rank_test, families=families,
                   results=results, summary=summary, problems=tampered + cross_check(results),
+                  unproven=bounds_only(results),
                   proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
                   figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
                   sensitivity=sensitivity(results, instances),

@@ -273,9 +273,13 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         families = sorted(set(tables.results["problem"])) if "problem" in tables.results else ["lap"]
         evidence = {"lap": "a dual certificate (lap)", "bottleneck": "a threshold certificate (bottleneck)",
                     "gap": "agreeing zero-gap engines checked independently, or the certified bound (gap)"}
-        out += [f"All {n_cells} instance x model optima are proven, by "
+        proven = n_cells - len(tables.unproven)
+        out += [f"{'All' if not tables.unproven else f'{proven} of'} {n_cells} instance x model optima are proven, by "
                 + ", ".join(evidence[f] for f in families if f in evidence)
                 + ", checked independently of every solver, and all exact solvers that ran agree on them.", ""]
+        if tables.unproven:
+            out += ["These have no proven optimum, and the report shows their bounds instead:", ""]
+            out += [f"- {md_text(line)}" for line in tables.unproven] + [""]
     if tables.errors:
         out += ["Input errors (these files or models were skipped; the rest ran):", ""]
         out += [f"- {md_text(e)}" for e in tables.errors] + [""]

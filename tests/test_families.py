@@ -235,3 +235,21 @@ def test_generated_gap_instance_is_feasible_and_binds(tmp_path):
         assert result.proven and check_solution(data, result.assignment).feasible
         nearest = data.costs.argmin(axis=0)  # every task on its cheapest UAV: the range must bind
         assert not check_solution(data, tuple(int(i) for i in nearest)).feasible
+
+
+def test_gap_beyond_the_engines_is_bounds_only_not_a_failed_check(tmp_path):
+    """Every engine stopped at its time limit: the sweep exits 0, says so, and never calls it optimal."""
+    from allocbench.harness import SweepConfig, run_sweep
+    folder = tmp_path / "in"
+    proc = cli("generate", "--family", "corridor", "--problem", "gap", "--n-uavs", "20", "--n-tasks", "200",
+               "--zones", "3", "--seed", "23", "--out", folder)
+    assert proc.returncode == 0, proc.stderr
+    path = next(folder.glob("*.json"))
+    doc = json.loads(path.read_text())
+    path.write_text(json.dumps({**doc, "models": ["exact"]}))
+    outcome = run_sweep(SweepConfig(instances=str(folder), out=str(tmp_path / "out"), runs=1, time_limit_s=1.0,
+                                    solvers=("milp-cvxpy", "milp-ortools", "gap-tabu"), plots=False))
+    assert outcome.problems == [] and len(outcome.unproven) == 1
+    assert "never called optimal" in outcome.unproven[0]
+    report = outcome.report.read_text()
+    assert "0 of 1 instance x model optima are proven" in report and "gap at most" in report
