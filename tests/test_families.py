@@ -253,3 +253,16 @@ def test_gap_beyond_the_engines_is_bounds_only_not_a_failed_check(tmp_path):
     assert "never called optimal" in outcome.unproven[0]
     report = outcome.report.read_text()
     assert "0 of 1 instance x model optima are proven" in report and "gap at most" in report
+
+
+def test_highs_rounding_residue_is_a_zero_gap():
+    """HiGHS stopped at Optimal with mip_gap 1.86e-16 on this type C instance (Chu and Beasley's
+    definition, 8 x 40): that is rounding, and the optimum is proven (SCIP agrees)."""
+    rng = np.random.default_rng(8040)
+    weights = rng.integers(5, 26, (8, 40)).astype(float)
+    costs = rng.integers(10, 51, (8, 40)).astype(float)
+    capacities = np.floor(0.8 * weights.sum(axis=1) / 8)
+    results = [allocbench.solve(costs, solver=s, problem="gap", weights=weights, capacities=capacities,
+                                time_limit_s=30) for s in ("milp-cvxpy", "milp-ortools")]
+    assert [r.status for r in results] == ["optimal", "optimal"] and all(r.proven for r in results)
+    assert results[0].cost == results[1].cost == 612

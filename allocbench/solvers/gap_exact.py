@@ -24,6 +24,7 @@ from ..problem import Problem
 from .base import SolveResult
 from .exact import MILP_INFINITY, _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap
 
+ZERO_GAP = 1e-12  # a relative MIP gap this small is rounding of a zero gap, not a gap
 CPSAT_WORKERS = 2  # this machine's cores; CP-SAT is a portfolio and is weak on one worker
 
 
@@ -86,7 +87,9 @@ def gap_cvxpy(problem: Problem) -> SolveResult:
     if x.value is None:
         status = "time_limit" if problem.time_limit_s is not None else "error"
         return _failure(problem, status, f"HiGHS status {model.status}, no incumbent ({timing})", bound)
-    optimal = model.status == cp.OPTIMAL and not gap > 0  # a NaN gap (not reported) is not a nonzero gap
+    # HiGHS reports (primal - dual) / primal, which rounding leaves at ~1e-16 after a zero-gap solve;
+    # a NaN gap (not reported) is not a nonzero gap
+    optimal = model.status == cp.OPTIMAL and not gap > ZERO_GAP
     message = f"HiGHS {model.status}, gap {gap:.3g}, bound {bound:.10g}; {timing}"
     return _solution(problem, rows, cols, x.value, "optimal" if optimal else "time_limit", message, bound)
 
