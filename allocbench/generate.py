@@ -122,8 +122,9 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
                 doc["ranges"], raised = gap_ranges(instance, services, tightness)
                 doc["services"] = services.tolist()
                 doc["generator"].update(tightness=tightness, raised=raised)
-                doc["description"] += (f"; ranges {tightness:g} x each UAV's mean load (type C), {raised} raised "
-                                       "so that a feasible assignment exists under every model")
+                doc["description"] += (f"; ranges {tightness:g} x each UAV's mean load (type C), capped so the "
+                                       f"nearest-UAV assignment overloads one, {raised} raised so that a feasible "
+                                       "assignment exists under every model")
                 parse_instance(doc, name)
             return doc
     raise ValueError(f"could not place {n_zones} zones leaving every task reachable after 100 attempts")
@@ -152,14 +153,19 @@ def gap_ranges(instance: Any, services: np.ndarray, tightness: float) -> tuple[l
     The weight of a pair is its largest round trip over the three models plus the service, so an
     assignment feasible for these weights is feasible under every model. Each range starts at
     ``tightness`` x the UAV's mean load over all tasks (sum_j w_ij / n_uavs, Martello and Toth's type
-    C); tasks are then placed cheapest pair first where they fit, and a task that fits nowhere goes to
-    the UAV it overloads least, whose range is raised to fit it (counted in ``raised``).
+    C), capped at ``tightness`` x the heaviest load of the nearest-UAV assignment under any model, so
+    that giving every task its cheapest UAV overloads one (in a uniform layout type C alone is often
+    that loose). Tasks are then placed cheapest pair first where they fit, and a task that fits
+    nowhere goes to the UAV it overloads least, whose range is raised to fit it (counted in
+    ``raised``).
     """
     from .distance import one_way_matrix
-    worst = np.max([one_way_matrix(instance, m) for m in ("euclidean", "fast", "exact")], axis=0)
-    weights = 2 * worst + services[None, :]
+    per_model = [2 * one_way_matrix(instance, m) + services[None, :] for m in ("euclidean", "fast", "exact")]
+    weights = np.max(per_model, axis=0)
     n_uavs, n_tasks = weights.shape
-    ranges = tightness * weights.sum(axis=1) / n_uavs
+    nearest_peak = min(float(np.bincount(w.argmin(axis=0), weights=w.min(axis=0), minlength=n_uavs).max())
+                       for w in per_model)
+    ranges = np.minimum(tightness * weights.sum(axis=1) / n_uavs, tightness * nearest_peak)
     loads = np.zeros(n_uavs)
     placed = np.zeros(n_tasks, dtype=bool)
     for flat in np.argsort(weights, axis=None, kind="stable"):

@@ -222,9 +222,10 @@ def test_solve_cli_gap_and_bottleneck_defaults(write_instance):
     assert_one_line_error(refused, r"solver lsa does not solve problem 'bottleneck'")
 
 
-def test_generated_gap_instance_is_feasible_and_binds(tmp_path):
+@pytest.mark.parametrize("layout", ["corridor", "uniform"])
+def test_generated_gap_instance_is_feasible_and_binds(tmp_path, layout):
     from allocbench.families import problem_data
-    proc = cli("generate", "--family", "corridor", "--problem", "gap", "--n-uavs", "4", "--n-tasks", "16",
+    proc = cli("generate", "--family", layout, "--problem", "gap", "--n-uavs", "4", "--n-tasks", "16",
                "--zones", "2", "--seed", "3", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     inst = allocbench.load_instance(proc.stdout.split()[0])
