@@ -60,22 +60,34 @@ def bench_gap() -> None:
 def bench_bottleneck(n: int = 1000, repeats: int = 3) -> None:
     from scipy.optimize import linear_sum_assignment
 
-    from allocbench.solvers.bottleneck import bottleneck_threshold
+    from allocbench.solvers.bottleneck import bottleneck_threshold, bottleneck_value_bisect, restricted
     from allocbench.problem import Problem
     rng = np.random.default_rng(0)
     points = rng.uniform(0, 1000, (2, n, 2))
-    costs = np.hypot(*(points[0][:, None, :] - points[1][None, :, :]).transpose(2, 0, 1))
-    lsa, threshold = [], []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        linear_sum_assignment(costs)
-        lsa.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        bottleneck_threshold(Problem(costs, family="bottleneck"), rng)
-        threshold.append(time.perf_counter() - start)
-    print(f"\nbottleneck n = {n} (uniform Euclidean, best of {repeats}): LSA {min(lsa):.3f} s, thresholding "
-          f"(search + LSA for the least total) {min(threshold):.3f} s = {min(threshold) / min(lsa):.1f}x LSA "
-          "(target <= 20x)")
+    matrices = {
+        "uniform Euclidean": np.hypot(*(points[0][:, None, :] - points[1][None, :, :]).transpose(2, 0, 1)),
+        "uniform [0, 1) entries": rng.uniform(0, 1, (n, n)),
+        "integers 0-9 (ties)": rng.integers(0, 10, (n, n)).astype(float),
+    }
+    bottleneck_threshold(Problem(np.eye(2), family="bottleneck"), rng)  # load the compiled kernel once
+    print(f"\nbottleneck n = {n}, best of {repeats}; thresholding = augmenting search + LSA for the least total; "
+          "previous = binary search with Hopcroft-Karp probes + LSA (target <= 20x LSA)\n")
+    print("| matrix | LSA | thresholding | ratio | previous | ratio |\n|---|---|---|---|---|---|")
+    for name, costs in matrices.items():
+        lsa, threshold, bisect = [], [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            linear_sum_assignment(costs)
+            lsa.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            bottleneck_threshold(Problem(costs, family="bottleneck"), rng)
+            threshold.append(time.perf_counter() - start)
+            start = time.perf_counter()  # the previous algorithm, kept as the reference
+            linear_sum_assignment(restricted(costs, bottleneck_value_bisect(costs)))
+            bisect.append(time.perf_counter() - start)
+        base = min(lsa)
+        print(f"| {name} | {base:.3f} s | {min(threshold):.3f} s | {min(threshold) / base:.1f}x | "
+              f"{min(bisect):.3f} s | {min(bisect) / base:.1f}x |")
 
 
 if __name__ == "__main__":

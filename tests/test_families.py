@@ -150,6 +150,43 @@ def test_bottleneck_solvers_match_enumeration(shape, seed):
         assert result.proven, (solver, result.message)
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_bottleneck_augmenting_search_equals_the_binary_search(seed):
+    from allocbench.solvers.bottleneck import bottleneck_value, bottleneck_value_bisect
+    from allocbench.solvers.bottleneck_kernel import minimax_threshold
+    rng = np.random.default_rng(seed)
+    shape = tuple(rng.integers(1, 30, 2))
+    costs = rng.integers(0, 8, shape).astype(float) if seed % 2 else rng.uniform(0, 100, shape)
+    costs[rng.random(shape) < 0.25] = np.inf
+    served = costs if shape[0] <= shape[1] else costs.T
+    value, match = minimax_threshold(np.ascontiguousarray(served))
+    try:
+        reference = bottleneck_value_bisect(costs)
+        complete = matching_is_complete(costs)
+    except ValueError:
+        complete = False
+    if not complete:
+        assert value == np.inf
+        with pytest.raises(ValueError, match="no complete assignment"):
+            bottleneck_value(costs)
+        return
+    assert bottleneck_value(costs) == reference == value
+    assert len(set(match.tolist())) == len(match) and all(served[i, j] <= value for i, j in enumerate(match))
+
+
+def test_bottleneck_without_a_complete_assignment_is_refused():
+    from allocbench.solvers.bottleneck import bottleneck_value
+    hall = np.array([[1.0, np.inf, 3.0], [2.0, np.inf, np.inf], [4.0, np.inf, np.inf]])  # rows 1, 2 share one column
+    with pytest.raises(ValueError, match="no complete assignment"):
+        bottleneck_value(hall)
+    assert bottleneck_value(hall[:1]) == 1.0 and bottleneck_value(hall[:, [0, 2]].T) == 3.0
+
+
+def matching_is_complete(costs):
+    from allocbench.solvers.bottleneck import matching_size
+    return matching_size(np.isfinite(costs)) == min(costs.shape)
+
+
 def test_bottleneck_certificate_refutes_worse_assignments():
     costs = np.array([[1.0, 9.0, 5.0], [9.0, 2.0, 5.0], [5.0, 9.0, 3.0]])
     assert certify_bottleneck(costs, (0, 1, 2)).proven

@@ -3,9 +3,11 @@
 The bottleneck assignment minimises the longest flight max c_{i sigma(i)}, and among the
 assignments that achieve it, the total. Thresholding (Burkard, Dell'Amico and Martello,
 *Assignment Problems*, SIAM 2012, Section 6.2): the optimal value t* is the least cost t for which
-the pairs with c_ij <= t hold a complete matching; binary search over the sorted distinct costs,
-each probe a Hopcroft-Karp maximum matching (scipy), then one linear assignment on the pairs with
-c_ij <= t* for the least total. The result is certified by :func:`allocbench.bounds.certify_bottleneck`.
+the pairs with c_ij <= t hold a complete matching. It is found by successive minimax augmenting
+paths (:mod:`allocbench.solvers.bottleneck_kernel`, compiled); the binary search over the sorted
+distinct costs with a Hopcroft-Karp probe each (:func:`bottleneck_value_bisect`) is kept as the
+reference and the fallback without numba. Then one linear assignment on the pairs with c_ij <= t*
+gives the least total. The result is certified by :func:`allocbench.bounds.certify_bottleneck`.
 """
 
 from __future__ import annotations
@@ -32,6 +34,20 @@ def matching_size(allowed: NDArray[np.bool_]) -> int:
 
 def bottleneck_value(costs: NDArray[np.float64]) -> float:
     """The least t such that the pairs with cost <= t hold a complete assignment."""
+    try:
+        from .bottleneck_kernel import minimax_threshold
+    except ImportError:  # numba unavailable: the binary search finds the same value
+        return bottleneck_value_bisect(costs)
+    served = costs if costs.shape[0] <= costs.shape[1] else costs.T
+    value, _ = minimax_threshold(np.ascontiguousarray(served, dtype=np.float64))
+    if not math.isfinite(value):
+        raise ValueError("no complete assignment: the allowed pairs hold no matching of every UAV or task")
+    return float(value)
+
+
+def bottleneck_value_bisect(costs: NDArray[np.float64]) -> float:
+    """The least t such that the pairs with cost <= t hold a complete assignment, by binary search
+    over the distinct costs with one Hopcroft-Karp matching per probe (the reference)."""
     n_pairs = min(costs.shape)
     finite = np.isfinite(costs)
     values = np.unique(costs[finite])
@@ -54,7 +70,7 @@ def restricted(costs: NDArray[np.float64], threshold: float) -> NDArray[np.float
 
 
 @register("bottleneck-threshold", "exact",
-          "thresholding: binary search on the longest flight with a matching test, then LSA for the least total",
+          "thresholding: the least longest flight by minimax augmenting paths, then LSA for the least total",
           families=("bottleneck",))
 def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveResult:
     """Exact min-max assignment, ties broken by the least total."""
