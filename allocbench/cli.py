@@ -54,6 +54,16 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _numbers_list(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return [int(v) if v.is_integer() else v for v in values]
+
+
 def _int_at_least(low: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
         try:
@@ -166,6 +176,20 @@ def build_parser() -> argparse.ArgumentParser:
                      help="gap: each range is this share of the UAV's mean load (type C; 1 is loose), raised where "
                           "needed so a feasible assignment exists")
     gen.add_argument("--out", required=True, help="folder to write into")
+
+    conv = sub.add_parser("convert-gap", help="write OR-Library GAP files (gap1-12, gapa-d) as instance files",
+                          formatter_class=_Help,
+                          description="One matrix-only gap instance per problem of FILE, named STEM-K.json. A "
+                                      "maximisation file (gap1-12) is written as costs c_ij = offset - p_ij with "
+                                      "offset its largest profit, so the least cost is the greatest profit "
+                                      "(profit = n_jobs * offset - cost); the file says so.")
+    conv.add_argument("file", metavar="FILE", help="an OR-Library GAP data file")
+    conv.add_argument("--sense", required=True, choices=["max", "min"],
+                      help="max for gap1-gap12 (profits), min for gapa-gapd (costs)")
+    conv.add_argument("--optima", type=_numbers_list, metavar="V,V,...",
+                      help="the published optimum of each problem, in the file's sense, written as a reference "
+                           "(default: the optima stated in the file, if any)")
+    conv.add_argument("--to", required=True, help="folder to write into")
 
     check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed",
                            formatter_class=_Help)
@@ -450,6 +474,23 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convert_gap(args: argparse.Namespace) -> int:
+    from .orlib import OrlibError, convert_gap_file
+    if not Path(args.file).is_file():
+        raise UsageError(f"{args.file}: no such file")
+    if Path(args.to).exists() and not Path(args.to).is_dir():
+        raise UsageError(f"--to: {args.to} is a file, not a folder")
+    try:
+        paths = convert_gap_file(args.file, args.to, args.sense, args.optima)
+    except OrlibError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"--to: cannot write into {args.to}: {exc.strerror or exc}") from None
+    for path in paths:
+        print(path)
+    return 0
+
+
 def cmd_solvers(args: argparse.Namespace) -> int:
     from .solvers import SOLVERS
     print("Set parameters as NAME[key=value,...], e.g. 'paper-de[tie_break=random,F=0.7]' (quote it in the shell); "
@@ -565,7 +606,7 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_scaling(args, argv)
         if args.command == "compare":
             return cmd_compare(args, argv)
-        return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "check": cmd_check,
+        return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "convert-gap": cmd_convert_gap, "check": cmd_check,
                 "solvers": cmd_solvers, "export": cmd_export}[args.command](args)
     except UsageError as exc:
         print(f"allocbench: error: {exc}", file=sys.stderr)

@@ -33,14 +33,14 @@ def reference_figures(instances: dict[str, Instance],
     instance: is it the cost of some assignment, to its printed precision?"""
     rows = []
     for name, inst in sorted(instances.items()):
-        if not inst.reference:
+        if not inst.paper_references:
             continue
         for model in ("euclidean", "fast", "exact", "matrix"):
             costs = matrices.get((name, model))
             if costs is None:
                 continue
             enumerated = AssignmentCosts(costs) if max(costs.shape) <= MAX_ENUMERATED else None
-            for ref in inst.reference:
+            for ref in inst.paper_references:
                 figures = _figures(ref)
                 if not figures:
                     continue
@@ -116,7 +116,7 @@ def summary_checks(instances: dict[str, Instance]) -> pd.DataFrame:
     """Each stated summary statistic against the per-run values, with the bound rounding allows."""
     rows = []
     for name, inst in sorted(instances.items()):
-        for ref in inst.reference:
+        for ref in inst.paper_references:
             if not ref.values or len(ref.values) < 2:
                 continue
             stated = {k: getattr(ref, k) for k in ("best", "worst", "mean", "median", "variance")}
@@ -147,7 +147,7 @@ def sensitivity(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.Dat
 
     from .metrics import wilson_interval
     rows = []
-    names = {name for name, inst in instances.items() if inst.reference}
+    names = {name for name, inst in instances.items() if inst.paper_references}
     ran = results[results["instance"].isin(names) & results["solver"].str.startswith("paper-de")
                   & (results["status"] != "skipped")]
     for (name, model), cell in ran.groupby(["instance", "model"], sort=True):

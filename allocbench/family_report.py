@@ -51,6 +51,22 @@ def _evidence_rows(ran: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
+def _published_rows(published: pd.DataFrame, names: set[str]) -> list[str]:
+    mine = published[published["instance"].isin(names)] if not published.empty else published
+    if mine.empty:
+        return []
+    agree = int((mine["verdict"] == "equals the proven optimum").sum())
+    lines = [f"Published optima (each instance's `reference` best, on the cost scale of the file): {agree} of "
+             f"{len(mine)} equal the optimum proven here.", "",
+             "| instance | model | source | published | proven optimum | best known | certified lower bound | "
+             "verdict |", "|---|---|---|---|---|---|---|---|"]
+    for _, r in mine.iterrows():
+        lines.append(f"| {r['instance']} | {r['model']} | {r['source']} | {_fmt(r['published'], '.10g')} | "
+                     f"{_fmt(r['optimum'], '.10g')} | {_fmt(r['best_known'], '.10g')} | "
+                     f"{_fmt(r['lower_bound'], '.10g')} | {r['verdict']} |")
+    return lines + [""]
+
+
 def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
     heur = summary[summary["kind"] == "heuristic"]
     lines = ["| solver | instance x models | runs | failed | no feasible found | success on proven optima | "
@@ -88,6 +104,7 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
                 + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
                    "certified lower bound, and are never called optimal."), ""]
         out += _evidence_rows(ran)
+        out += _published_rows(tables.published, set(ran["instance"]))
         out += [f"Heuristics on {family} (cost `{'longest flight' if family == 'bottleneck' else 'total'}`; "
                 "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
         out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family])

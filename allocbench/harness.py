@@ -210,7 +210,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             key = data_hash(data)
             plan.by_hash[key] = costs if data.family == "lap" else data
             pairs = costs.shape[0] * costs.shape[1]
-            for spec in specs + (extra if instance.reference else []):
+            for spec in specs + (extra if instance.paper_references else []):
                 if not spec.supports(data.family):
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name, kind=spec.kind,
                                              repetition=0, status="skipped", problem=data.family,

@@ -90,6 +90,12 @@ class Instance:
     def is_matrix(self) -> bool:
         return self.costs is not None
 
+    @property
+    def paper_references(self) -> tuple[Reference, ...]:
+        """The figures the paper's-experiments analysis reads (lap only). A gap or bottleneck
+        reference is a published optimum, shown in its family's section of the report."""
+        return self.reference if self.problem == "lap" else ()
+
 
 def _shown(value: Any, limit: int = 60) -> str:
     """A short JSON rendering of a bad value for a one-line message."""

@@ -46,6 +46,7 @@ class Tables:
     rank_test: Any = None                                             # Friedman + Nemenyi, or None (lap)
     families: dict[str, dict[str, Any]] = field(default_factory=dict)  # gap, bottleneck: their own tests
     unproven: list[str] = field(default_factory=list)  # gap cells no engine proved: bounds only
+    published: pd.DataFrame = field(default_factory=pd.DataFrame)  # gap, bottleneck: published optima
 
     @property
     def failed_runs(self) -> int:
@@ -312,7 +313,7 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
     """The paper's figures beside the proven optimum and our own runs of ``heuristic``."""
     rows = []
     for name, inst in sorted(instances.items()):
-        for ref in inst.reference:
+        for ref in inst.paper_references:
             cell = summary[(summary["instance"] == name) & (summary["model"] == ref.model)
                            & (summary["solver"] == heuristic)]
             runs = results[(results["instance"] == name) & (results["model"] == ref.model)
@@ -344,13 +345,46 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
     return pd.DataFrame(rows)
 
 
+def published_optima(instances: dict[str, Instance], results: pd.DataFrame) -> pd.DataFrame:
+    """Each published optimum of a gap or bottleneck instance (its ``reference`` best, on the cost
+    scale) against what this sweep proved: equal, below (unattainable), above, or, without a proven
+    optimum, where it lies between the certified lower bound and our best known cost."""
+    rows = []
+    for name, inst in sorted(instances.items()):
+        if inst.problem == "lap":
+            continue
+        for ref in inst.reference:
+            cell = results[(results["instance"] == name) & (results["model"] == ref.model)
+                           & (results["status"] != "skipped")]
+            if ref.best is None or cell.empty:
+                continue
+            optimum = float(cell["optimum"].iloc[0])
+            known, lower = float(cell["best_known"].iloc[0]), float(cell["lower_bound"].iloc[0])
+            published = float(ref.best)
+            if math.isfinite(optimum):
+                tolerance = SUCCESS_RTOL * max(1.0, abs(optimum))
+                verdict = ("equals the proven optimum" if abs(published - optimum) <= tolerance else
+                           "below the proven optimum: no feasible assignment costs this little"
+                           if published < optimum else "above the proven optimum: not optimal")
+            elif math.isfinite(lower) and published < lower - SUCCESS_RTOL * max(1.0, abs(lower)):
+                verdict = "below the certified lower bound: no feasible assignment costs this little"
+            elif math.isfinite(known) and known <= published + SUCCESS_RTOL * max(1.0, abs(published)):
+                verdict = "not proven here; our best known cost is no worse"
+            else:
+                verdict = "not proven here; between the certified lower bound and our best known cost"
+            rows.append(dict(instance=name, model=ref.model, source=ref.source, published=published,
+                             optimum=optimum, best_known=known, lower_bound=lower, verdict=verdict))
+    return pd.DataFrame(rows, columns=["instance", "model", "source", "published", "optimum", "best_known",
+                                       "lower_bound", "verdict"])
+
+
 def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:
     """Each reported solution re-scored under every model we built for its instance, with the
     zones each of its flights enters (the design's crossing test)."""
     from .geometry.straight import crossing_counts, euclidean_matrix
     rows = []
     for name, inst in sorted(instances.items()):
-        for ref in inst.reference:
+        for ref in inst.paper_references:
             if ref.solution is None:
                 continue
             assignment = tuple(None if t is None else t - 1 for t in ref.solution)
@@ -543,6 +577,7 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   tests=tests, reference_solver=reference,
                   reference=reference_rows(instances, results, summary, matrices),
                   rescored=rescored_solutions(instances, matrices),
+                  published=published_optima(instances, results),
                   model_error=model_error(instances, results, matrices),
                   suite=suite_by_size(summary, instances), histories=histories,
                   errors=list(errors or []), notes=list(notes or []))

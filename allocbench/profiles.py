@@ -52,7 +52,7 @@ def family_of(inst: Instance | None) -> str:
     prefix = "" if inst.problem == "lap" else f"{inst.problem} "  # problem families are never pooled
     if inst.generator:
         return prefix + str(inst.generator.get("family", "generated"))
-    return prefix + ("paper" if inst.reference else "given")
+    return prefix + ("paper" if inst.paper_references else "given")
 
 
 def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[str, Instance],
