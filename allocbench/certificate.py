@@ -165,14 +165,16 @@ def verify(costs: NDArray[np.float64], assignment: tuple[int | None, ...],
     # In row blocks that stay in cache. A forbidden pair (c = inf) has slack inf and excess -inf,
     # so it constrains nothing, as it must.
     worst, least_slack = -np.inf, np.inf
-    abs_v = np.abs(v)[None, :]
     for lo in range(0, n_uavs, VERIFY_ROWS):
         block, u_block = costs[lo:lo + VERIFY_ROWS], u[lo:lo + VERIFY_ROWS, None]
-        slack = block - u_block - v[None, :]
-        bound = ROUNDING * (np.abs(block) + np.abs(u_block) + abs_v)
-        excess = -slack - bound  # > 0: violated by more than rounding can explain
-        worst = max(worst, float(excess.max()))
-        least_slack = min(least_slack, float(slack.min()))
+        slack = block - u_block
+        slack -= v[None, :]
+        low = float(slack.min())
+        least_slack = min(least_slack, low)
+        if low < 0:  # only a negative slack can exceed its rounding bound
+            r, k = np.nonzero(slack < 0)
+            bound = ROUNDING * (np.abs(block[r, k]) + np.abs(u_block[r, 0]) + np.abs(v[k]))
+            worst = max(worst, float((-slack[r, k] - bound).max()))  # > 0: beyond what rounding explains
     violation = max(0.0, -least_slack)
     sign = v if n_uavs < n_tasks else u if n_uavs > n_tasks else np.zeros(0)
     if sign.size and float(sign.max()) > 0:

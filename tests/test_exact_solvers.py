@@ -233,3 +233,38 @@ def test_compiled_potentials_prove_every_optimum_and_reject_a_perturbed_one(seed
                 costs[i, worse[i]] + costs[k, worse[k]] > costs[i, assignment[i]] + costs[k, assignment[k]] + 1e-6:
             assert potentials(costs, tuple(worse), compiled=True) is None
             assert not certify(costs, tuple(worse)).proven
+
+
+@pytest.mark.parametrize("seed, shape, high", [(4, (300, 300), 5), (5, (240, 320), 3), (6, (320, 250), 50),
+                                               (7, (600, 600), 1000)])
+def test_compiled_potentials_on_ties_and_wrong_assignments(seed, shape, high):
+    """Integer costs with many ties (degenerate duals) and a larger matrix: the compiled search
+    (constraint generation with parent-cycle detection) proves the optimum, agrees with the numpy
+    rounds, and refutes a random permutation and a rotation of three tasks."""
+    from scipy.optimize import linear_sum_assignment
+    rng = np.random.default_rng(seed)
+    costs = rng.integers(0, high, shape).astype(float)
+    rows, cols = linear_sum_assignment(costs)
+    assignment = [None] * shape[0]
+    for i, j in zip(rows, cols):
+        assignment[i] = int(j)
+    assignment = tuple(assignment)
+    compiled, numpy_rounds = potentials(costs, assignment, compiled=True), potentials(costs, assignment, compiled=False)
+    assert verify(costs, assignment, *compiled).proven
+    np.testing.assert_allclose(compiled[1], numpy_rounds[1], rtol=0, atol=1e-9 * high)
+    served = [i for i, j in enumerate(assignment) if j is not None]
+    shuffled = list(assignment)
+    picked = rng.permutation(served)
+    for a, b in zip(served, picked):
+        shuffled[a] = assignment[b]
+    if costs[served, [shuffled[i] for i in served]].sum() > costs[served, [assignment[i] for i in served]].sum():
+        assert potentials(costs, tuple(shuffled), compiled=True) is None
+    for start in range(0, 30, 3):
+        a, b, c = served[start:start + 3]
+        rotated = list(assignment)
+        rotated[a], rotated[b], rotated[c] = assignment[b], assignment[c], assignment[a]
+        worse = costs[[a, b, c], [rotated[a], rotated[b], rotated[c]]].sum() > \
+            costs[[a, b, c], [assignment[a], assignment[b], assignment[c]]].sum() + 1e-9
+        if worse:
+            assert potentials(costs, tuple(rotated), compiled=True) is None
+            assert not certify(costs, tuple(rotated)).proven

@@ -121,14 +121,19 @@ def as_cost_array(costs: Any, what: str = "cost matrix") -> NDArray[np.float64]:
         raise ValueError(f"{what} must be a rectangular 2-D array of numbers") from None
     if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
         raise ValueError(f"{what} must be 2-D and non-empty, got shape {array.shape}")
-    if np.isnan(array).any():
+    # two reductions without temporaries decide the usual case (NaN propagates through min)
+    low, high = float(array.min()), float(array.max())
+    if math.isnan(low):
         i, j = np.argwhere(np.isnan(array))[0]
         raise ValueError(f"{what} contains NaN at [{i}, {j}]")
-    if np.isneginf(array).any():
+    if low == -math.inf:
         i, j = np.argwhere(np.isneginf(array))[0]
         raise ValueError(f"{what} contains -inf at [{i}, {j}]")
-    too_large = np.isfinite(array) & (np.abs(array) > MAX_ABS_COST / min(array.shape))
-    if too_large.any():
+    limit = MAX_ABS_COST / min(array.shape)
+    if high == math.inf:  # forbidden pairs: the largest finite entry decides
+        high = float(array.max(where=np.isfinite(array), initial=-math.inf))
+    if max((abs(x) for x in (low, high) if math.isfinite(x)), default=0.0) > limit:
+        too_large = np.isfinite(array) & (np.abs(array) > limit)
         i, j = np.argwhere(too_large)[0]
         raise ValueError(f"{what} entry [{i}, {j}] = {array[i, j]:.3g} is too large: a total of "
                          f"{min(array.shape)} such costs would overflow float64")
@@ -141,9 +146,9 @@ def check_cost_matrix(costs: Any) -> NDArray[np.float64]:
     ``None`` entries (JSON ``null``) mean a forbidden pair, like ``inf``.
     """
     array = as_cost_array(costs)
-    finite = np.isfinite(array)
-    if finite.all():
+    if float(array.max()) < math.inf:
         return array
+    finite = np.isfinite(array)
     if array.shape[0] >= array.shape[1]:
         dead = np.flatnonzero(~finite.any(axis=0))
         if len(dead):
