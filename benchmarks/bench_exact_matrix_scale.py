@@ -27,13 +27,18 @@ graph = ZoneGraph(centers, radii)
 out = graph.distance_matrix_reference(uavs, tasks) if {reference} else graph.distance_matrix(uavs, tasks)
 wall = time.perf_counter() - start
 usage = resource.getrusage(resource.RUSAGE_SELF)
-print(json.dumps(dict(wall_s=wall, cpu_s=usage.ru_utime + usage.ru_stime, peak_mb=usage.ru_maxrss / 1024,
+warm = wall
+if {warm}:  # again in the same process: numba's kernels are loaded by now
+    start = time.perf_counter()
+    ZoneGraph(centers, radii).distance_matrix(uavs, tasks)
+    warm = time.perf_counter() - start
+print(json.dumps(dict(wall_s=wall, warm_s=warm, cpu_s=usage.ru_utime + usage.ru_stime, peak_mb=usage.ru_maxrss / 1024,
                       output_mb=out.nbytes / 2**20, checksum=float(out[out < float("inf")].sum()))))
 """
 
 
 def run_case(n: int, reference: bool) -> dict:
-    code = CASE.format(here=str(HERE), root=str(ROOT), n=n, reference=reference)
+    code = CASE.format(here=str(HERE), root=str(ROOT), n=n, reference=reference, warm=not reference and n <= 2000)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -44,17 +49,19 @@ def main() -> None:
     parser.add_argument("--reference-up-to", type=int, default=2000, dest="reference_up_to",
                         help="run the whole-matrix reference only up to this n (it took 2,189 s at 10,000)")
     args = parser.parse_args()
-    print("| n x n, 100 zones | method | wall s | CPU s | peak RSS MB | output MB | ratio to reference |")
-    print("|---|---|---|---|---|---|---|")
+    print("| n x n, 100 zones | method | wall s (fresh process) | wall s (second call) | CPU s | peak RSS MB | "
+          "output MB | ratio to reference |")
+    print("|---|---|---|---|---|---|---|---|")
     for n in args.sizes:
         new = run_case(n, reference=False)
         old = run_case(n, reference=True) if n <= args.reference_up_to else None
         if old is not None:
             assert abs(new["checksum"] - old["checksum"]) <= 1e-9 * abs(old["checksum"]), (new, old)
-            print(f"| {n} | whole-matrix reference | {old['wall_s']:.2f} | {old['cpu_s']:.1f} | {old['peak_mb']:.0f} | "
+            print(f"| {n} | whole-matrix reference | {old['wall_s']:.2f} | - | {old['cpu_s']:.1f} | {old['peak_mb']:.0f} | "
                   f"{old['output_mb']:.0f} | 1 |")
         ratio = f"{new['wall_s'] / old['wall_s']:.2f}" if old else "(reference not run)"
-        print(f"| {n} | blocked, 2 threads | {new['wall_s']:.2f} | {new['cpu_s']:.1f} | {new['peak_mb']:.0f} | "
+        warm = f"{new['warm_s']:.2f}" if new["warm_s"] != new["wall_s"] else "-"
+        print(f"| {n} | blocked, 2 threads | {new['wall_s']:.2f} | {warm} | {new['cpu_s']:.1f} | {new['peak_mb']:.0f} | "
               f"{new['output_mb']:.0f} | {ratio} |")
 
 

@@ -373,3 +373,31 @@ def test_the_compiled_segment_test_gives_the_numpy_booleans():
     np.testing.assert_array_equal(free_segments(starts[:k], ends[:k], centers, limits),
                                   segment_free(starts[:k], ends[:k], centers, radii, no_links))
     assert expected.any() and not expected.all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_graph_distances_equal_scipys_dijkstra(seed):
+    """The compiled Dijkstra of the entry x exit table against scipy's on the same undirected graph:
+    random weights, parallel edges stored in both directions, zero-length edges and a part of the
+    graph no source reaches."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    from allocbench.geometry.blocked import _both_ways
+    from allocbench.geometry.kernels import graph_distances
+    rng = np.random.default_rng(seed)
+    n = 60
+    tails, heads = rng.integers(0, 50, 150), rng.integers(0, 50, 150)  # nodes 50-59: unreachable
+    weights = np.where(rng.random(150) < 0.1, 0.0, rng.uniform(0, 10, 150))
+    graph = coo_matrix((weights, (tails, heads)), shape=(n, n)).tocsr()
+
+    class Graph:  # the two attributes _both_ways reads
+        n_nodes = n
+    Graph.graph = graph
+    sources, targets = rng.choice(50, 12, replace=False), np.sort(rng.choice(n, 20, replace=False))
+    column = np.full(n, -1, dtype=np.int64)
+    column[targets] = np.arange(len(targets))
+    ours = graph_distances(*_both_ways(Graph), sources.astype(np.int64), column, len(targets))
+    theirs = shortest_path(graph, method="D", directed=False, indices=sources)[:, targets]
+    np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=0)
+    assert np.isinf(ours[:, targets >= 50]).all() if (targets >= 50).any() else True

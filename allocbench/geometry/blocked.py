@@ -62,8 +62,21 @@ def zones_near(a: NDArray[np.float64], b: NDArray[np.float64], centers: NDArray[
     return gap < radii + max(ra, rb) + 1e-9 * scale
 
 
-def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1):
-    """Entry and exit nodes, their positions per slot, and entry x exit graph distances."""
+def _both_ways(graph: ZoneGraph) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """The graph's edges in both directions as CSR arrays (indptr, indices, weights), as
+    ``shortest_path(..., directed=False)`` reads them; parallel edges are kept (Dijkstra takes the least)."""
+    coo = graph.graph.tocoo()
+    tails = np.concatenate([coo.row, coo.col]).astype(np.int64)
+    heads = np.concatenate([coo.col, coo.row]).astype(np.int64)
+    weights = np.concatenate([coo.data, coo.data]).astype(np.float64)
+    order = np.argsort(tails, kind="stable")
+    indptr = np.searchsorted(tails[order], np.arange(graph.n_nodes + 1)).astype(np.int64)
+    return indptr, heads[order], weights[order]
+
+
+def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1, compiled: bool = False):
+    """Entry and exit nodes, their positions per slot, and entry x exit graph distances (scipy's
+    Dijkstra, or with ``compiled`` numba's, which releases the GIL so the threads split it)."""
     entry_nodes = np.unique(su.node[su.node >= 0])
     exit_nodes = np.unique(st.node[st.node >= 0])
     if len(entry_nodes) == 0 or len(exit_nodes) == 0:
@@ -71,9 +84,19 @@ def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1):
     entry_pos = np.searchsorted(entry_nodes, np.maximum(su.node, 0))
     exit_pos = np.minimum(np.searchsorted(exit_nodes, np.maximum(st.node, 0)), len(exit_nodes) - 1)
     step = max(1, min(_DIST_BLOCK // max(1, graph.n_nodes), -(-len(entry_nodes) // max(1, workers))))
+    if compiled:
+        from .kernels import graph_distances
+        indptr, heads, weights = _both_ways(graph)
+        target_column = np.full(graph.n_nodes, -1, dtype=np.int64)
+        target_column[exit_nodes] = np.arange(len(exit_nodes))
 
-    def distances(lo: int) -> NDArray[np.float64]:
-        return shortest_path(graph.graph, method="D", directed=False, indices=entry_nodes[lo:lo + step])[:, exit_nodes]
+        def distances(lo: int) -> NDArray[np.float64]:
+            return graph_distances(indptr, heads, weights, entry_nodes[lo:lo + step].astype(np.int64),
+                                   target_column, len(exit_nodes))
+    else:
+        def distances(lo: int) -> NDArray[np.float64]:
+            return shortest_path(graph.graph, method="D", directed=False,
+                                 indices=entry_nodes[lo:lo + step])[:, exit_nodes]
     starts = range(0, len(entry_nodes), step)
     if workers > 1 and len(starts) > 1:
         with ThreadPoolExecutor(workers) as pool:
@@ -171,7 +194,7 @@ def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: 
     su = st = tables = None
     if alive:
         su, st = graph._slots(uavs, kernel is not None), graph._slots(tasks, kernel is not None)
-        tables = _exit_tables(graph, su, st, workers)
+        tables = _exit_tables(graph, su, st, workers, compiled=kernel is not None)
     row_order, col_order = morton_order(uavs), morton_order(tasks)
     col_blocks = [col_order[k:k + col_block] for k in range(0, m, col_block)]
 

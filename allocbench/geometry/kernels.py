@@ -105,3 +105,64 @@ def exit_min(reach: np.ndarray, node_cost: np.ndarray, exit_pos: np.ndarray, col
              out: np.ndarray) -> None:
     """out[r, k] = min(out[r, k], min over exit slots s of reach[r, exit node] + exit cost), in place."""
     _exit_min(reach, node_cost, exit_pos, np.ascontiguousarray(cols, dtype=np.int64), out)
+
+
+@njit(cache=True, nogil=True)
+def graph_distances(indptr, indices, weights, sources, target_column, n_targets):  # pragma: no cover
+    """Dijkstra (binary heap, lazy deletion) from each of ``sources`` over a CSR graph holding
+    every edge in both directions; row s of the result holds the distances to the nodes whose
+    ``target_column`` is >= 0, in that column, inf where unreachable. Each search stops once every
+    target is settled. It releases the GIL, so blocks of sources run on threads in parallel."""
+    n_nodes = indptr.shape[0] - 1
+    out = np.full((sources.shape[0], n_targets), np.inf)
+    dist = np.empty(n_nodes)
+    done = np.empty(n_nodes, dtype=np.bool_)
+    capacity = indices.shape[0] + 1
+    heap_key = np.empty(capacity)
+    heap_node = np.empty(capacity, dtype=np.int64)
+    for s in range(sources.shape[0]):
+        dist[:] = np.inf
+        done[:] = False
+        source = sources[s]
+        dist[source] = 0.0
+        heap_key[0], heap_node[0] = 0.0, source
+        size, settled = 1, 0
+        while size > 0 and settled < n_targets:
+            key, node = heap_key[0], heap_node[0]
+            size -= 1
+            if size > 0:  # move the last entry to the root and sift it down
+                last_key, last_node = heap_key[size], heap_node[size]
+                at = 0
+                while True:
+                    child = 2 * at + 1
+                    if child >= size:
+                        break
+                    if child + 1 < size and heap_key[child + 1] < heap_key[child]:
+                        child += 1
+                    if heap_key[child] >= last_key:
+                        break
+                    heap_key[at], heap_node[at] = heap_key[child], heap_node[child]
+                    at = child
+                heap_key[at], heap_node[at] = last_key, last_node
+            if done[node]:
+                continue
+            done[node] = True
+            column = target_column[node]
+            if column >= 0:
+                out[s, column] = key
+                settled += 1
+            for e in range(indptr[node], indptr[node + 1]):
+                other = indices[e]
+                candidate = key + weights[e]
+                if candidate < dist[other]:
+                    dist[other] = candidate
+                    at = size  # push and sift up
+                    size += 1
+                    while at > 0:
+                        parent = (at - 1) // 2
+                        if heap_key[parent] <= candidate:
+                            break
+                        heap_key[at], heap_node[at] = heap_key[parent], heap_node[parent]
+                        at = parent
+                    heap_key[at], heap_node[at] = candidate, other
+    return out
