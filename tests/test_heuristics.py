@@ -187,3 +187,34 @@ def test_compiled_two_exchange_makes_the_numpy_loops_swaps():
         a = two_exchange(costs, start, compiled)
         b = two_exchange_numpy(costs, start, numpy_loop)
         assert np.array_equal(a[0], b[0]) and a[1] == b[1] and a[2] == b[2] and compiled.used == numpy_loop.used
+
+
+def test_batched_two_exchange_makes_the_per_trial_swaps_under_one_budget():
+    """memetic-de's generation polish (one compiled call for every trial) against the per-trial
+    2-exchange it replaced, sharing one entry budget: the same permutations, costs and entries,
+    also when the budget runs out in the middle of a trial or before one starts."""
+    from allocbench.solvers.two_exchange_kernel import two_exchange_batch
+    rng = np.random.default_rng(12)
+    for trial in range(60):
+        n = int(rng.integers(2, 16))
+        costs = rng.uniform(0, 100, (n, n))
+        if trial % 3 == 0:
+            costs = np.round(costs / 10)
+        perms = np.array([rng.permutation(n) for _ in range(int(rng.integers(1, 8)))], dtype=np.int64)
+        evals = int(rng.integers(1, 200))
+        per_trial = EntryBudget(evals, n)
+        expected = [two_exchange(costs, p, per_trial)[:2] for p in perms.copy()]
+        first, step = n * (n - 1) // 2 * 4, (2 * (n - 2) + 1) * 4
+        start = costs[np.arange(n)[None, :], perms].sum(axis=1)
+        polished, spent = two_exchange_batch(costs, perms, start, 1e-12, 0, evals * n, first, step)
+        for (perm, cost), got, got_cost in zip(expected, perms, polished):
+            assert np.array_equal(perm, got) and cost == pytest.approx(got_cost, rel=1e-12)
+        assert int(spent.sum()) == per_trial.used
+
+
+def test_memetic_de_counts_every_trial_and_repeats_with_the_seed():
+    costs = np.random.default_rng(13).uniform(0, 10, (12, 12))
+    a = allocbench.solve(costs, "memetic-de", seed=5, budget=3000)
+    b = allocbench.solve(costs, "memetic-de", seed=5, budget=3000)
+    assert a.assignment == b.assignment and a.cost == b.cost and a.nfe == b.nfe <= 3000
+    assert a.cost >= allocbench.solve(costs, "lsa").cost - 1e-9

@@ -158,9 +158,102 @@ def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.
     return np.sort(keys)[perm]
 
 
+def _rank_rows(keys: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Each row's ranks (the permutation its random keys decode to), as :func:`_ranks` per row."""
+    order = np.argsort(keys, axis=1, kind="stable")
+    ranks = np.empty_like(order)
+    np.put_along_axis(ranks, order, np.broadcast_to(np.arange(keys.shape[1]), keys.shape), axis=1)
+    return ranks
+
+
 def run_memetic_de(problem: Problem, rng: np.random.Generator,
                    config: MemeticConfig = MemeticConfig()) -> tuple[int | None, ...]:
-    """Run memetic-de until the entry budget (budget x size cost entries) is spent.
+    """Run memetic-de until the entry budget (budget x size cost entries) is spent, a generation
+    at a time.
+
+    A generation draws every trial's F, CR, donors and crossover at once from the population at
+    its start (JADE's synchronous update [1]_), evaluates the decoded trials in one counted
+    ``problem.evaluate_many``, polishes them in one compiled call, then charges each polish
+    (4 / size of an evaluation per swap delta) and logs each new best in trial order, so the
+    harness scores every best itself; then one-to-one selection. :func:`run_memetic_de_steady`,
+    the per-trial loop it replaced, is kept as the reference.
+    """
+    try:
+        from .two_exchange_kernel import two_exchange_batch
+    except ImportError:  # numba missing: the numpy 2-exchange, one trial at a time
+        two_exchange_batch = None
+    codec = permutations(problem)
+    costs = padded_costs(problem)
+    size = codec.size
+    budget = EntryBudget(problem.budget, size, problem)
+    best: list = [math.inf, np.arange(size)]  # the best cost polished so far and its permutation
+    first, step = size * (size - 1) // 2 * 4, (2 * (size - 2) + 1) * 4
+
+    def polish(keys: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        count = min(len(keys), (budget.limit - budget.used) // size)
+        if count == 0:
+            return None
+        keys = keys[:count]
+        perms = _rank_rows(keys)
+        codec.evaluate(problem, perms)  # the decoded trials: one counted evaluation each
+        budget.used += count * size     # already charged by evaluate
+        start = costs[np.arange(size)[None, :], perms].sum(axis=1)
+        if size >= 2 and two_exchange_batch is not None:
+            polished, spent = two_exchange_batch(costs, perms, start, 1e-12, budget.used, budget.limit, first, step)
+        else:
+            polished, spent = start.copy(), np.zeros(count, dtype=np.int64)
+        for t in range(count):
+            if size >= 2 and two_exchange_batch is None:
+                perms[t], polished[t], _ = two_exchange_numpy(costs, perms[t], budget)
+            elif spent[t]:
+                budget.spend(int(spent[t]))
+            if polished[t] < best[0] - 1e-12 * max(1.0, abs(polished[t])):
+                best[0], best[1] = float(polished[t]), perms[t].copy()
+                problem.charge(0.0, codec.tasks(perms[t]))  # log a new best (the harness scores it itself)
+        return np.take_along_axis(np.sort(keys, axis=1), perms, axis=1), polished
+
+    found = polish(rng.random((config.population, size)))
+    if found is None:
+        return codec.assignment(np.arange(size))
+    keys, fit = found
+    mu_f, mu_cr = config.mu_f, config.mu_cr
+    while len(keys) >= 4 and budget.can(size):
+        n = len(keys)
+        order = np.argsort(fit)
+        top = order[: max(1, int(round(config.p_best * n)))]
+        f = mu_f + 0.1 * np.tan(np.pi * (rng.random(n) - 0.5))  # Cauchy(mu_F, 0.1), redrawn while <= 0
+        while (low := f <= 0.0).any():
+            f[low] = mu_f + 0.1 * np.tan(np.pi * (rng.random(int(low.sum())) - 0.5))
+        f = np.minimum(f, 1.0)
+        cr = np.clip(rng.normal(mu_cr, 0.1, n), 0.0, 1.0)
+        pbest = keys[top[rng.integers(len(top), size=n)]]
+        index = np.arange(n)
+        r1 = rng.integers(n - 1, size=n)
+        r1 += r1 >= index                      # r1 != i
+        r2 = rng.integers(n - 2, size=n)
+        r2 += r2 >= np.minimum(index, r1)      # then past the smaller and the larger excluded index
+        r2 += r2 >= np.maximum(index, r1)
+        mutant = keys + f[:, None] * (pbest - keys) + f[:, None] * (keys[r1] - keys[r2])
+        cross = rng.random((n, size)) < cr[:, None]
+        cross[index, rng.integers(size, size=n)] = True
+        found = polish(np.where(cross, mutant, keys))
+        if found is None:
+            break
+        trial_keys, trial_fit = found
+        k = len(trial_fit)
+        better, success = trial_fit <= fit[:k], trial_fit < fit[:k]
+        keys[:k][better], fit[:k][better] = trial_keys[better], trial_fit[better]
+        if success.any():
+            weights = f[:k][success]
+            mu_f = (1 - config.adapt_rate) * mu_f + config.adapt_rate * float((weights ** 2).sum() / weights.sum())
+            mu_cr = (1 - config.adapt_rate) * mu_cr + config.adapt_rate * float(cr[:k][success].mean())
+    return codec.assignment(best[1])
+
+
+def run_memetic_de_steady(problem: Problem, rng: np.random.Generator,
+                          config: MemeticConfig = MemeticConfig()) -> tuple[int | None, ...]:
+    """The per-trial memetic-de that :func:`run_memetic_de` replaced (steady state: each trial is
+    built from the population as the previous trials left it), kept as the reference.
 
     Each decoded trial is one counted ``problem.evaluate``; the swap deltas of its local search
     read the matrix directly and are charged through ``problem.charge`` (4 / size each), with the

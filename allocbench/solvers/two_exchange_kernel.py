@@ -52,3 +52,23 @@ def two_exchange_steps(costs, perm, cost, scale, used, limit, step):  # pragma: 
                 delta[b, k] = value
         for a in range(size):
             delta[a, a] = np.inf
+
+
+@njit(cache=True, nogil=True)
+def two_exchange_batch(costs, perms, cost, tol, used, limit, first, step):  # pragma: no cover - compiled
+    """:func:`two_exchange_steps` on each row of ``perms`` in turn (in place), charging ``first``
+    entries for a row's first neighbourhood and ``step`` per swap against one running tally; a row
+    whose first neighbourhood no longer fits keeps its start. Returns (costs, entries each row used)."""
+    count = perms.shape[0]
+    out = cost.copy()
+    spent = np.zeros(count, dtype=np.int64)
+    for t in range(count):
+        if used + first > limit:
+            continue
+        used += first
+        value, _, swaps = two_exchange_steps(costs, perms[t], out[t], tol * max(1.0, abs(out[t])), used, limit,
+                                             step)
+        used += swaps * step
+        spent[t] = first + swaps * step
+        out[t] = value
+    return out, spent
