@@ -4,8 +4,9 @@ FIFO queue of tasks whose potential fell (SPFA), over the pairs found violated b
 
 Only the potentials come from here; :func:`allocbench.certificate.verify` checks them against the
 costs, so a wrong potential can make the proof fail but never make it pass. The improvement test is
-the numpy Bellman-Ford's (the rounding bound of the very candidate), and a task scanned more than
-``n_tasks + 1`` times means a negative cycle, as Bellman-Ford's round limit does.
+the numpy Bellman-Ford's (the rounding bound of the very candidate). A cycle in the parent
+pointers, or a task scanned more than ``n_tasks + 1`` times (Bellman-Ford's round limit), means a
+negative cycle: the assignment is not optimal.
 """
 
 from __future__ import annotations
@@ -42,57 +43,6 @@ def _parent_cycle(parent):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _spfa(costs, sigma, own, rounding, v, parent):  # pragma: no cover - compiled
-    """Label-correcting from the labels in ``v`` (any labels <= 0 converge to a feasible v) over
-    every column of each row scanned: the fallback after ``MAX_PASSES`` rounds."""
-    n_uavs, n_tasks = costs.shape
-    task_row = np.full(n_tasks, -1, dtype=np.int64)
-    for i in range(n_uavs):
-        task_row[sigma[i]] = i
-    queue = np.empty(n_tasks, dtype=np.int64)   # a ring: each task is in it at most once
-    queued = np.zeros(n_tasks, dtype=np.bool_)
-    scans = np.zeros(n_tasks, dtype=np.int64)
-    head = 0
-    size = 0
-    lowered = 0
-    for j in range(n_tasks):
-        if task_row[j] >= 0:
-            queue[size] = j
-            queued[j] = True
-            size += 1
-    while size > 0:
-        j = queue[head]
-        head = (head + 1) % n_tasks
-        size -= 1
-        queued[j] = False
-        scans[j] += 1
-        if scans[j] > n_tasks + 1:
-            return 1                              # still relaxing: a negative cycle
-        i = task_row[j]
-        base = v[j] - own[i]
-        for k in range(n_tasks):
-            c = costs[i, k]
-            if c == np.inf:
-                continue
-            candidate = base + c
-            if candidate < v[k]:
-                tol = rounding * (abs(v[j]) + abs(c) + abs(own[i]) + abs(v[k]))
-                if candidate < v[k] - tol:
-                    if task_row[k] < 0:
-                        return 2                  # an unserved task lowered: not optimal
-                    v[k] = candidate
-                    parent[k] = j
-                    lowered += 1
-                    if lowered % n_tasks == 0 and _parent_cycle(parent):
-                        return 1                  # a negative cycle
-                    if not queued[k]:
-                        queue[(head + size) % n_tasks] = k
-                        queued[k] = True
-                        size += 1
-    return 0
-
-
-@njit(cache=True, nogil=True)
 def _sweep(costs, sigma, own, rounding, v, scan, scanned, task_row, rows_out, cols_out,
            parent):  # pragma: no cover - compiled
     """One Bellman-Ford round over the rows in ``scan``, labels lowered in place (Gauss-Seidel);
@@ -124,9 +74,10 @@ def _sweep(costs, sigma, own, rounding, v, scan, scanned, task_row, rows_out, co
 
 
 @njit(cache=True, nogil=True)
-def _spfa_edges(costs, sigma, own, rounding, v, start, cols, seeds, parent):  # pragma: no cover
-    """Label-correcting from ``v`` over the edges of a CSR graph (row i's columns are
-    cols[start[i]:start[i + 1]]), beginning with the tasks of the rows in ``seeds``."""
+def _spfa(costs, sigma, own, rounding, v, start, cols, seeds, parent, dense):  # pragma: no cover
+    """Label-correcting from ``v`` (any labels <= 0 that are lengths of paths converge to the
+    shortest), beginning with the tasks of the rows in ``seeds``: over the edges of a CSR graph
+    (row i's columns are cols[start[i]:start[i + 1]]), or with ``dense`` over every column."""
     n_uavs, n_tasks = costs.shape
     task_row = np.full(n_tasks, -1, dtype=np.int64)
     for i in range(n_uavs):
@@ -153,8 +104,9 @@ def _spfa_edges(costs, sigma, own, rounding, v, start, cols, seeds, parent):  # 
             return 1
         i = task_row[j]
         base = v[j] - own[i]
-        for q in range(start[i], start[i + 1]):
-            k = cols[q]
+        first, last = (0, n_tasks) if dense else (start[i], start[i + 1])
+        for q in range(first, last):
+            k = q if dense else cols[q]
             c = costs[i, k]
             candidate = base + c
             if candidate < v[k]:
@@ -215,8 +167,9 @@ def spfa_potentials(costs: np.ndarray, sigma: np.ndarray, own: np.ndarray, round
         edge_rows, edge_cols = edge_rows[order], edge_cols[order]
         start = np.searchsorted(edge_rows, np.arange(n_uavs + 1)).astype(np.int64)
         fell = np.flatnonzero(v[sigma] < scanned).astype(np.int64)
-        if _spfa_edges(costs, sigma, own, float(rounding), v, start, edge_cols, fell, parent) != 0:
+        if _spfa(costs, sigma, own, float(rounding), v, start, edge_cols, fell, parent, False) != 0:
             return None
         scan = np.flatnonzero(v[sigma] < scanned).astype(np.int64)
-    status = _spfa(costs, sigma, own, float(rounding), v, parent)
+    status = _spfa(costs, sigma, own, float(rounding), v, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                   np.arange(n_uavs, dtype=np.int64), parent, True)
     return v if status == 0 else None

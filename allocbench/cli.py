@@ -461,34 +461,32 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from .generate import write_family
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
+    return _print_written(lambda: write_family(
+        args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out, side=args.field,
+        radius=(args.radius[0], args.radius[1]), problem=args.problem, tightness=args.tightness), "--out", args.out)
+
+
+def _print_written(write: Callable[[], list[Path]], flag: str, folder: str) -> int:
+    """Run a command that writes files, print their paths; bad input (ValueError) or an unwritable
+    folder becomes the one-line usage error."""
     try:
-        paths = write_family(args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out,
-                             side=args.field, radius=(args.radius[0], args.radius[1]), problem=args.problem,
-                             tightness=args.tightness)
+        paths = write()
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
-        raise UsageError(f"--out: cannot write into {args.out}: {exc.strerror or exc}") from None
+        raise UsageError(f"{flag}: cannot write into {folder}: {exc.strerror or exc}") from None
     for path in paths:
         print(path)
     return 0
 
 
 def cmd_convert_gap(args: argparse.Namespace) -> int:
-    from .orlib import OrlibError, convert_gap_file
+    from .orlib import convert_gap_file
     if not Path(args.file).is_file():
         raise UsageError(f"{args.file}: no such file")
     if Path(args.to).exists() and not Path(args.to).is_dir():
         raise UsageError(f"--to: {args.to} is a file, not a folder")
-    try:
-        paths = convert_gap_file(args.file, args.to, args.sense, args.optima)
-    except OrlibError as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"--to: cannot write into {args.to}: {exc.strerror or exc}") from None
-    for path in paths:
-        print(path)
-    return 0
+    return _print_written(lambda: convert_gap_file(args.file, args.to, args.sense, args.optima), "--to", args.to)
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:

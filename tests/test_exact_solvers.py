@@ -268,3 +268,24 @@ def test_compiled_potentials_on_ties_and_wrong_assignments(seed, shape, high):
         if worse:
             assert potentials(costs, tuple(rotated), compiled=True) is None
             assert not certify(costs, tuple(rotated)).proven
+
+
+@pytest.mark.parametrize("passes", [0, 1])
+def test_the_dense_fallback_finds_the_same_potentials(monkeypatch, passes):
+    """After MAX_PASSES rounds of constraint generation the dense search finishes: same labels,
+    and it refutes a rotated (worse) assignment on its own."""
+    from scipy.optimize import linear_sum_assignment
+
+    import allocbench.certificate_kernel as kernel
+    rng = np.random.default_rng(14)
+    costs = rng.uniform(0, 1, (300, 300))
+    sigma = linear_sum_assignment(costs)[1].astype(np.int64)
+    own = costs[np.arange(300), sigma]
+    generated = kernel.spfa_potentials(costs, sigma, own, 3.5e-15)
+    monkeypatch.setattr(kernel, "MAX_PASSES", passes)
+    fallback = kernel.spfa_potentials(costs, sigma, own, 3.5e-15)
+    np.testing.assert_allclose(fallback, generated, rtol=0, atol=1e-12)
+    rotated = sigma.copy()
+    rotated[[0, 1, 2]] = sigma[[1, 2, 0]]
+    if costs[[0, 1, 2], rotated[:3]].sum() > own[:3].sum() + 1e-9:
+        assert kernel.spfa_potentials(costs, rotated, costs[np.arange(300), rotated], 3.5e-15) is None
