@@ -169,6 +169,16 @@ def verify(costs: NDArray[np.float64], assignment: tuple[int | None, ...],
         block, u_block = costs[lo:lo + VERIFY_ROWS], u[lo:lo + VERIFY_ROWS, None]
         slack = block - u_block
         slack -= v[None, :]
+        # the assigned pairs are tight up to rounding: check them here, then set them aside, so
+        # the block's minimum is usually >= 0 and no search for negative slacks is needed
+        local = np.flatnonzero(sigma[lo:lo + VERIFY_ROWS] >= 0)
+        tasks = sigma[lo + local]
+        tight = slack[local, tasks]
+        if len(tight):
+            bound = ROUNDING * (np.abs(block[local, tasks]) + np.abs(u_block[local, 0]) + np.abs(v[tasks]))
+            worst = max(worst, float((-tight - bound).max()))
+            least_slack = min(least_slack, float(tight.min()))
+            slack[local, tasks] = np.inf
         low = float(slack.min())
         least_slack = min(least_slack, low)
         if low < 0:  # only a negative slack can exceed its rounding bound

@@ -1,5 +1,5 @@
 """The certificate and `solve(costs, "lsa")` against scipy's LSA called directly, side by side in one
-process: the compiled potentials (numba SPFA warm-started on each row's cheapest columns) and the
+process (best of 5 rounds, the three calls in turn within a round): the compiled potentials (numba SPFA warm-started on each row's cheapest columns) and the
 numpy Bellman-Ford rounds they replaced, each followed by the same independent verification.
 
     python benchmarks/bench_certificate.py [--sizes 1000 2000 5000]
@@ -19,7 +19,7 @@ sys.path[:0] = [str(HERE), str(HERE.parent)]
 
 import allocbench  # noqa: E402
 from allocbench.certificate import certify, potentials, verify  # noqa: E402
-from common import best_of  # noqa: E402
+from common import best_of, best_of_interleaved  # noqa: E402
 
 
 def main() -> None:
@@ -34,12 +34,12 @@ def main() -> None:
         rng = np.random.default_rng(n)
         uavs, tasks = rng.uniform(0, 1000, (n, 2)), rng.uniform(0, 1000, (n, 2))
         costs = np.hypot(uavs[:, None, 0] - tasks[None, :, 0], uavs[:, None, 1] - tasks[None, :, 1])
-        lsa = best_of(lambda: linear_sum_assignment(costs))
         assignment = tuple(int(j) for j in linear_sum_assignment(costs)[1])
         result = allocbench.solve(costs, "lsa")
         assert result.proven
-        solve = best_of(lambda: allocbench.solve(costs, "lsa"))
-        compiled = best_of(lambda: verify(costs, assignment, *potentials(costs, assignment, compiled=True)))
+        lsa, solve, compiled = best_of_interleaved([
+            lambda: linear_sum_assignment(costs), lambda: allocbench.solve(costs, "lsa"),
+            lambda: verify(costs, assignment, *potentials(costs, assignment, compiled=True))])
         reference = best_of(lambda: verify(costs, assignment, *potentials(costs, assignment, compiled=False)),
                             repeat=1)
         print(f"| {n} | {lsa:.3f} s | {solve / lsa:.2f}× | {compiled / lsa:.2f}× | {reference / lsa:.2f}× |")

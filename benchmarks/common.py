@@ -24,6 +24,18 @@ def scene(n_uavs: int, n_tasks: int, n_zones: int, seed: int, radius=(15.0, 45.0
     return points(n_uavs), points(n_tasks), centers, radii
 
 
+def best_of_interleaved(functions: list[Callable[[], object]], repeat: int = 5) -> list[float]:
+    """Least wall time of each function over ``repeat`` rounds, calling them in turn within a
+    round, so a burst of load on the shared machine hits every one of them alike."""
+    times: list[list[float]] = [[] for _ in functions]
+    for _ in range(repeat):
+        for function, spent in zip(functions, times):
+            start = time.perf_counter()
+            function()
+            spent.append(time.perf_counter() - start)
+    return [min(spent) for spent in times]
+
+
 def best_of(function: Callable[[], object], repeat: int = 3) -> float:
     """Least wall time of ``repeat`` calls: the machine is shared, the minimum is the signal."""
     times = []
