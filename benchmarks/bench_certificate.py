@@ -1,6 +1,8 @@
 """The certificate and `solve(costs, "lsa")` against scipy's LSA called directly, side by side in one
-process (best of 5 rounds, the three calls in turn within a round): the compiled potentials (numba SPFA warm-started on each row's cheapest columns) and the
-numpy Bellman-Ford rounds they replaced, each followed by the same independent verification.
+process (best of 5 rounds, the three calls in turn within a round): the compiled potentials
+(constraint generation: Bellman-Ford rounds over the rows whose label fell, SPFA over the pairs
+they found violated) and the numpy Bellman-Ford rounds they replaced, each followed by the same
+independent verification.
 
     python benchmarks/bench_certificate.py [--sizes 1000 2000 5000]
 """
