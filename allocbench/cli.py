@@ -483,7 +483,7 @@ def _print_written(write: Callable[[], list[Path]], flag: str, folder: str) -> i
 def cmd_convert_gap(args: argparse.Namespace) -> int:
     from .orlib import convert_gap_file
     if not Path(args.file).is_file():
-        raise UsageError(f"{args.file}: no such file")
+        raise UsageError(f"{args.file}: " + ("a folder, not a file" if Path(args.file).is_dir() else "no such file"))
     if Path(args.to).exists() and not Path(args.to).is_dir():
         raise UsageError(f"--to: {args.to} is a file, not a folder")
     return _print_written(lambda: convert_gap_file(args.file, args.to, args.sense, args.optima), "--to", args.to)
