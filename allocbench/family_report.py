@@ -59,11 +59,15 @@ def _published_rows(published: pd.DataFrame, names: set[str]) -> list[str]:
     lines = [f"Published optima (each instance's `reference` best, on the cost scale of the file): {agree} of "
              f"{len(mine)} equal the optimum proven here.", "",
              "| instance | model | source | published | proven optimum | best known | certified lower bound | "
-             "verdict |", "|---|---|---|---|---|---|---|---|"]
+             "verdict | a cost gap is this share in profit |", "|---|---|---|---|---|---|---|---|---|"]
     for _, r in mine.iterrows():
         lines.append(f"| {r['instance']} | {r['model']} | {r['source']} | {_fmt(r['published'], '.10g')} | "
                      f"{_fmt(r['optimum'], '.10g')} | {_fmt(r['best_known'], '.10g')} | "
-                     f"{_fmt(r['lower_bound'], '.10g')} | {r['verdict']} |")
+                     f"{_fmt(r['lower_bound'], '.10g')} | {r['verdict']} | {_fmt(r['cost_to_profit'], '.4f')} |")
+    if mine["cost_to_profit"].notna().any():
+        lines += ["", "A maximisation set is written as costs offset - p_ij, so every gap on it (here and below) is "
+                  "relative to that cost, not to the profit: a cost gap g is g times the last column in profit "
+                  f"(from {mine['cost_to_profit'].min():.4f} to {mine['cost_to_profit'].max():.4f} here)."]
     return lines + [""]
 
 

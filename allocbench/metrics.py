@@ -372,10 +372,15 @@ def published_optima(instances: dict[str, Instance], results: pd.DataFrame) -> p
                 verdict = "not proven here; our best known cost is no worse"
             else:
                 verdict = "not proven here; between the certified lower bound and our best known cost"
+            # a maximisation set written as costs offset - p: a relative gap in cost is this many
+            # times that gap in profit (cost C against profit n * offset - C)
+            offset = inst.generator.get("offset") if inst.generator.get("sense") == "max" else None
+            profit = (inst.n_tasks * float(offset) - known) if offset is not None and math.isfinite(known) else math.nan
             rows.append(dict(instance=name, model=ref.model, source=ref.source, published=published,
-                             optimum=optimum, best_known=known, lower_bound=lower, verdict=verdict))
+                             optimum=optimum, best_known=known, lower_bound=lower, verdict=verdict,
+                             cost_to_profit=known / profit if profit and math.isfinite(profit) else math.nan))
     return pd.DataFrame(rows, columns=["instance", "model", "source", "published", "optimum", "best_known",
-                                       "lower_bound", "verdict"])
+                                       "lower_bound", "verdict", "cost_to_profit"])
 
 
 def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:

@@ -84,6 +84,7 @@ def test_published_optima_are_judged_in_the_report(tmp_path):
     assert "| gap1-1 | matrix |" in report and "equals the proven optimum" in report
     assert "below the proven optimum: no feasible assignment costs this little" in report
     assert "The paper's experiments" not in report  # a published gap optimum is not one of the paper's figures
+    assert "| 0.1161 |" in report and "relative to that cost, not to the profit" in report  # 39 / (375 - 39)
 
 
 @pytest.mark.parametrize("content, pattern", [
