@@ -362,8 +362,9 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out += _model_error_lines(tables.model_error)
     if not tables.suite.empty:
         out += ["## Random suite: heuristics by family and size", "",
-                "The generated instances (`instances/random/`), each run measured against its instance's proven "
-                "optimum, per generator family (never pooled across families: their gaps differ by orders of "
+                "The instances that record a generator family (the generated `instances/random/`, and problems "
+                "converted from a published set, such as `gap or-library`), each run measured against its "
+                "instance's proven optimum, per family (never pooled across families: their gaps differ by orders of "
                 "magnitude). `instance mean gaps` is the spread of the per-instance mean gaps behind the pooled "
                 "mean. Evaluations follow each solver's declared accounting (memetic-de charges a swap delta 4/n "
                 "of an evaluation), so read them with the wall time beside them.", ""]
