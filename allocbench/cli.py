@@ -372,6 +372,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 print(f"total flight length {result.total:.6f}")
             if data.family == "gap" and math.isfinite(result.lower_bound):
                 print(f"certified lower bound {result.lower_bound:.6f}")
+            largest = instance.generator.get("offset") if instance.generator.get("sense") == "max" else None
+            if isinstance(largest, (int, float)):  # a maximisation set written as costs offset - p (convert-gap)
+                print(f"profit {instance.n_tasks * largest - result.cost:.6f} (the file's transformation: profit = "
+                      f"{instance.n_tasks} * {largest:g} - cost)")
         else:
             print(f"{instance.name} [{model}, {data.family}] {result.solver}: no cost: the solver found no complete, "
                   f"feasible assignment, status {result.status}")

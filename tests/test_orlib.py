@@ -114,3 +114,11 @@ def test_bad_arguments_are_one_line_errors(tmp_path):
         empty = tmp_path / "empty.txt"
         empty.write_text("  \n")
         read_gap_file(empty)
+
+
+def test_solve_prints_the_profit_of_a_maximisation_set(tmp_path):
+    (path,) = convert_gap_file(DATA / "gap1.txt", tmp_path, "max")[:1]
+    proc = cli("solve", path)
+    assert proc.returncode == 0, proc.stderr
+    assert "total cost 39.000000 (proven optimal)" in proc.stdout
+    assert "profit 336.000000 (the file's transformation: profit = 15 * 25 - cost)" in proc.stdout
