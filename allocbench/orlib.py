@@ -159,6 +159,10 @@ def convert_gap_file(path: str | Path, out: str | Path, sense: str,
     problems = read_gap_file(path)
     if optima is not None and len(optima) != len(problems):
         raise OrlibError(f"--optima: {path} holds {len(problems)} problems, got {len(optima)} optima")
+    for k, problem in enumerate(problems, start=1):
+        if optima is not None and problem.stated_optimum is not None and optima[k - 1] != problem.stated_optimum:
+            raise OrlibError(f"--optima: problem {k}: {optima[k - 1]:g} differs from the optimum {path.name} "
+                             f"states ({problem.stated_optimum:g})")
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for k, problem in enumerate(problems, start=1):
