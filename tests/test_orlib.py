@@ -108,8 +108,8 @@ def test_bad_arguments_are_one_line_errors(tmp_path):
                           r"none\.txt: no such file")
     assert_one_line_error(cli("convert-gap", gap1, "--sense", "up", "--to", tmp_path), r"--sense")
     assert_one_line_error(cli("convert-gap", DATA, "--sense", "max", "--to", tmp_path), r"orlib-gap: a folder, not a file")
-    assert_one_line_error(cli("convert-gap", gap1, "--sense", "max", "--to", tmp_path, "--optima", "336,327,339,341,325"),
-                          r"--optima: problem 5: 325 differs from the optimum gap1\.txt states \(326\)")
+    contradicted = cli("convert-gap", gap1, "--sense", "max", "--to", tmp_path, "--optima", "336,327,339,341,325")
+    assert_one_line_error(contradicted, r"--optima: problem 5: 325 differs from the optimum gap1\.txt states \(326\)")
     assert_one_line_error(cli("convert-gap", gap1, "--sense", "max", "--to", tmp_path, "--optima", "1,a"),
                           r"--optima: expected numbers separated by commas")
     with pytest.raises(OrlibError, match="empty file"):
