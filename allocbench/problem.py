@@ -11,8 +11,11 @@ runs whose solver looked at the matrix outside the counted interface.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import mmap
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +26,23 @@ DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
 FAMILIES = ("lap", "gap", "bottleneck")
 CAPACITY_RTOL = 1e-9  # a load may exceed its capacity by this share (at least 1e-9 absolute): rounding
 _RTOL = 1e-9  # fractional charges are summed in floating point: compare within this share of the budget
+_PLAIN_PAGES_BYTES = 1 << 24  # from 16 MiB (n = 1449 square) the private copy is mapped
+
+
+def _private_copy(values: ArrayLike) -> NDArray[np.float64]:
+    """A float64 copy of ``values`` that nothing else holds.
+
+    A large one goes in an anonymous memory map instead of numpy's allocator. numpy advises the
+    kernel to back large arrays with huge pages, and assembling those can stall the first touch of
+    a fresh 200 MB array for 1-2 s right after a large solve freed memory (measured at n = 5000:
+    0.06 s for the copy alone, 1.6-2.3 s right after scipy's LSA, 0.14 s mapped, with LSA equally
+    fast on either). See benchmarks/README.md, the certificate section."""
+    source = np.asarray(values, dtype=float)
+    if source.nbytes < _PLAIN_PAGES_BYTES:
+        return np.array(source)
+    copy = np.frombuffer(mmap.mmap(-1, source.nbytes), dtype=np.float64).reshape(source.shape)
+    copy[...] = source
+    return copy
 
 
 class BudgetExhausted(Exception):
@@ -113,7 +133,7 @@ class Problem:
                    params=dict(params or {}), _weights=data.weights, _capacities=data.capacities)
 
     def __post_init__(self) -> None:
-        matrix = np.array(self._costs, dtype=float)  # a private copy: nothing a solver does reaches the caller
+        matrix = _private_copy(self._costs)  # nothing a solver does reaches the caller
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
         matrix.setflags(write=False)
@@ -326,6 +346,58 @@ class Problem:
         """Value of one assignment (one counted evaluation); for lap and bottleneck ``None`` or -1
         marks an idle UAV."""
         return float(self.evaluate_many(self.as_tasks(assignment)[None, :])[0])
+
+    @contextlib.contextmanager
+    def compiled_counter(self, max_evaluations: int) -> Iterator[tuple[NDArray[Any], ...]]:
+        """The counted evaluation for a compiled (numba) solver loop, lap and bottleneck.
+
+        Yields the arrays :func:`allocbench.counted_kernel.count_batch` evaluates through, made
+        from this run's log; on leaving, what they counted and recorded is written back to the log
+        and the run stops as :meth:`evaluate_many` would stop it (:class:`BudgetExhausted`,
+        :class:`TimeLimitReached`, or ValueError for a row that is not an assignment). At most
+        ``max_evaluations`` rows may be evaluated through one counter (it sizes the history)."""
+        if self.family == "gap":
+            raise ValueError("the compiled counter serves lap and bottleneck problems")
+        from . import counted_kernel as ck
+        if self._lookup is None:
+            self._tables()
+        log = self._log
+        capacity = max(0, min(int(max_evaluations), int(math.floor(log.budget - log.used + log.tolerance))))
+        state = np.zeros(ck.STATE_SIZE)
+        slots = {ck.USED: log.used, ck.BUDGET: log.budget, ck.TOLERANCE: log.tolerance, ck.BEST_VALUE: log.best_value,
+                 ck.BEST_TOTAL: log.best_total, ck.BEST_COST: log.best_cost, ck.NFE_TO_BEST: log.nfe_to_best,
+                 ck.FEASIBLE_LIMIT: (self._penalty - 1.0) / 2.0,
+                 ck.DEADLINE: math.inf if log.deadline is None else log.deadline, ck.STARTED: log.started,
+                 ck.BOTTLENECK: float(self.family == "bottleneck"), ck.N_PAIRS: self.n_pairs,
+                 ck.CAPACITY: int(max_evaluations)}
+        for slot, value in slots.items():
+            state[slot] = value
+        best_tasks = np.full(self.n_uavs, -1, dtype=np.int64)
+        history = np.empty((capacity, 3))
+        counter = (self._lookup, state, np.zeros(self.n_tasks), best_tasks, history)
+        try:
+            yield counter
+        finally:
+            log.used, log.best_value, log.best_total = float(state[ck.USED]), float(state[ck.BEST_VALUE]), \
+                float(state[ck.BEST_TOTAL])
+            log.best_cost, log.nfe_to_best = float(state[ck.BEST_COST]), float(state[ck.NFE_TO_BEST])
+            if state[ck.BEST_CHANGED]:
+                log.best_tasks = best_tasks.copy()
+            log.history.extend((int(e), float(v), float(t)) for e, v, t in history[:int(state[ck.N_HISTORY])])
+        status = int(state[ck.STATUS])
+        if status == ck.EXHAUSTED:
+            raise self._exhausted()
+        if status == ck.TIME_UP:
+            raise TimeLimitReached(f"stopped by the time limit of {self.time_limit_s:g} s")
+        if status == ck.INVALID_RANGE:
+            raise ValueError(f"assignment holds task {int(state[ck.ERROR_VALUE])}, outside 0..{self.n_tasks - 1} "
+                             "(or -1 for idle)")
+        if status == ck.INVALID_TWICE:
+            raise ValueError("an assignment gives one task to two UAVs")
+        if status == ck.INVALID_SERVED:
+            raise ValueError(f"an assignment serves {int(state[ck.ERROR_VALUE])} pairs, expected {self.n_pairs}")
+        if status == ck.OVER_CAPACITY:
+            raise RuntimeError(f"a compiled solver evaluated more than the {max_evaluations} rows it declared")
 
     def as_tasks(self, assignment: ArrayLike) -> NDArray[np.int64]:
         """An assignment of this family as an int64 array (ValueError if malformed)."""

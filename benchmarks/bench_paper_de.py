@@ -1,5 +1,6 @@
-"""paper-de: the shipped implementation vs a plain vectorised numpy reading of Algorithm 1,
-timed side by side in one process, and their success-rate distributions compared.
+"""paper-de: the shipped implementation (compiled generations, counted by the harness's compiled
+evaluation) vs its numpy loop and a plain vectorised numpy reading of Algorithm 1, timed side by
+side in one process, and their success-rate distributions compared.
 
     python benchmarks/bench_paper_de.py
 """
@@ -16,6 +17,7 @@ from scipy import stats
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import allocbench  # noqa: E402
+from common import best_of_interleaved  # noqa: E402
 from allocbench.metrics import wilson_interval  # noqa: E402
 from allocbench.problem import Problem  # noqa: E402
 from allocbench.solvers.encoding import padded_costs  # noqa: E402
@@ -51,9 +53,17 @@ def plain_paper_de(costs: np.ndarray, rng: np.random.Generator, n_pop=100, f=0.5
 
 
 def shipped(costs: np.ndarray, rng: np.random.Generator) -> float:
-    """The registered paper-de on a fresh harness-counted problem (every evaluation counted)."""
+    """The registered paper-de on a fresh harness-counted problem (every evaluation counted):
+    compiled generations, each counted by the harness's compiled evaluation."""
     problem = Problem(costs)
     run_paper_de(problem, rng)
+    return problem._log.best_cost
+
+
+def numpy_loop(costs: np.ndarray, rng: np.random.Generator) -> float:
+    """The same solver's numpy loop (the fallback without numba), counted by ``evaluate_many``."""
+    problem = Problem(costs)
+    run_paper_de(problem, rng, compiled=False)
     return problem._log.best_cost
 
 
@@ -67,13 +77,17 @@ def main() -> None:
     inst = allocbench.load_instance(ROOT / "instances" / "paper" / "simple-r5.json")
     costs = allocbench.cost_matrix(inst, "fast")
     seeds = range(30)
-    timed_runs(shipped, costs, range(2)), timed_runs(plain_paper_de, costs, range(2))  # warm up
-    rounds = [(timed_runs(shipped, costs, seeds)[0], timed_runs(plain_paper_de, costs, seeds)[0]) for _ in range(3)]
-    fast, plain = min(r[0] for r in rounds), min(r[1] for r in rounds)
-    print("30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 3 rounds:")
-    print(f"  shipped paper-de   {fast:.3f} s")
-    print(f"  plain numpy        {plain:.3f} s")
-    print(f"  ratio shipped / plain = {fast / plain:.2f} (target <= 0.5)")
+    for function in (shipped, numpy_loop, plain_paper_de):  # warm up (numba's kernels load)
+        timed_runs(function, costs, range(2))
+    fast, loop, plain = best_of_interleaved([lambda f=f: timed_runs(f, costs, seeds)
+                                             for f in (shipped, numpy_loop, plain_paper_de)], repeat=5)
+    print("30 runs x 20,000 evaluations, n = 10 (paper simple case, fast model), best of 5 interleaved rounds:")
+    print(f"  shipped paper-de (compiled)  {fast:.3f} s")
+    print(f"  its numpy loop               {loop:.3f} s")
+    print(f"  plain numpy reading          {plain:.3f} s")
+    print(f"  ratio shipped / plain = {fast / plain:.3f} (target <= 0.1);  numpy loop / plain = {loop / plain:.2f}")
+    same = [shipped(costs, np.random.default_rng(s)) == numpy_loop(costs, np.random.default_rng(s)) for s in seeds]
+    print(f"  shipped and numpy loop: the same best cost in {sum(same)} of {len(same)} seeds")
 
     hard = allocbench.cost_matrix(allocbench.load_instance(ROOT / "instances" / "paper" / "complex-two-zones.json"), "fast")
     optimum = allocbench.solve(hard, "lsa").cost

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from ..problem import Problem
 from .base import register
 from .encoding import padded_costs, permutations
+from .paper_de import rank_repair
 
 
 @dataclass(frozen=True)
@@ -158,14 +159,6 @@ def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.
     return np.sort(keys)[perm]
 
 
-def _rank_rows(keys: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Each row's ranks (the permutation its random keys decode to), as :func:`_ranks` per row."""
-    order = np.argsort(keys, axis=1, kind="stable")
-    ranks = np.empty_like(order)
-    np.put_along_axis(ranks, order, np.broadcast_to(np.arange(keys.shape[1]), keys.shape), axis=1)
-    return ranks
-
-
 def run_memetic_de(problem: Problem, rng: np.random.Generator,
                    config: MemeticConfig = MemeticConfig()) -> tuple[int | None, ...]:
     """Run memetic-de until the entry budget (budget x size cost entries) is spent, a generation
@@ -194,7 +187,7 @@ def run_memetic_de(problem: Problem, rng: np.random.Generator,
         if count == 0:
             return None
         keys = keys[:count]
-        perms = _rank_rows(keys)
+        perms = rank_repair(keys)  # each row's keys decode to the permutation of their ranks
         codec.evaluate(problem, perms)  # the decoded trials: one counted evaluation each
         budget.used += count * size     # already charged by evaluate
         start = costs[np.arange(size)[None, :], perms].sum(axis=1)

@@ -26,7 +26,9 @@ The paper leaves three choices open; each is a parameter with the faithful readi
 The donor triple is drawn exactly uniformly in O(Np) (draw ranks among the remaining indices and
 step over the excluded ones), the draws for many generations come in one call, and the repair's
 second argsort is a scatter, so a generation is a handful of array operations with no Python
-loop over individuals.
+loop over individuals. Where numba is available the generations run compiled instead
+(:mod:`allocbench.solvers.paper_de_kernel`), with the same draws and the same trials, each
+generation counted by the harness's compiled evaluation (:mod:`allocbench.counted_kernel`).
 """
 
 from __future__ import annotations
@@ -69,17 +71,21 @@ class DEConfig:
         return config
 
 
-def rank_repair(mutant: NDArray[np.float64], rng: np.random.Generator | None = None) -> NDArray[np.int64]:
+def rank_repair(mutant: NDArray[np.float64], rng: np.random.Generator | None = None,
+                keys: NDArray[np.float64] | None = None) -> NDArray[np.int64]:
     """Ranks (0-based) of each row's values in ascending order: the paper's repair. Ties keep
-    dimension order, or, given ``rng``, are broken uniformly at random.
+    dimension order, or, given ``rng`` (or drawn ``keys`` of the same shape), are broken uniformly
+    at random.
 
     >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
     [[5, 2, 1, 3, 4]]
     """
-    if rng is None:
+    if keys is None and rng is not None:
+        keys = rng.random(mutant.shape)
+    if keys is None:
         order = np.argsort(mutant, axis=1, kind="stable")
     else:
-        order = np.lexsort((rng.random(mutant.shape), mutant), axis=1)
+        order = np.lexsort((keys, mutant), axis=1)
     ranks = np.empty_like(order)
     ranks[np.arange(len(mutant))[:, None], order] = np.arange(mutant.shape[1])
     return ranks
@@ -93,6 +99,32 @@ def any_distinct_donors(rng: np.random.Generator, size: int, generations: int) -
     return np.argpartition(keys, 3, axis=-1)[..., :3]
 
 
+def donor_draws(rng: np.random.Generator, size: int, generations: int | None = None) -> NDArray[np.int64]:
+    """The raw draws behind :func:`distinct_donors`, shape (3, generations, size) or (3, size):
+    r1 uniform in [0, size - 1), then r2 in [0, size - 2), then r3 in [0, size - 3)."""
+    if size < 4:
+        raise ValueError(f"DE/rand/1 needs a population of at least 4, got {size}")
+    shape = (size,) if generations is None else (generations, size)
+    return np.stack([rng.integers(0, size - k, shape) for k in (1, 2, 3)])
+
+
+def step_over(draws: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Donor indices from :func:`donor_draws`: each draw, a rank among the indices still allowed,
+    mapped by stepping over the excluded ones (the target, then r1, then r2), shape (..., size, 3)."""
+    r1, r2, r3 = draws.copy()
+    target = np.arange(r1.shape[-1])
+    r1 += r1 >= target
+    lo, hi = np.minimum(target, r1), np.maximum(target, r1)
+    r2 += r2 >= lo
+    r2 += r2 >= hi
+    # the three excluded indices in ascending order (a sort of three distinct values, elementwise)
+    first, last = np.minimum(lo, r2), np.maximum(hi, r2)
+    middle = target + r1 + r2 - first - last
+    for row in (first, middle, last):
+        r3 += r3 >= row
+    return np.stack([r1, r2, r3], axis=-1)
+
+
 def distinct_donors(rng: np.random.Generator, size: int, generations: int | None = None) -> NDArray[np.int64]:
     """For every target i in range(size), three distinct indices r1, r2, r3, none equal to i.
 
@@ -101,57 +133,71 @@ def distinct_donors(rng: np.random.Generator, size: int, generations: int | None
     stepping over the excluded (sorted) indices. With ``generations`` the draws for that many
     generations come at once, shape (generations, size, 3); otherwise shape (size, 3).
     """
-    if size < 4:
-        raise ValueError(f"DE/rand/1 needs a population of at least 4, got {size}")
-    shape = (size,) if generations is None else (generations, size)
-    target = np.arange(size)
-    r1 = rng.integers(0, size - 1, shape)
-    r1 += r1 >= target
-    lo, hi = np.minimum(target, r1), np.maximum(target, r1)
-    r2 = rng.integers(0, size - 2, shape)
-    r2 += r2 >= lo
-    r2 += r2 >= hi
-    excluded = np.sort(np.stack([np.broadcast_to(target, shape), r1, r2]), axis=0)
-    r3 = rng.integers(0, size - 3, shape)
-    for row in excluded:
-        r3 += r3 >= row
-    return np.stack([r1, r2, r3], axis=-1)
+    return step_over(donor_draws(rng, size, generations))
 
 
 _GENERATION_BLOCK = 512  # random draws are made for this many generations at a time
+_KEYS_PER_BLOCK = 1 << 22  # random tie-break: at most this many drawn keys (32 MB) per block
 
 
-def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = DEConfig()) -> tuple[int | None, ...]:
-    """Run Algorithm 1 until the evaluation budget is spent; every fitness goes through the
-    harness-counted ``problem.evaluate_many``. Returns the best assignment found."""
+def _compiled_generations() -> Any:
+    """The compiled generation loop, or None where numba cannot be imported (the numpy loop then
+    runs the same generations)."""
+    try:
+        from .paper_de_kernel import de_generations
+    except ImportError:  # pragma: no cover - numba missing on this platform
+        return None
+    return de_generations
+
+
+def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = DEConfig(),
+                 compiled: bool | None = None) -> tuple[int | None, ...]:
+    """Run Algorithm 1 until the evaluation budget is spent; every fitness is counted by the
+    harness (``problem.evaluate_many``, or its compiled form inside the compiled loop). Returns the
+    best assignment found.
+
+    ``compiled``: None runs the compiled loop where numba is available, False the numpy loop, True
+    insists on the compiled one. Both draw the same random numbers in the same order and make the
+    same trials (tested); only the last bits of a total can differ (see
+    :mod:`allocbench.counted_kernel`)."""
     codec = permutations(problem)
     n_pop, size = config.population, codec.size
     if problem.budget < n_pop:
         raise ValueError(f"budget {problem.budget} is smaller than the population {n_pop}")
+    step = None if compiled is False else _compiled_generations()
+    if compiled and step is None:
+        raise RuntimeError("the compiled paper-de loop needs numba, which cannot be imported")
     population = np.argsort(rng.random((n_pop, size)), axis=1)
     fitness = codec.evaluate(problem, population)
     best = int(np.argmin(fitness))
-    best_cost, best_perm = float(fitness[best]), population[best].copy()
+    best_cost, best_perm = np.array([fitness[best]]), population[best].copy()
     generations = (problem.budget - n_pop) // n_pop if config.generations is None else config.generations
-    tie_rng = rng if config.tie_break == "random" else None
-    for block in range(0, generations, _GENERATION_BLOCK):
-        count = min(_GENERATION_BLOCK, generations - block)
-        if config.donors == "include-target":
-            donors_block = any_distinct_donors(rng, n_pop, count)
-        else:
-            donors_block = distinct_donors(rng, n_pop, count)
+    random_ties = config.tie_break == "random"
+    block_size = max(1, min(_GENERATION_BLOCK, _KEYS_PER_BLOCK // (n_pop * size))) if random_ties else _GENERATION_BLOCK
+    for block in range(0, generations, block_size):
+        count = min(block_size, generations - block)
+        include = config.donors == "include-target"
+        draws = any_distinct_donors(rng, n_pop, count).transpose(2, 0, 1) if include else donor_draws(rng, n_pop, count)
         take_block = rng.random((count, n_pop)) < config.crossover
-        for donors, take in zip(donors_block, take_block):
-            picked = population[donors]  # (Np, 3, size)
+        keys_block = rng.random((count, n_pop, size)) if random_ties else np.empty((0, 1, 1))
+        if step is not None:  # the compiled loop steps over the excluded indices itself
+            with problem.compiled_counter(count * n_pop) as counter:
+                step(counter, population, fitness, np.ascontiguousarray(draws), not include, take_block, keys_block,
+                     config.scale_factor, codec.n_uavs, codec.n_tasks, best_perm, best_cost)
+            continue
+        donors_block = draws.transpose(1, 2, 0) if include else step_over(draws)
+        for g in range(count):
+            picked = population[donors_block[g]]  # (Np, 3, size)
             mutant = picked[:, 2] + config.scale_factor * (picked[:, 0] - picked[:, 1])
-            trial = np.where(take[:, None], rank_repair(mutant, tie_rng), population)
+            keys = keys_block[g] if random_ties else None
+            trial = np.where(take_block[g][:, None], rank_repair(mutant, keys=keys), population)
             trial_fitness = codec.evaluate(problem, trial)
             better = trial_fitness < fitness
             population[better] = trial[better]
             fitness[better] = trial_fitness[better]
             leader = int(np.argmin(trial_fitness))
-            if trial_fitness[leader] < best_cost:
-                best_cost, best_perm = float(trial_fitness[leader]), trial[leader].copy()
+            if trial_fitness[leader] < best_cost[0]:
+                best_cost[0], best_perm = trial_fitness[leader], trial[leader].copy()
     return codec.assignment(best_perm)
 
 

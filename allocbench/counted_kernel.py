@@ -1,0 +1,202 @@
+"""The harness's counted evaluation, compiled (numba), for solvers whose loop is compiled.
+
+:func:`count_batch` does to a batch of lap or bottleneck assignments what
+:meth:`allocbench.problem.Problem.evaluate_many` does: the clock, the budget, the same validation,
+the same scores (the lookup table with the penalty for a forbidden pair), the count, and every
+best-so-far improvement recorded in evaluation order with its time. The arrays it works on belong to
+the problem: :meth:`Problem.compiled_counter` makes them from the run's log and writes them back,
+so what a compiled solver spent and found is the harness's own record, as in the Python path.
+
+A row is summed as numpy sums it (:func:`_pairwise_sum`), so every value is bit for bit the one
+``evaluate_many`` returns: a heuristic compares equal-cost assignments the same way on both paths.
+
+numba's cache does not see a change to this file from the solver kernels that call it: after editing
+it, delete the ``*.nbi``/``*.nbc`` files under ``allocbench/solvers/__pycache__``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit, objmode
+
+# slots of the float64 state array
+USED, BUDGET, TOLERANCE, BEST_VALUE, BEST_TOTAL, BEST_COST, NFE_TO_BEST, FEASIBLE_LIMIT, DEADLINE, STARTED = range(10)
+BOTTLENECK, STATUS, N_HISTORY, ERROR_VALUE, N_PAIRS, STAMP, BEST_CHANGED, CAPACITY = range(10, 18)
+STATE_SIZE = 18
+# STATUS values
+RUNNING, EXHAUSTED, TIME_UP, INVALID_RANGE, INVALID_TWICE, INVALID_SERVED, OVER_CAPACITY = range(7)
+
+
+@njit(cache=True)
+def _now():  # pragma: no cover - compiled
+    with objmode(now="float64"):
+        now = time.perf_counter()
+    return now
+
+
+@njit(cache=True)
+def _improves(value, best):  # pragma: no cover - compiled
+    """problem._improves: better by more than 1e-12 relative."""
+    return value < best - 1e-12 * max(1.0, abs(value))
+
+
+@njit(cache=True)
+def _block_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's pairwise_sum below its block size (128): eight accumulators, or a plain loop under 8."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's pairwise summation of a[lo:lo + n] (``pairwise_sum`` in its loops_utils): blocks of
+    at most 128 entries, and above that the sum of two halves, the first a multiple of 8 long.
+    ``values.sum(axis=1)`` of a C-contiguous matrix is ``0.0 +`` this over each row (tested bit for
+    bit). The halving is walked with an explicit stack: numba cannot load a cached recursive function."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    starts, sizes = np.empty(64, dtype=np.int64), np.empty(64, dtype=np.int64)
+    left, has_left = np.empty(64), np.zeros(64, dtype=np.bool_)
+    depth = 0
+    starts[0], sizes[0] = lo, n
+    while True:
+        size = sizes[depth]
+        if size > 128:  # descend into the first half
+            half = size // 2
+            half -= half % 8
+            starts[depth + 1], sizes[depth + 1], has_left[depth + 1] = starts[depth], half, False
+            depth += 1
+            continue
+        value = _block_sum(a, starts[depth], size)
+        while True:  # hand the value up: a first half waits for its sibling, a second one completes
+            depth -= 1
+            if depth < 0:
+                return value
+            if has_left[depth]:
+                value = left[depth] + value
+                continue
+            left[depth], has_left[depth] = value, True
+            half = sizes[depth] // 2
+            half -= half % 8
+            starts[depth + 1], sizes[depth + 1], has_left[depth + 1] = starts[depth] + half, sizes[depth] - half, False
+            depth += 1
+            break
+
+
+@njit(cache=True)
+def _invalid(state, tasks, n_tasks, status, value):  # pragma: no cover - compiled
+    """Mark the batch refused, with problem._validate's message data (the batch's extreme task)."""
+    state[STATUS] = status
+    if status == INVALID_RANGE:
+        low, high = tasks.min(), tasks.max()
+        value = low if low < -1 else high
+    state[ERROR_VALUE] = value
+    return 0
+
+
+@njit(cache=True)
+def count_batch(counter, tasks, values):  # pragma: no cover - compiled
+    """Evaluate the rows of ``tasks`` (task of each UAV, -1 idle) into ``values``, counted and
+    recorded; returns how many rows were evaluated. Fewer than ``len(tasks)`` means the run must
+    stop: the budget ran out after those rows, the time limit passed (0 rows), or a row was not an
+    assignment (0 rows); STATUS says which, and the problem raises it when the counter closes."""
+    lookup, state, marks, best_tasks, history = counter
+    if state[STATUS] != RUNNING:
+        return 0
+    if state[DEADLINE] < np.inf and _now() > state[DEADLINE]:
+        state[STATUS] = TIME_UP
+        return 0
+    room = int(np.floor(state[BUDGET] - state[USED] + state[TOLERANCE]))
+    if room <= 0:
+        state[STATUS] = EXHAUSTED
+        return 0
+    n_rows, n_uavs = tasks.shape
+    if n_rows > state[CAPACITY]:  # more than the solver declared when it opened the counter
+        state[STATUS] = OVER_CAPACITY
+        return 0
+    rows = min(room, n_rows)
+    state[CAPACITY] -= rows
+    n_tasks = lookup.shape[1] - 1
+    batch = tasks[:rows]
+    bottleneck = state[BOTTLENECK] > 0
+    totals = np.empty(rows)
+    picked = np.empty(n_uavs)
+    stamp = state[STAMP]
+    for r in range(rows):  # validate (problem._validate) and score every row before counting any
+        stamp += 1.0
+        served = 0
+        peak = -np.inf
+        for i in range(n_uavs):
+            j = batch[r, i]
+            if j < 0:
+                if j < -1:
+                    return _invalid(state, batch, n_tasks, INVALID_RANGE, 0)
+                picked[i] = lookup[i, n_tasks]  # the idle column: it costs nothing
+                continue
+            if j >= n_tasks:
+                return _invalid(state, batch, n_tasks, INVALID_RANGE, 0)
+            if marks[j] == stamp:
+                state[STAMP] = stamp
+                return _invalid(state, batch, n_tasks, INVALID_TWICE, 0)
+            marks[j] = stamp
+            served += 1
+            cost = lookup[i, j]
+            if cost > peak:
+                peak = cost
+            picked[i] = cost
+        if served != state[N_PAIRS]:
+            state[STAMP] = stamp
+            return _invalid(state, batch, n_tasks, INVALID_SERVED, served)
+        total = 0.0 + (_block_sum(picked, 0, n_uavs) if n_uavs <= 128 else _pairwise_sum(picked, 0, n_uavs))
+        values[r] = peak if bottleneck else total
+        totals[r] = total
+    state[STAMP] = stamp
+    start = state[USED]
+    state[USED] = start + rows
+    running = state[BEST_VALUE]  # the least value before each row (problem.evaluate_many's `before`)
+    for r in range(rows):
+        value, total = values[r], totals[r]
+        candidate = value <= running if bottleneck else value < running
+        running = min(running, value)
+        if not candidate:
+            continue
+        better = _improves(value, state[BEST_VALUE]) or (
+            bottleneck and not _improves(state[BEST_VALUE], value) and _improves(total, state[BEST_TOTAL]))
+        if not better:
+            continue
+        state[BEST_VALUE], state[BEST_TOTAL], state[BEST_CHANGED] = value, total, 1.0
+        best_tasks[:] = batch[r]
+        if value <= state[FEASIBLE_LIMIT]:
+            at = start + r + 1
+            state[BEST_COST], state[NFE_TO_BEST] = value, at
+            k = int(state[N_HISTORY])
+            history[k, 0] = np.ceil(at - state[TOLERANCE])
+            history[k, 1] = value
+            history[k, 2] = _now() - state[STARTED]
+            state[N_HISTORY] = k + 1
+    if rows < n_rows:
+        state[STATUS] = EXHAUSTED
+    return rows
