@@ -23,8 +23,8 @@ from numba import njit, objmode
 
 # slots of the float64 state array
 USED, BUDGET, TOLERANCE, BEST_VALUE, BEST_TOTAL, BEST_COST, NFE_TO_BEST, FEASIBLE_LIMIT, DEADLINE, STARTED = range(10)
-BOTTLENECK, STATUS, N_HISTORY, ERROR_VALUE, N_PAIRS, STAMP, BEST_CHANGED, CAPACITY = range(10, 18)
-STATE_SIZE = 18
+BOTTLENECK, STATUS, N_HISTORY, ERROR_VALUE, N_PAIRS, STAMP, BEST_CHANGED, CAPACITY, LOG_CAPACITY = range(10, 19)
+STATE_SIZE = 19
 # STATUS values
 RUNNING, EXHAUSTED, TIME_UP, INVALID_RANGE, INVALID_TWICE, INVALID_SERVED, OVER_CAPACITY = range(7)
 
@@ -118,6 +118,60 @@ def _invalid(state, tasks, n_tasks, status, value):  # pragma: no cover - compil
 
 
 @njit(cache=True)
+def _score_row(lookup, state, marks, row, picked, bottleneck):  # pragma: no cover - compiled
+    """Validate one assignment (problem._validate) and score it (problem._score):
+    (RUNNING or the INVALID_* status, value, total, pairs served)."""
+    n_tasks = lookup.shape[1] - 1
+    stamp = state[STAMP] + 1.0
+    state[STAMP] = stamp
+    served = 0
+    peak = -np.inf
+    for i in range(row.shape[0]):
+        j = row[i]
+        if j < 0:
+            if j < -1:
+                return INVALID_RANGE, 0.0, 0.0, served
+            picked[i] = lookup[i, n_tasks]  # the idle column: it costs nothing
+            continue
+        if j >= n_tasks:
+            return INVALID_RANGE, 0.0, 0.0, served
+        if marks[j] == stamp:
+            return INVALID_TWICE, 0.0, 0.0, served
+        marks[j] = stamp
+        served += 1
+        cost = lookup[i, j]
+        if cost > peak:
+            peak = cost
+        picked[i] = cost
+    if served != state[N_PAIRS]:
+        return INVALID_SERVED, 0.0, 0.0, served
+    n = row.shape[0]
+    total = 0.0 + (_block_sum(picked, 0, n) if n <= 128 else _pairwise_sum(picked, 0, n))
+    return RUNNING, (peak if bottleneck else total), total, served
+
+
+@njit(cache=True)
+def _record(state, best_tasks, history, row, value, total, at):  # pragma: no cover - compiled
+    """problem._record: the new best, and, when feasible, a history point at evaluation ``at``."""
+    state[BEST_VALUE], state[BEST_TOTAL], state[BEST_CHANGED] = value, total, 1.0
+    best_tasks[:] = row
+    if value <= state[FEASIBLE_LIMIT]:
+        state[BEST_COST], state[NFE_TO_BEST] = value, at
+        k = int(state[N_HISTORY])
+        history[k, 0] = np.ceil(at - state[TOLERANCE])
+        history[k, 1] = value
+        history[k, 2] = _now() - state[STARTED]
+        state[N_HISTORY] = k + 1
+
+
+@njit(cache=True)
+def _better(state, value, total, bottleneck):  # pragma: no cover - compiled
+    """problem._better: a lower value, or (bottleneck) the same longest flight with a lower total."""
+    return _improves(value, state[BEST_VALUE]) or (
+        bottleneck and not _improves(state[BEST_VALUE], value) and _improves(total, state[BEST_TOTAL]))
+
+
+@njit(cache=True)
 def count_batch(counter, tasks, values):  # pragma: no cover - compiled
     """Evaluate the rows of ``tasks`` (task of each UAV, -1 idle) into ``values``, counted and
     recorded; returns how many rows were evaluated. Fewer than ``len(tasks)`` means the run must
@@ -145,7 +199,9 @@ def count_batch(counter, tasks, values):  # pragma: no cover - compiled
     totals = np.empty(rows)
     picked = np.empty(n_uavs)
     stamp = state[STAMP]
-    for r in range(rows):  # validate (problem._validate) and score every row before counting any
+    # validate (problem._validate) and score every row before counting any; _score_row's loop,
+    # written out here because the call costs as much again at n = 10
+    for r in range(rows):
         stamp += 1.0
         served = 0
         peak = -np.inf
@@ -181,22 +237,39 @@ def count_batch(counter, tasks, values):  # pragma: no cover - compiled
         value, total = values[r], totals[r]
         candidate = value <= running if bottleneck else value < running
         running = min(running, value)
-        if not candidate:
-            continue
-        better = _improves(value, state[BEST_VALUE]) or (
-            bottleneck and not _improves(state[BEST_VALUE], value) and _improves(total, state[BEST_TOTAL]))
-        if not better:
-            continue
-        state[BEST_VALUE], state[BEST_TOTAL], state[BEST_CHANGED] = value, total, 1.0
-        best_tasks[:] = batch[r]
-        if value <= state[FEASIBLE_LIMIT]:
-            at = start + r + 1
-            state[BEST_COST], state[NFE_TO_BEST] = value, at
-            k = int(state[N_HISTORY])
-            history[k, 0] = np.ceil(at - state[TOLERANCE])
-            history[k, 1] = value
-            history[k, 2] = _now() - state[STARTED]
-            state[N_HISTORY] = k + 1
+        if candidate and _better(state, value, total, bottleneck):
+            _record(state, best_tasks, history, batch[r], value, total, start + r + 1)
     if rows < n_rows:
         state[STATUS] = EXHAUSTED
     return rows
+
+
+@njit(cache=True)
+def charge(counter, evaluations, tasks):  # pragma: no cover - compiled
+    """problem.charge: count ``evaluations`` (fractional) of work done by reading the costs, then,
+    if ``tasks`` is not empty, score that assignment and record it if it is a new best. Returns
+    False (STATUS set) when the clock or the budget refuses it, or the assignment is invalid."""
+    lookup, state, marks, best_tasks, history = counter
+    if state[STATUS] != RUNNING:
+        return False
+    if state[DEADLINE] < np.inf and _now() > state[DEADLINE]:
+        state[STATUS] = TIME_UP
+        return False
+    if state[USED] + evaluations > state[BUDGET] + state[TOLERANCE]:
+        state[STATUS] = EXHAUSTED
+        return False
+    state[USED] += evaluations
+    if tasks.shape[0] == 0:
+        return True
+    if state[LOG_CAPACITY] < 1:  # a scored assignment may take a history slot
+        state[STATUS] = OVER_CAPACITY
+        return False
+    state[LOG_CAPACITY] -= 1
+    bottleneck = state[BOTTLENECK] > 0
+    status, value, total, served = _score_row(lookup, state, marks, tasks, np.empty(tasks.shape[0]), bottleneck)
+    if status != RUNNING:
+        _invalid(state, tasks.reshape(1, tasks.shape[0]), lookup.shape[1] - 1, status, served)
+        return False
+    if _better(state, value, total, bottleneck):
+        _record(state, best_tasks, history, tasks, value, total, state[USED])
+    return True

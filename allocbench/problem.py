@@ -348,14 +348,15 @@ class Problem:
         return float(self.evaluate_many(self.as_tasks(assignment)[None, :])[0])
 
     @contextlib.contextmanager
-    def compiled_counter(self, max_evaluations: int) -> Iterator[tuple[NDArray[Any], ...]]:
+    def compiled_counter(self, max_evaluations: int, max_charged: int = 0) -> Iterator[tuple[NDArray[Any], ...]]:
         """The counted evaluation for a compiled (numba) solver loop, lap and bottleneck.
 
         Yields the arrays :func:`allocbench.counted_kernel.count_batch` evaluates through, made
         from this run's log; on leaving, what they counted and recorded is written back to the log
         and the run stops as :meth:`evaluate_many` would stop it (:class:`BudgetExhausted`,
         :class:`TimeLimitReached`, or ValueError for a row that is not an assignment). At most
-        ``max_evaluations`` rows may be evaluated through one counter (it sizes the history)."""
+        ``max_evaluations`` rows may be evaluated, and ``max_charged`` assignments logged by
+        :func:`allocbench.counted_kernel.charge`, through one counter (they size the history)."""
         if self.family == "gap":
             raise ValueError("the compiled counter serves lap and bottleneck problems")
         from . import counted_kernel as ck
@@ -369,11 +370,11 @@ class Problem:
                  ck.FEASIBLE_LIMIT: (self._penalty - 1.0) / 2.0,
                  ck.DEADLINE: math.inf if log.deadline is None else log.deadline, ck.STARTED: log.started,
                  ck.BOTTLENECK: float(self.family == "bottleneck"), ck.N_PAIRS: self.n_pairs,
-                 ck.CAPACITY: int(max_evaluations)}
+                 ck.CAPACITY: int(max_evaluations), ck.LOG_CAPACITY: int(max_charged)}
         for slot, value in slots.items():
             state[slot] = value
         best_tasks = np.full(self.n_uavs, -1, dtype=np.int64)
-        history = np.empty((capacity, 3))
+        history = np.empty((capacity + max(0, int(max_charged)), 3))
         counter = (self._lookup, state, np.zeros(self.n_tasks), best_tasks, history)
         try:
             yield counter
@@ -397,7 +398,8 @@ class Problem:
         if status == ck.INVALID_SERVED:
             raise ValueError(f"an assignment serves {int(state[ck.ERROR_VALUE])} pairs, expected {self.n_pairs}")
         if status == ck.OVER_CAPACITY:
-            raise RuntimeError(f"a compiled solver evaluated more than the {max_evaluations} rows it declared")
+            raise RuntimeError(f"a compiled solver evaluated more than the {max_evaluations} rows (or logged more "
+                               f"than the {max_charged} assignments) it declared")
 
     def as_tasks(self, assignment: ArrayLike) -> NDArray[np.int64]:
         """An assignment of this family as an int64 array (ValueError if malformed)."""

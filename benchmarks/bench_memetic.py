@@ -1,6 +1,7 @@
 """memetic-de per run against paper-de, side by side in one process (n = 10, the paper's simple case
-under the fast model, budget 20,000): the shipped generation-at-a-time memetic-de, and the per-trial
-loop it replaced (``run_memetic_de_steady``) with its compiled and its numpy 2-exchange. Then the
+under the fast model, budget 20,000): the shipped memetic-de (compiled generations), its numpy
+loop, and the per-trial loop the generations replaced (``run_memetic_de_steady``) with its compiled
+and its numpy 2-exchange. Then the
 success of the shipped and the replaced loop on a 100 x 100 instance at a budget where the
 generations matter, with Fisher's exact test on the successes and Mann-Whitney U on the final costs.
 
@@ -10,6 +11,7 @@ generations matter, with Fisher's exact test on the successes and Mann-Whitney U
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import tempfile
 import time
@@ -67,11 +69,13 @@ def main() -> None:
     costs = cost_matrix(load_instance(ROOT / "instances" / "paper" / "simple-r5.json"), "fast")
     paper = per_run(costs, "paper-de", args.runs)
     shipped = per_run(costs, "memetic-de", args.runs)
+    numpy_loop = with_loop(costs, args.runs, functools.partial(memetic.run_memetic_de, compiled=False))
     steady = with_loop(costs, args.runs, memetic.run_memetic_de_steady)
     steady_numpy = with_loop(costs, args.runs, memetic.run_memetic_de_steady, memetic.two_exchange_numpy)
     print("| solver | s / run | ratio to paper-de |\n|---|---|---|")
     print(f"| paper-de | {paper:.4f} | 1 |")
-    print(f"| memetic-de, a generation at a time (shipped) | {shipped:.4f} | **{shipped / paper:.2f}×** |")
+    print(f"| memetic-de, compiled generations (shipped) | {shipped:.4f} | **{shipped / paper:.2f}×** |")
+    print(f"| memetic-de, its numpy loop (the same runs) | {numpy_loop:.4f} | {numpy_loop / paper:.2f}× |")
     print(f"| memetic-de, per-trial loop, compiled 2-exchange (replaced) | {steady:.4f} | {steady / paper:.2f}× |")
     print(f"| memetic-de, per-trial loop, numpy 2-exchange | {steady_numpy:.4f} | {steady_numpy / paper:.2f}× |")
 

@@ -86,7 +86,7 @@ def test_the_compiled_counter_keeps_the_clock_and_its_declared_size():
         with late.compiled_counter(1) as counter:
             assert count_batch(counter, np.array([[0, 1, 2]]), np.empty(1)) == 0
     assert late.evaluations == 0
-    with pytest.raises(RuntimeError, match="more than the 1 rows it declared"):
+    with pytest.raises(RuntimeError, match="more than the 1 rows"):
         with Problem(np.ones((3, 3))).compiled_counter(1) as counter:
             count_batch(counter, np.array([[0, 1, 2], [1, 2, 0]]), np.empty(2))
     with pytest.raises(ValueError, match="lap and bottleneck"):
@@ -144,3 +144,68 @@ def test_compiled_paper_de_stops_where_the_numpy_loop_stops():
         logs.append(_log_of(problem))
     assert logs[0][0] == 2050
     _same_log(*logs)
+
+
+def test_the_compiled_charge_counts_and_logs_what_problem_charge_does():
+    """Charges with and without an assignment, in one order, on both paths: the same count, best
+    and history; the budget refuses the same charge; a bad assignment gets the same message."""
+    from allocbench.counted_kernel import charge
+    rng = np.random.default_rng(31)
+    costs = rng.uniform(0, 10, (6, 8))
+    python, compiled = Problem(costs, budget=20), Problem(costs, budget=20)
+    steps = [(float(rng.integers(0, 5)) / 3, np.argsort(rng.random(8))[:6] if rng.random() < 0.6 else None)
+             for _ in range(40)]
+    refused = []
+    for problem in (python, compiled):
+        try:
+            for amount, tasks in steps:
+                if problem is python:
+                    problem.charge(amount, tasks)
+                else:
+                    with problem.compiled_counter(0, 1) as counter:
+                        charge(counter, amount, np.empty(0, dtype=np.int64) if tasks is None else tasks)
+        except BudgetExhausted:
+            refused.append(problem.evaluations)
+    assert len(refused) == 2 and refused[0] == refused[1]
+    _same_log(_log_of(python), _log_of(compiled))
+    assert python._log.history
+    with pytest.raises(ValueError, match="gives one task to two UAVs"):
+        with Problem(costs).compiled_counter(0, 1) as counter:
+            charge(counter, 1.0, np.array([0, 0, 1, 2, 3, 4]))
+
+
+@pytest.mark.parametrize("shape, budget, population", [
+    ((10, 10), 20_000, 20), ((8, 12), 5000, 20), ((12, 7), 3000, 6), ((30, 30), 20_000, 20),
+    ((3, 3), 200, 4), ((40, 40), 800, 20),
+])
+def test_compiled_memetic_de_makes_the_numpy_loops_run(shape, budget, population):
+    """Same seed, same draws: the same best, count, history and nfe-to-best, with budgets that end
+    inside the first polish, inside a generation and after many blocks; integer costs tie."""
+    from allocbench.solvers.memetic_de import MemeticConfig, run_memetic_de
+    for seed, integer in ((1, False), (2, True)):
+        costs = np.random.default_rng(seed).uniform(0, 100, shape)
+        if integer:
+            costs = np.round(costs / 10)
+        runs = []
+        for compiled in (False, True):
+            problem = Problem(costs, budget=budget)
+            best = run_memetic_de(problem, np.random.default_rng(seed), MemeticConfig(population=population),
+                                  compiled=compiled)
+            runs.append((best, _log_of(problem)))
+        assert runs[0][0] == runs[1][0]
+        _same_log(runs[0][1], runs[1][1])
+
+
+def test_truncated_cauchy_is_jades_redrawn_cauchy():
+    """F by inverse transform has the distribution of JADE's Cauchy(mu_F, 0.1) redrawn while <= 0
+    (capped at 1): the two samples agree by a KS test, and F is never <= 0."""
+    from scipy import stats
+
+    from allocbench.solvers.memetic_de import truncated_cauchy
+    rng = np.random.default_rng(41)
+    for mu_f in (0.05, 0.5, 0.9):
+        ours = np.array([truncated_cauchy(mu_f, u) for u in rng.random(4000)])
+        redrawn = mu_f + 0.1 * np.tan(np.pi * (rng.random(20_000) - 0.5))
+        redrawn = np.minimum(redrawn[redrawn > 0][:4000], 1.0)
+        assert ours.min() > 0 and ours.max() <= 1
+        assert stats.ks_2samp(ours, redrawn).pvalue > 0.01

@@ -5,7 +5,8 @@ Notes
 * Coding: an individual is a vector of random keys in [0, 1); it decodes to the permutation of
   their ranks (UAV i takes task rank(key_i)), so every key vector is feasible.
 * Variation: DE/current-to-pbest/1 with binomial crossover; each trial draws its own
-  F ~ Cauchy(mu_F, 0.1) (resampled while <= 0, capped at 1) and CR ~ N(mu_CR, 0.1) clipped to
+  F ~ Cauchy(mu_F, 0.1) conditioned on F > 0 (JADE resamples while <= 0; here the same
+  distribution by inverse transform, one uniform per trial), capped at 1, and CR ~ N(mu_CR, 0.1) clipped to
   [0, 1]; successful values move mu_F (Lehmer mean) and mu_CR (arithmetic mean) with rate 0.1 [1]_.
 * Local search: best-improvement 2-exchange on the decoded permutation until no swap of two
   UAVs' tasks lowers the cost; the improved permutation is written back into the keys
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -159,22 +161,82 @@ def _keys_for(perm: NDArray[np.int64], keys: NDArray[np.float64]) -> NDArray[np.
     return np.sort(keys)[perm]
 
 
-def run_memetic_de(problem: Problem, rng: np.random.Generator,
-                   config: MemeticConfig = MemeticConfig()) -> tuple[int | None, ...]:
+_BLOCK = 32        # generations whose random numbers are drawn at once
+_TINY_F = 1e-12    # an F drawn at the truncation point (probability ~1e-16): Cauchy's support is open
+
+
+def truncated_cauchy(mu_f: float, u: float) -> float:
+    """F ~ Cauchy(mu_F, 0.1) conditioned on F > 0, capped at 1, by inverse transform of one
+    uniform ``u`` in [0, 1): the distribution JADE's redraw-while-<=-0 gives, from a fixed number
+    of random numbers (so draws can be made ahead, and a compiled loop makes the same ones)."""
+    lower = 0.5 + math.atan(-mu_f / 0.1) / math.pi  # the Cauchy CDF at 0
+    f = mu_f + 0.1 * math.tan(math.pi * (lower + (1.0 - u) * (1.0 - lower) - 0.5))
+    return min(f, 1.0) if f > 0.0 else _TINY_F
+
+
+def _variation(keys: NDArray[np.float64], fit: NDArray[np.float64], mu_f: float, mu_cr: float,
+               u: NDArray[np.float64], z: NDArray[np.float64], n_top: int) -> tuple[NDArray[np.float64], ...]:
+    """One generation's trials, F and CR from its draws (``u``: n x (5 + size) uniforms, ``z``: n
+    normals): DE/current-to-pbest/1 and binomial crossover, all from the population at its start."""
+    n, size = keys.shape
+    order = np.argsort(fit, kind="stable")
+    f = np.array([truncated_cauchy(mu_f, float(x)) for x in u[:, 0]])
+    cr = np.clip(mu_cr + 0.1 * z, 0.0, 1.0)
+    pbest = order[np.minimum((u[:, 1] * n_top).astype(np.int64), n_top - 1)]
+    index = np.arange(n)
+    r1 = np.minimum((u[:, 2] * (n - 1)).astype(np.int64), n - 2)
+    r1 += r1 >= index                      # r1 != i
+    r2 = np.minimum((u[:, 3] * (n - 2)).astype(np.int64), n - 3)
+    r2 += r2 >= np.minimum(index, r1)      # then past the smaller and the larger excluded index
+    r2 += r2 >= np.maximum(index, r1)
+    jrand = np.minimum((u[:, 4] * size).astype(np.int64), size - 1)
+    mutant = keys + f[:, None] * (keys[pbest] - keys) + f[:, None] * (keys[r1] - keys[r2])
+    cross = u[:, 5:] < cr[:, None]
+    cross[index, jrand] = True
+    return np.where(cross, mutant, keys), f, cr
+
+
+def _adapted(mu: float, rate: float, values: NDArray[np.float64], lehmer: bool) -> float:
+    """JADE's update of mu_F (Lehmer mean) or mu_CR (arithmetic mean), summed left to right."""
+    total = square = 0.0
+    for v in values:
+        total += float(v)
+        square += float(v) * float(v)
+    return (1 - rate) * mu + rate * (square / total if lehmer else total / len(values))
+
+
+def _compiled_generations() -> Any:
+    try:
+        from .memetic_kernel import memetic_generations
+    except ImportError:  # pragma: no cover - numba missing on this platform
+        return None
+    return memetic_generations
+
+
+def run_memetic_de(problem: Problem, rng: np.random.Generator, config: MemeticConfig = MemeticConfig(),
+                   compiled: bool | None = None) -> tuple[int | None, ...]:
     """Run memetic-de until the entry budget (budget x size cost entries) is spent, a generation
     at a time.
 
     A generation draws every trial's F, CR, donors and crossover at once from the population at
     its start (JADE's synchronous update [1]_), evaluates the decoded trials in one counted
-    ``problem.evaluate_many``, polishes them in one compiled call, then charges each polish
-    (4 / size of an evaluation per swap delta) and logs each new best in trial order, so the
-    harness scores every best itself; then one-to-one selection. :func:`run_memetic_de_steady`,
-    the per-trial loop it replaced, is kept as the reference.
+    evaluation, polishes them, then charges each polish (4 / size of an evaluation per swap delta)
+    and logs each new best in trial order, so the harness scores every best itself; then
+    one-to-one selection. The random numbers come in blocks of generations, a fixed number per
+    trial (F by :func:`truncated_cauchy`).
+
+    ``compiled``: None runs the generations compiled (:mod:`allocbench.solvers.memetic_kernel`,
+    counted by the harness's compiled evaluation) where numba is available, False the numpy loop
+    below; the two make the same run from the same seed (tested). :func:`run_memetic_de_steady`,
+    the per-trial loop the generations replaced, is kept as a reference.
     """
     try:
         from .two_exchange_kernel import two_exchange_batch
     except ImportError:  # numba missing: the numpy 2-exchange, one trial at a time
         two_exchange_batch = None
+    step_block = None if compiled is False else _compiled_generations()
+    if compiled and step_block is None:
+        raise RuntimeError("the compiled memetic-de loop needs numba, which cannot be imported")
     codec = permutations(problem)
     costs = padded_costs(problem)
     size = codec.size
@@ -209,37 +271,40 @@ def run_memetic_de(problem: Problem, rng: np.random.Generator,
     if found is None:
         return codec.assignment(np.arange(size))
     keys, fit = found
-    mu_f, mu_cr = config.mu_f, config.mu_cr
-    while len(keys) >= 4 and budget.can(size):
-        n = len(keys)
-        order = np.argsort(fit)
-        top = order[: max(1, int(round(config.p_best * n)))]
-        f = mu_f + 0.1 * np.tan(np.pi * (rng.random(n) - 0.5))  # Cauchy(mu_F, 0.1), redrawn while <= 0
-        while (low := f <= 0.0).any():
-            f[low] = mu_f + 0.1 * np.tan(np.pi * (rng.random(int(low.sum())) - 0.5))
-        f = np.minimum(f, 1.0)
-        cr = np.clip(rng.normal(mu_cr, 0.1, n), 0.0, 1.0)
-        pbest = keys[top[rng.integers(len(top), size=n)]]
-        index = np.arange(n)
-        r1 = rng.integers(n - 1, size=n)
-        r1 += r1 >= index                      # r1 != i
-        r2 = rng.integers(n - 2, size=n)
-        r2 += r2 >= np.minimum(index, r1)      # then past the smaller and the larger excluded index
-        r2 += r2 >= np.maximum(index, r1)
-        mutant = keys + f[:, None] * (pbest - keys) + f[:, None] * (keys[r1] - keys[r2])
-        cross = rng.random((n, size)) < cr[:, None]
-        cross[index, rng.integers(size, size=n)] = True
-        found = polish(np.where(cross, mutant, keys))
-        if found is None:
-            break
-        trial_keys, trial_fit = found
-        k = len(trial_fit)
-        better, success = trial_fit <= fit[:k], trial_fit < fit[:k]
-        keys[:k][better], fit[:k][better] = trial_keys[better], trial_fit[better]
-        if success.any():
-            weights = f[:k][success]
-            mu_f = (1 - config.adapt_rate) * mu_f + config.adapt_rate * float((weights ** 2).sum() / weights.sum())
-            mu_cr = (1 - config.adapt_rate) * mu_cr + config.adapt_rate * float(cr[:k][success].mean())
+    keys, fit = np.ascontiguousarray(keys), np.ascontiguousarray(fit)
+    n = len(keys)
+    n_top = max(1, int(round(config.p_best * n)))
+    mu = np.array([config.mu_f, config.mu_cr, best[0]])
+    ended = False
+    while not ended and n >= 4 and budget.can(size):
+        u_block = rng.random((_BLOCK, n, 5 + size))
+        z_block = rng.standard_normal((_BLOCK, n))
+        if step_block is not None:
+            entries = np.array([budget.used, budget.limit], dtype=np.int64)
+            mu[2] = best[0]
+            best_perm = best[1].copy()
+            with problem.compiled_counter(_BLOCK * n, _BLOCK * n) as counter:
+                ended = step_block(counter, costs, keys, fit, u_block, z_block, n_top, config.adapt_rate, mu, entries,
+                                   best_perm, codec.n_uavs, codec.n_tasks, first, step)
+            budget.used = int(entries[0])
+            best[0], best[1] = float(mu[2]), best_perm
+            continue
+        for u, z in zip(u_block, z_block):
+            if not budget.can(size):
+                ended = True
+                break
+            trials, f, cr = _variation(keys, fit, float(mu[0]), float(mu[1]), u, z, n_top)
+            found = polish(trials)
+            if found is None:
+                ended = True
+                break
+            trial_keys, trial_fit = found
+            k = len(trial_fit)
+            better, success = trial_fit <= fit[:k], trial_fit < fit[:k]
+            keys[:k][better], fit[:k][better] = trial_keys[better], trial_fit[better]
+            if success.any():
+                mu[0] = _adapted(float(mu[0]), config.adapt_rate, f[:k][success], lehmer=True)
+                mu[1] = _adapted(float(mu[1]), config.adapt_rate, cr[:k][success], lehmer=False)
     return codec.assignment(best[1])
 
 
