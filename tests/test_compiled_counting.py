@@ -209,3 +209,20 @@ def test_truncated_cauchy_is_jades_redrawn_cauchy():
         redrawn = np.minimum(redrawn[redrawn > 0][:4000], 1.0)
         assert ours.min() > 0 and ours.max() <= 1
         assert stats.ks_2samp(ours, redrawn).pvalue > 0.01
+
+
+def test_an_edit_to_the_compiled_counting_reruns_every_run(tmp_path, monkeypatch):
+    """The compiled counter decides what a run counts and records, so it is part of the run-code
+    identity: a stored run is not reused after it changes."""
+    import shutil
+
+    from allocbench import identity
+    copy = tmp_path / "allocbench"
+    shutil.copytree(identity.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(identity, "PACKAGE", copy)
+    identity.run_code_hash.cache_clear()
+    before = identity.run_code_hash()
+    (copy / "counted_kernel.py").write_text((copy / "counted_kernel.py").read_text() + "\n# edited\n")
+    identity.run_code_hash.cache_clear()
+    assert identity.run_code_hash() != before
+    identity.run_code_hash.cache_clear()

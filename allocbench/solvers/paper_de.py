@@ -157,9 +157,8 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
     best assignment found.
 
     ``compiled``: None runs the compiled loop where numba is available, False the numpy loop, True
-    insists on the compiled one. Both draw the same random numbers in the same order and make the
-    same trials (tested); only the last bits of a total can differ (see
-    :mod:`allocbench.counted_kernel`)."""
+    insists on the compiled one. Both draw the same random numbers in the same order, make the same
+    trials and get the same values bit for bit (tested), so they make the same run."""
     codec = permutations(problem)
     n_pop, size = config.population, codec.size
     if problem.budget < n_pop:
