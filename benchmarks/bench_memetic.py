@@ -1,9 +1,8 @@
 """memetic-de per run against paper-de, side by side in one process (n = 10, the paper's simple case
 under the fast model, budget 20,000): the shipped memetic-de (compiled generations), its numpy
 loop, and the per-trial loop the generations replaced (``run_memetic_de_steady``) with its compiled
-and its numpy 2-exchange. Then the
-success of the shipped and the replaced loop on a 100 x 100 instance at a budget where the
-generations matter, with Fisher's exact test on the successes and Mann-Whitney U on the final costs.
+and its numpy 2-exchange. Then the success of the shipped and the per-trial loop on a 100 x 100
+instance at a budget where the generations matter, with Fisher's exact test on the successes and Mann-Whitney U on the final costs.
 
     python benchmarks/bench_memetic.py [--runs 30] [--seeds 150]
 """
@@ -76,7 +75,7 @@ def main() -> None:
     print(f"| paper-de | {paper:.4f} | 1 |")
     print(f"| memetic-de, compiled generations (shipped) | {shipped:.4f} | **{shipped / paper:.2f}×** |")
     print(f"| memetic-de, its numpy loop (the same runs) | {numpy_loop:.4f} | {numpy_loop / paper:.2f}× |")
-    print(f"| memetic-de, per-trial loop, compiled 2-exchange (replaced) | {steady:.4f} | {steady / paper:.2f}× |")
+    print(f"| memetic-de, per-trial loop, compiled 2-exchange (kept as a reference) | {steady:.4f} | {steady / paper:.2f}× |")
     print(f"| memetic-de, per-trial loop, numpy 2-exchange | {steady_numpy:.4f} | {steady_numpy / paper:.2f}× |")
 
     with tempfile.TemporaryDirectory() as folder:
@@ -90,7 +89,7 @@ def main() -> None:
     fisher = fisher_exact([[hits[0], args.seeds - hits[0]], [hits[1], args.seeds - hits[1]]])[1]
     print(f"\nuniform 100 x 100, 3 zones (generate seed 79), exact model, budget {budget:,}, {args.seeds} seeds:")
     print("| loop | success | mean gap |\n|---|---|---|")
-    for name, values, hit in (("per-trial (replaced)", old, hits[0]), ("a generation at a time (shipped)", new, hits[1])):
+    for name, values, hit in (("per-trial (reference)", old, hits[0]), ("compiled generations (shipped)", new, hits[1])):
         print(f"| {name} | {hit} / {args.seeds} | {(values / optimum - 1).mean():.5%} |")
     print(f"\nFisher's exact test on the successes p = {fisher:.3f}; Mann-Whitney U on the final costs "
           f"p = {mannwhitneyu(old, new).pvalue:.3f}")
