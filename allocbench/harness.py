@@ -518,7 +518,8 @@ def default_workers() -> int:
 
 def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0) -> Callable[[int, int], None]:
     """A progress callback for a log (not a terminal): one line at most every ``interval_s`` seconds
-    and at the end, with percentage, rate and estimated time left."""
+    and at the end, with percentage, rate and, once a full interval has been measured, the
+    estimated time left."""
     state = {"last": 0.0, "start": time.perf_counter()}
 
     def report(done: int, total: int) -> None:
@@ -527,7 +528,9 @@ def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0) -> Cal
             state["last"] = now
             elapsed = now - state["start"]
             rate = done / elapsed if elapsed > 0 else 0.0
-            eta = f", about {(total - done) / rate:.0f} s left" if rate > 0 and done < total else ""
+            # no estimate from the first seconds: one slow first run (imports, numba) said "8140 s left"
+            measured = rate > 0 and done < total and elapsed >= interval_s
+            eta = f", about {(total - done) / rate:.0f} s left" if measured else ""
             print(f"{prefix}: {done}/{total} runs ({100 * done / total:.0f}%), {rate:.1f} runs/s, "
                   f"{elapsed:.0f} s{eta}", file=sys.stderr, flush=True)
     return report
