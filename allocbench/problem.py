@@ -29,18 +29,22 @@ _RTOL = 1e-9  # fractional charges are summed in floating point: compare within 
 _PLAIN_PAGES_BYTES = 1 << 24  # from 16 MiB (n = 1449 square) the private copy is mapped
 
 
-def _private_copy(values: ArrayLike) -> NDArray[np.float64]:
-    """A float64 copy of ``values`` that nothing else holds.
+def private_copy(values: ArrayLike) -> NDArray[np.float64]:
+    """A writeable float64 copy of ``values`` that nothing else holds.
 
     A large one goes in an anonymous memory map instead of numpy's allocator. numpy advises the
     kernel to back large arrays with huge pages, and assembling those can stall the first touch of
-    a fresh 200 MB array for 1-2 s right after a large solve freed memory (measured at n = 5000:
-    0.06 s for the copy alone, 1.6-2.3 s right after scipy's LSA, 0.14 s mapped, with LSA equally
-    fast on either). See benchmarks/README.md, the certificate section."""
+    a fresh 200 MB array right after a large solve has freed memory; a mapped copy does not wait
+    for them, and LSA runs on it as fast as on the caller's matrix. ``python
+    benchmarks/bench_private_copy.py`` measures both (benchmarks/README.md, the certificate
+    section)."""
     source = np.asarray(values, dtype=float)
     if source.nbytes < _PLAIN_PAGES_BYTES:
-        return np.array(source)
-    copy = np.frombuffer(mmap.mmap(-1, source.nbytes), dtype=np.float64).reshape(source.shape)
+        # from nested lists numpy has just built a new array; anything else may share its memory
+        return source if isinstance(values, (list, tuple)) else np.array(source)
+    # MAP_POPULATE (Linux) maps every page at once instead of faulting them in one by one: half the time
+    pages = mmap.mmap(-1, source.nbytes, flags=mmap.MAP_PRIVATE | getattr(mmap, "MAP_POPULATE", 0))
+    copy = np.frombuffer(pages, dtype=np.float64).reshape(source.shape)
     copy[...] = source
     return copy
 
@@ -133,7 +137,7 @@ class Problem:
                    params=dict(params or {}), _weights=data.weights, _capacities=data.capacities)
 
     def __post_init__(self) -> None:
-        matrix = _private_copy(self._costs)  # nothing a solver does reaches the caller
+        matrix = private_copy(self._costs)  # nothing a solver does reaches the caller
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
         matrix.setflags(write=False)

@@ -21,7 +21,7 @@ from scipy.optimize import linear_sum_assignment
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import allocbench  # noqa: E402
-from allocbench.problem import Problem, _private_copy  # noqa: E402
+from allocbench.problem import Problem, private_copy  # noqa: E402
 
 
 def timed(function):
@@ -50,7 +50,7 @@ def main() -> None:
         numpy_after, numpy_copy = timed(lambda: np.array(costs))
         lsa_numpy, _ = timed(lambda: linear_sum_assignment(numpy_copy))
         del numpy_copy
-        mapped_after, mapped_copy = timed(lambda: _private_copy(costs))
+        mapped_after, mapped_copy = timed(lambda: private_copy(costs))
         lsa_mapped, _ = timed(lambda: linear_sum_assignment(mapped_copy))
         del mapped_copy
         problem = Problem(costs)  # what solve's "lsa" hands to scipy: a read-only view of the mapped copy

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 import allocbench
-from allocbench.problem import BudgetExhausted, Problem
+from allocbench.problem import BudgetExhausted, Problem, private_copy
 from helpers import ROOT, simple_doc
 
 
@@ -122,6 +122,29 @@ def test_problem_costs_are_read_only_and_private():
         view.setflags(write=True)
     assert costs[0, 0] == 1.0
 
+
+@pytest.mark.parametrize("shape", [(3, 4), (1500, 1500)])  # below and above the mapped size (16 MiB)
+@pytest.mark.parametrize("as_list", [False, True])
+def test_the_private_copy_is_writeable_equal_and_shares_nothing(shape, as_list):
+    source = np.random.default_rng(3).uniform(0, 100, shape)
+    given = source.tolist() if as_list else source
+    copy = private_copy(given)
+    assert copy.dtype == np.float64 and copy.shape == shape and copy.flags.writeable
+    assert np.array_equal(copy, source)
+    copy[0, 0] = -1.0
+    assert source[0, 0] != -1.0 and private_copy(given)[0, 0] == source[0, 0]
+    assert not np.shares_memory(copy, source)
+
+
+def test_lsa_solves_its_own_copy_and_leaves_the_problem_alone():
+    from scipy.optimize import linear_sum_assignment
+
+    from allocbench.solvers.exact import lsa
+    costs = np.random.default_rng(4).uniform(0, 100, (40, 40))
+    problem = Problem(costs)
+    result = lsa(problem, np.random.default_rng(0))
+    assert result.assignment == tuple(int(j) for j in linear_sum_assignment(costs)[1])
+    assert np.array_equal(problem.costs, costs) and not problem.costs.flags.writeable
 
 def test_solvers_list_shows_every_accounting():
     out = cli("solvers")

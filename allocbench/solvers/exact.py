@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .base import AssignmentProblem, SolveResult, assignment_cost, register
+from ..problem import private_copy
 
 MILP_MAX_PAIRS = 100 * 100  # `run` uses the MILP cross-checks only up to this many UAV x task pairs
 MILP_INFINITY = 1e20  # HiGHS (infinite_cost) and SCIP treat coefficients this large as infinite
@@ -56,7 +57,9 @@ def lsa(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """Solve with scipy's rectangular LSAP solver; inf entries are forbidden pairs."""
     from scipy.optimize import linear_sum_assignment
     try:
-        rows, cols = linear_sum_assignment(problem.costs)
+        # scipy copies a read-only matrix (which problem.costs is) with numpy's allocator, and at
+        # n = 5000 that fresh 200 MB copy can stall on huge pages; a mapped copy does not
+        rows, cols = linear_sum_assignment(private_copy(problem.costs))
     except ValueError as exc:
         return _failure(problem, "infeasible", str(exc))
     return _result(problem, _assignment_from_pairs(problem.n_uavs, rows, cols), "optimal")

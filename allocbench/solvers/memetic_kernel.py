@@ -13,10 +13,9 @@ import numpy as np
 from numba import njit
 
 from ..counted_kernel import _block_sum, _pairwise_sum, charge, count_batch
+from .memetic_de import _TINY_F
 from .paper_de_kernel import _stable_order
 from .two_exchange_kernel import two_exchange_batch
-
-_TINY_F = 1e-12  # memetic_de._TINY_F
 
 
 @njit(cache=True)
