@@ -125,7 +125,10 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
     out = np.where(free, straight, np.inf)
     if not graph.alive.any():
         return out
-    for s in range(len(su.circle)):  # a single arc: UAV tangent -> boundary arc -> task tangent
+    if kernel is not None:
+        from .kernels import single_arcs
+        single_arcs(su, st, graph.radii, rows, cols, ANGLE_TOL, out)
+    for s in range(len(su.circle) if kernel is None else 0):  # a single arc: UAV tangent -> arc -> task tangent
         r_local = np.flatnonzero(su.visible[s, rows])
         if len(r_local) == 0:
             continue
@@ -193,7 +196,11 @@ def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: 
     alive = bool(graph.alive.any())
     su = st = tables = None
     if alive:
-        su, st = graph._slots(uavs, kernel is not None), graph._slots(tasks, kernel is not None)
+        if workers > 1:  # the segment tests of the attachments release the GIL
+            with ThreadPoolExecutor(2) as pool:
+                su, st = pool.map(lambda points: graph._slots(points, kernel is not None), (uavs, tasks))
+        else:
+            su, st = graph._slots(uavs, kernel is not None), graph._slots(tasks, kernel is not None)
         tables = _exit_tables(graph, su, st, workers, compiled=kernel is not None)
     row_order, col_order = morton_order(uavs), morton_order(tasks)
     col_blocks = [col_order[k:k + col_block] for k in range(0, m, col_block)]

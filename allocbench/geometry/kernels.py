@@ -1,16 +1,22 @@
-"""Compiled kernels (numba) for the exact model's hot loop: the straight segments of a tile tested
-against its zones in one pass per pair, stopping at the first zone that blocks it.
+"""Compiled kernels (numba) for the exact model's hot loops: the straight and tangent segments tested
+against the zones (stopping at the first that blocks), the single-arc detours of a tile, the two
+min-plus steps through the graph, and the graph distances (Dijkstra).
 
-The arithmetic is :func:`allocbench.geometry.segments.segment_free`'s, operation for operation
-(numba compiles without fast-math, so no reassociation or fused multiply-add), so the booleans are
-identical; the tests compare the two. Imported only where it is used: numba costs about 0.3 s to
-import, which `allocbench matrix` and `solve` on small inputs do not pay.
+Each is the numpy path's arithmetic, operation for operation (numba compiles without fast-math, so
+no reassociation or fused multiply-add; a minimum is the same in any order), so the matrices are
+identical; the tests compare the two paths with the whole-matrix reference entry for entry.
+Imported only where it is used: numba costs about 0.3 s to import, which `allocbench matrix` and
+`solve` on small inputs do not pay.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
+
+_TWO_PI = 2.0 * math.pi  # exact.TWO_PI (exact imports this module lazily, so it is not imported here)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -89,22 +95,84 @@ def reach_rows(node_cost: np.ndarray, entry_pos: np.ndarray, between: np.ndarray
 
 @njit(cache=True, nogil=True)
 def _exit_min(reach, node_cost, exit_pos, cols, out):  # pragma: no cover - compiled
-    for s in range(node_cost.shape[0]):
-        for k in range(cols.shape[0]):
+    # the usable (exit slot, task) pairs of the tile, slot by slot, then one row of the tile at a
+    # time, so that reach[r] and out[r] are read along their rows (the minimum is the same in any order)
+    n_slots, n_cols = node_cost.shape[0], cols.shape[0]
+    column = np.empty(n_slots * n_cols, dtype=np.int64)
+    exit_of = np.empty(n_slots * n_cols, dtype=np.int64)
+    cost_of = np.empty(n_slots * n_cols)
+    count = 0
+    for s in range(n_slots):
+        for k in range(n_cols):
             cost = node_cost[s, cols[k]]
-            if cost == np.inf:
-                continue
-            y = exit_pos[s, cols[k]]
-            for r in range(reach.shape[0]):
-                value = reach[r, y] + cost
-                if value < out[r, k]:
-                    out[r, k] = value
+            if cost != np.inf:
+                column[count], exit_of[count], cost_of[count] = k, exit_pos[s, cols[k]], cost
+                count += 1
+    for r in range(reach.shape[0]):
+        for e in range(count):
+            value = reach[r, exit_of[e]] + cost_of[e]
+            k = column[e]
+            if value < out[r, k]:
+                out[r, k] = value
 
 
 def exit_min(reach: np.ndarray, node_cost: np.ndarray, exit_pos: np.ndarray, cols: np.ndarray,
              out: np.ndarray) -> None:
     """out[r, k] = min(out[r, k], min over exit slots s of reach[r, exit node] + exit cost), in place."""
     _exit_min(reach, node_cost, exit_pos, np.ascontiguousarray(cols, dtype=np.int64), out)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _mod_two_pi(angle):  # pragma: no cover - compiled
+    """np.mod(angle, 2 pi) as numpy computes it (fmod, then shifted into the divisor's sign)."""
+    m = np.fmod(angle, _TWO_PI)
+    if m == 0.0:
+        return 0.0
+    return m + _TWO_PI if m < 0.0 else m
+
+
+@njit(cache=True, nogil=True)
+def _single_arcs(circle, direction, radii, u_visible, u_angle, u_reach, u_tangent, t_visible, t_angle,
+                 t_tangent, rows, cols, angle_tol, out):  # pragma: no cover - compiled
+    row_list = np.empty(rows.shape[0], dtype=np.int64)
+    col_list = np.empty(cols.shape[0], dtype=np.int64)
+    for s in range(circle.shape[0]):
+        n_rows = 0
+        for k in range(rows.shape[0]):
+            if u_visible[s, rows[k]]:
+                row_list[n_rows] = k
+                n_rows += 1
+        if n_rows == 0:
+            continue
+        d = direction[s]
+        partner = s + 1 if d > 0 else s - 1
+        n_cols = 0
+        for k in range(cols.shape[0]):
+            if t_visible[partner, cols[k]]:
+                col_list[n_cols] = k
+                n_cols += 1
+        radius = radii[circle[s]]
+        for a in range(n_rows):
+            k = row_list[a]
+            r = rows[k]
+            start, limit, tangent = u_angle[s, r], u_reach[s, r] + angle_tol, u_tangent[s, r]
+            for b in range(n_cols):
+                c = cols[col_list[b]]
+                sweep = _mod_two_pi(d * (t_angle[partner, c] - start))
+                if sweep <= limit:
+                    cost = tangent + radius * sweep + t_tangent[partner, c]
+                    if cost < out[k, col_list[b]]:
+                        out[k, col_list[b]] = cost
+
+
+def single_arcs(slots_u, slots_t, radii: np.ndarray, rows: np.ndarray, cols: np.ndarray, angle_tol: float,
+                out: np.ndarray) -> None:
+    """In place, out[k, l] = min(out[k, l], UAV rows[k] -> tangent -> one boundary arc -> tangent ->
+    task cols[l]) over every slot: the single-arc loop of ``blocked._tile``, expression for expression."""
+    _single_arcs(slots_u.circle, slots_u.direction, radii, slots_u.visible, slots_u.angle, slots_u.reach,
+                 slots_u.tangent, slots_t.visible, slots_t.angle, slots_t.tangent,
+                 np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(cols, dtype=np.int64),
+                 angle_tol, out)
 
 
 @njit(cache=True, nogil=True)
