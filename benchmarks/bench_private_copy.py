@@ -1,6 +1,7 @@
 """Where `solve`'s excess over LSA goes at large n: the private copy `Problem` makes of the matrix,
 by numpy's allocator and by the anonymous memory map it now uses, each taken alone and right after
-an LSA; scipy's LSA on the caller's matrix, on each copy and on the read-only view `Problem` hands a solver; and
+an LSA; scipy's LSA on the caller's matrix, on each copy, on the read-only view `Problem` hands a
+solver (which scipy copies) and on the mapped copy of it that the `lsa` solver hands scipy; and
 `solve` itself. All in one process, in rounds, each timing printed (the spread is the finding, so
 no minimum is taken). Last, what scipy's LSA allocates for a writeable and a read-only matrix.
 
@@ -40,7 +41,8 @@ def main() -> None:
     costs = np.hypot(uavs[:, None, 0] - tasks[None, :, 0], uavs[:, None, 1] - tasks[None, :, 1])
     allocbench.solve(costs[:300, :300], "lsa")  # imports and numba's kernels outside the timings
     columns = ("numpy copy alone", "LSA(caller's)", "numpy copy after LSA", "LSA(numpy copy)",
-               "mapped copy after LSA", "LSA(mapped copy)", "LSA(Problem(costs).costs)", "solve(lsa)")
+               "mapped copy after LSA", "LSA(mapped copy)", "LSA(Problem(costs).costs)",
+               "LSA(private_copy(Problem(costs).costs)), as the lsa solver", "solve(lsa)")
     print(f"n = {args.n}, seconds:")
     print("| round | " + " | ".join(columns) + " |")
     print("|---" * (len(columns) + 1) + "|")
@@ -55,9 +57,10 @@ def main() -> None:
         del mapped_copy
         problem = Problem(costs)  # what solve's "lsa" hands to scipy: a read-only view of the mapped copy
         lsa_problem, _ = timed(lambda: linear_sum_assignment(problem.costs))
+        lsa_solver, _ = timed(lambda: linear_sum_assignment(private_copy(problem.costs)))
         del problem
         solve, _ = timed(lambda: allocbench.solve(costs, "lsa"))
-        figures = (alone, lsa, numpy_after, lsa_numpy, mapped_after, lsa_mapped, lsa_problem, solve)
+        figures = (alone, lsa, numpy_after, lsa_numpy, mapped_after, lsa_mapped, lsa_problem, lsa_solver, solve)
         print(f"| {round_} | " + " | ".join(f"{t:.2f}" for t in figures) + f" |  solve / LSA = {solve / lsa:.2f}")
     small = costs[:2000, :2000].copy()
     for writeable in (True, False):
