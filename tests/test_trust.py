@@ -146,6 +146,7 @@ def test_lsa_solves_its_own_copy_and_leaves_the_problem_alone():
     assert result.assignment == tuple(int(j) for j in linear_sum_assignment(costs)[1])
     assert np.array_equal(problem.costs, costs) and not problem.costs.flags.writeable
 
+
 def test_solvers_list_shows_every_accounting():
     out = cli("solvers")
     assert out.returncode == 0

@@ -128,21 +128,22 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
     if kernel is not None:
         from .kernels import single_arcs
         single_arcs(su, st, graph.radii, rows, cols, ANGLE_TOL, out)
-    for s in range(len(su.circle) if kernel is None else 0):  # a single arc: UAV tangent -> arc -> task tangent
-        r_local = np.flatnonzero(su.visible[s, rows])
-        if len(r_local) == 0:
-            continue
-        partner = s + 1 if su.direction[s] > 0 else s - 1
-        c_local = np.flatnonzero(st.visible[partner, cols])
-        if len(c_local) == 0:
-            continue
-        ri, cj = rows[r_local], cols[c_local]
-        d = su.direction[s]
-        sweep = _wrap(d * (st.angle[partner, cj][None, :] - su.angle[s, ri][:, None]))
-        ok = sweep <= su.reach[s, ri][:, None] + ANGLE_TOL
-        cost = su.tangent[s, ri][:, None] + graph.radii[su.circle[s]] * sweep + st.tangent[partner, cj][None, :]
-        block = out[np.ix_(r_local, c_local)]
-        out[np.ix_(r_local, c_local)] = np.where(ok, np.minimum(block, cost), block)
+    else:
+        for s in range(len(su.circle)):  # a single arc: UAV tangent -> boundary arc -> task tangent
+            r_local = np.flatnonzero(su.visible[s, rows])
+            if len(r_local) == 0:
+                continue
+            partner = s + 1 if su.direction[s] > 0 else s - 1
+            c_local = np.flatnonzero(st.visible[partner, cols])
+            if len(c_local) == 0:
+                continue
+            ri, cj = rows[r_local], cols[c_local]
+            d = su.direction[s]
+            sweep = _wrap(d * (st.angle[partner, cj][None, :] - su.angle[s, ri][:, None]))
+            ok = sweep <= su.reach[s, ri][:, None] + ANGLE_TOL
+            cost = su.tangent[s, ri][:, None] + graph.radii[su.circle[s]] * sweep + st.tangent[partner, cj][None, :]
+            block = out[np.ix_(r_local, c_local)]
+            out[np.ix_(r_local, c_local)] = np.where(ok, np.minimum(block, cost), block)
     if reach is not None and kernel is not None:
         from .kernels import exit_min
         exit_min(reach[0], st.node_cost, reach[1], cols, out)

@@ -11,12 +11,10 @@ Imported only where it is used: numba costs about 0.3 s to import, which `allocb
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-_TWO_PI = 2.0 * math.pi  # exact.TWO_PI (exact imports this module lazily, so it is not imported here)
+from .exact import TWO_PI
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -125,10 +123,10 @@ def exit_min(reach: np.ndarray, node_cost: np.ndarray, exit_pos: np.ndarray, col
 @njit(cache=True, nogil=True, inline="always")
 def _mod_two_pi(angle):  # pragma: no cover - compiled
     """np.mod(angle, 2 pi) as numpy computes it (fmod, then shifted into the divisor's sign)."""
-    m = np.fmod(angle, _TWO_PI)
+    m = np.fmod(angle, TWO_PI)
     if m == 0.0:
         return 0.0
-    return m + _TWO_PI if m < 0.0 else m
+    return m + TWO_PI if m < 0.0 else m
 
 
 @njit(cache=True, nogil=True)
