@@ -2,13 +2,27 @@
 
 from __future__ import annotations
 
-from .api import solve
-from .distance import cost_matrix
-from .families import ProblemData, problem_data
-from .instance import Instance, InstanceError, load_instance
-from .problem import BudgetExhausted, Problem
-from .solvers import SOLVERS, AssignmentProblem, SolveResult
+import importlib
+from typing import Any
 
 __version__ = "0.2.0"
-__all__ = ["SOLVERS", "AssignmentProblem", "BudgetExhausted", "Instance", "InstanceError", "Problem", "SolveResult",
-           "ProblemData", "__version__", "cost_matrix", "load_instance", "problem_data", "solve"]
+
+# Where each public name lives. They load on first use, so `allocbench matrix` does not pay for the
+# solvers' imports (scipy.optimize, the registry) it never calls.
+_PUBLIC = {"solve": "api", "cost_matrix": "distance", "ProblemData": "families", "problem_data": "families",
+           "Instance": "instance", "InstanceError": "instance", "load_instance": "instance",
+           "BudgetExhausted": "problem", "Problem": "problem",
+           "SOLVERS": "solvers", "AssignmentProblem": "solvers", "SolveResult": "solvers"}
+__all__ = sorted([*_PUBLIC, "__version__"])
+
+
+def __getattr__(name: str) -> Any:
+    if name in _PUBLIC:
+        value = getattr(importlib.import_module(f".{_PUBLIC[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'allocbench' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

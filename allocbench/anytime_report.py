@@ -25,7 +25,7 @@ def figures(folder: Path, tables: Tables) -> list[Figure]:
     if overall is not None and overall.curves:
         path = folder / "ecdf-all.png"
         out.append(Figure("ecdf", path, pp.ecdf, (overall, path, colors)))
-    if panels:
+    if panels and overall is not None:  # the panels are shown in the overall ECDF's section (ecdf_lines)
         path = folder / "ecdf-by-family-and-size.png"
         out.append(Figure("ecdf_panels", path, pp.ecdf_grid, (panels, path, colors)))
     if not tables.ert.empty:

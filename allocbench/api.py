@@ -63,6 +63,8 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         Cost evaluations a heuristic may spend (default 20,000 = Np 100 x G 200, as in the paper).
     time_limit_s : float, optional
         Wall-time limit: passed to the MILP solvers; a heuristic is stopped at its next evaluation.
+        It starts after the solver's numba kernels are compiled or loaded (:mod:`allocbench.compiled`),
+        so a cold cache never shortens a run; ``wall_time_s`` excludes that preparation too.
     params : dict, optional
         The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
         ``"paper-de[tie_break=random]"``; an unknown name or a bad value raises ValueError naming
@@ -94,6 +96,9 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
     if not spec.supports(data.family):
         raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
                          f"{', '.join(spec.families)})")
+    # compile (or load) the solver's kernels before the problem, and so its time limit, exists
+    from .compiled import prepare
+    prepare(spec, data.family, data.n_tasks)
     counted = Problem.from_data(data, budget=int(spec.budget or budget), time_limit_s=time_limit_s,
                                 params=spec.params)
     rng = np.random.default_rng(seed)
@@ -113,6 +118,19 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
     if caught:
         result = replace(result, message="; ".join(m for m in (result.message, *caught) if m))
     return result
+
+
+def describe_failure(exc: BaseException) -> str:
+    """'ZeroDivisionError: division by zero (at mysolver.py:12, in solve)': the exception and the
+    line that raised it, for a failed run's message."""
+    import traceback
+    text = str(exc).strip().splitlines()
+    line = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
+    if frames:
+        last = frames[-1]
+        line += f" (at {last.filename}:{last.lineno}, in {last.name})"
+    return line
 
 
 @contextlib.contextmanager

@@ -105,11 +105,9 @@ def potentials(costs: NDArray[np.float64], assignment: tuple[int | None, ...], c
     if not np.isfinite(own).all():
         return None
     if compiled if compiled is not None else n_tasks >= COMPILED_FROM:
-        try:
-            from .certificate_kernel import spfa_potentials
-        except ImportError:  # numba unavailable: the numpy rounds below find the same potentials
-            pass
-        else:
+        from .compiled import kernel
+        spfa_potentials = kernel("allocbench.certificate_kernel", "spfa_potentials")
+        if spfa_potentials is not None:  # else numba is unavailable: the numpy rounds find the same potentials
             v = spfa_potentials(costs, sigma, own, ROUNDING)
             return None if v is None else (own - v[sigma], v)
     weight = costs - own[:, None]  # inf stays inf: no edge

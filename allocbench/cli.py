@@ -39,7 +39,8 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
     """Show defaults, but not a meaningless 'default: None' or 'default: False'."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default in (None, False) or action.default == argparse.SUPPRESS:
+        # `is`, not `in`: 0 == False, and a default of 0 is worth showing
+        if action.default is None or action.default is False or action.default == argparse.SUPPRESS:
             return action.help or ""
         return super()._get_help_string(action)
 
@@ -75,6 +76,15 @@ def _int_at_least(low: int) -> Callable[[str], int]:
         return value
     parse.__name__ = f"integer >= {low}"
     return parse
+
+
+def _layout(text: str) -> str:
+    if text in ("uniform", "corridor"):
+        return text
+    if text in ("lap", "gap", "bottleneck"):
+        raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--family is "
+                                         "the layout: uniform or corridor)")
+    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from 'uniform', 'corridor')")
 
 
 def _clearance(text: str) -> float:
@@ -113,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="allocbench", description="Benchmark multi-UAV task-allocation heuristics "
                                                     "against proven optima.", formatter_class=_Help)
     parser.add_argument("--version", action="version", version=f"allocbench {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     solvers = _solver_help()
 
     run = sub.add_parser("run", help="run instances x models x solvers x seeds and write a report",
@@ -139,12 +149,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--reference", default="paper-de",
                      help="the heuristic every other one is tested against (tests.csv, report)")
+    run.add_argument("--open-readings", action=argparse.BooleanOptionalAction, dest="open_readings",
+                     help="also run paper-de under the readings of the paper's open choices (tie_break=random, "
+                          "donors=include-target, budget=20100) on the instances with published figures (default: "
+                          "on when --solvers is not given, the main job; off when it is)")
     _add_budget(run)
     _add_clearance(run)
 
     solve = sub.add_parser("solve", help="solve one instance with one solver", formatter_class=_Help)
     solve.add_argument("file", help="instance file (*.json)")
-    solve.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact, or matrix)")
+    solve.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact if the instance lists it or lists no "
+                              "models, else the first it lists; matrix for a matrix-only instance)")
     solve.add_argument("--solver", help=f"solver: {solvers}, or package.module:callable (default: the family's "
                                         "exact solver: lsa, milp-cvxpy for gap, bottleneck-threshold)")
     solve.add_argument("--seed", type=_int_at_least(0), default=0, help="the run's seed")
@@ -155,12 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     matrix = sub.add_parser("matrix", help="print an instance's cost matrix", formatter_class=_Help,
                             epilog=JOIN_HELP)
     matrix.add_argument("file", help="instance file (*.json)")
-    matrix.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact, or matrix)")
+    matrix.add_argument("--model", help=f"distance model: {MODELS_HELP} (default: exact if the instance lists it or lists no "
+                              "models, else the first it lists; matrix for a matrix-only instance)")
     matrix.add_argument("--json", action="store_true", help="JSON with null for unreachable pairs (default CSV)")
     _add_clearance(matrix)
 
     gen = sub.add_parser("generate", help="write seeded random instance files", formatter_class=_Help)
-    gen.add_argument("--family", required=True, choices=["uniform", "corridor"], help="layout family")
+    gen.add_argument("--family", required=True, type=_layout, metavar="{uniform,corridor}",
+                     help="the layout of the points and zones (the problem family is --problem)")
     gen.add_argument("--n-uavs", type=_int_at_least(1), required=True, dest="n_uavs", help="UAVs per instance")
     gen.add_argument("--n-tasks", type=_int_at_least(1), required=True, dest="n_tasks", help="tasks per instance")
     gen.add_argument("--zones", type=_int_at_least(0), default=0, help="no-fly zones per instance")
@@ -218,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp = sub.add_parser("export", help="export a sweep's best-so-far traces (IOHprofiler format or long CSV)",
                          formatter_class=_Help)
     exp.add_argument("out", metavar="OUT", help="the output folder of allocbench run")
-    exp.add_argument("--format", required=True, dest="fmt", metavar="FORMAT",
+    exp.add_argument("--format", required=True, dest="fmt", choices=["ioh", "csv"],
                      help="ioh (IOHprofiler: JSON meta files + .dat traces, for IOHanalyzer and iohinspector) or "
                           "csv (one long table, traces.csv)")
     exp.add_argument("--to", required=True, help="the folder to write into")
@@ -242,36 +259,61 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def progress_for(quiet: bool, label: str = "allocbench") -> Callable[[int, int], None] | None:
-    """A bar with percentage, rate and ETA on a terminal (tqdm); one line at intervals otherwise."""
+def progress_for(quiet: bool, label: str = "allocbench") -> Callable[..., None] | None:
+    """A bar with percentage, rate and the time left on a terminal (tqdm); one line at intervals
+    otherwise. The time left is the harness's estimate per kind of run (solver x size), not tqdm's
+    mean rate; the callback's ``close()`` ends the bar (an interrupted sweep closes it first)."""
     if quiet:
         return None
-    from .harness import stderr_progress
+    from .harness import stderr_progress, time_left_text
     if not sys.stderr.isatty():
         return stderr_progress(label)
     from tqdm import tqdm
     state: dict[str, Any] = {}
 
-    def report(done: int, total: int) -> None:
+    def report(done: int, total: int, seconds_left: float | None = None) -> None:
         bar = state.get("bar")
         if bar is None or bar.total != total:
             if bar is not None:
                 bar.close()
-            bar = state["bar"] = tqdm(total=total, unit="run", desc=label, file=sys.stderr, dynamic_ncols=True)
+            bar = state["bar"] = tqdm(total=total, unit="run", desc=label, file=sys.stderr, dynamic_ncols=True,
+                                      bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} "
+                                                 "[{elapsed}, {rate_fmt}{postfix}]")
+        bar.set_postfix_str(time_left_text(seconds_left) if done < total else "", refresh=False)
         bar.update(done - bar.n)
         if done >= total:
             bar.close()
+
+    def close() -> None:
+        if state.get("bar") is not None:
+            state["bar"].close()
+    report.close = close  # type: ignore[attr-defined]
+    report.bar = lambda: state.get("bar")  # type: ignore[attr-defined]
     return report
 
 
-def _say(quiet: bool) -> Callable[[str], None]:
-    return (lambda text: None) if quiet else (lambda text: print(f"allocbench: {text}", file=sys.stderr, flush=True))
+def _say(quiet: bool, progress: Any = None) -> Callable[[str], None]:
+    """Lines for the user on stderr; above the progress bar when one is drawn."""
+    if quiet:
+        return lambda text: None
+
+    def say(text: str) -> None:
+        bar = progress.bar() if hasattr(progress, "bar") else None
+        if bar is not None and not bar.disable:
+            bar.write(f"allocbench: {text}", file=sys.stderr)
+        else:
+            print(f"allocbench: {text}", file=sys.stderr, flush=True)
+    return say
 
 
 def _default_model(instance: Any, model: str | None) -> str:
+    """--model, else exact when the instance lists it (or lists no models), else its first listed
+    model (a held-out instance evaluated only as euclidean is solved as euclidean)."""
     if model is not None:
         return model
-    return "matrix" if instance.is_matrix else "exact"
+    if instance.is_matrix:
+        return "matrix"
+    return "exact" if "exact" in instance.models else instance.models[0]
 
 
 def _load(path: str) -> Any:
@@ -284,8 +326,8 @@ def _load(path: str) -> Any:
 
 def _check_model(model: str, where: str) -> None:
     from .instance import ALL_MODELS
-    from .solvers import did_you_mean
     if model not in ALL_MODELS:
+        from .solvers import did_you_mean
         raise UsageError(f"{where}: unknown model {model!r}{did_you_mean(model, ALL_MODELS)} "
                          f"(expected one of {', '.join(ALL_MODELS)})")
 
@@ -304,9 +346,11 @@ def cmd_matrix(args: argparse.Namespace) -> int:
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
     if args.json:
-        rows = [[float(x) if math.isfinite(x) else None for x in row] for row in costs.tolist()]
-        json.dump({"instance": instance.name, "model": model, "matrix": rows}, sys.stdout)
-        sys.stdout.write("\n")
+        # the rows by float.__repr__ (what json writes for a float), 4x faster than json.dump's encoder
+        # on 160,000 entries; inf is the only non-finite value a cost matrix holds, and it becomes null
+        rows = ", ".join("[" + ", ".join(map(float.__repr__, row)) + "]" for row in costs.tolist())
+        head = json.dumps({"instance": instance.name, "model": model})[:-1]
+        sys.stdout.write(f'{head}, "matrix": [{rows.replace("inf", "null")}]}}\n')
     else:
         for row in costs:
             sys.stdout.write(",".join(repr(float(x)) if math.isfinite(x) else "inf" for x in row) + "\n")
@@ -337,10 +381,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise UsageError(problem)
     try:
         data = problem_data(instance, model, clearance=args.clearance)
-        result = solve(data, solver=args.solver, seed=args.seed, budget=args.budget, time_limit_s=args.time_limit)
     except ValueError as exc:
         text = str(exc)
         raise UsageError(text if text.startswith(f"{instance.path}:") else f"{instance.path}: {text}") from None
+    solver = _solver_spec(args.solver, data.family)
+    try:
+        result = solve(data, solver=solver.name, seed=args.seed, budget=args.budget, time_limit_s=args.time_limit)
+    except ValueError as exc:
+        if solver.builtin:  # a parameter or budget the solver refuses: bad input
+            text = str(exc)
+            raise UsageError(text if text.startswith(f"{instance.path}:") else f"{instance.path}: {text}") from None
+        return _solver_failed(solver.name, exc)
+    except Exception as exc:  # noqa: BLE001 - a user's solver that raises is a failed run, not a traceback
+        return _solver_failed(solver.name, exc)
     optimum = _optimum_beside(data, result) if math.isfinite(result.cost) else None
     gap = None
     if optimum is not None:
@@ -391,6 +444,26 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_QUALITY if result.status in FAILED_STATUSES or not math.isfinite(result.cost) else 0
 
 
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _solver_spec(name: str | None, family: str) -> Any:
+    from .families import DEFAULT_EXACT
+    from .solvers import resolve_solver
+    try:
+        return resolve_solver(DEFAULT_EXACT[family] if name is None else name)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _solver_failed(solver: str, exc: BaseException) -> int:
+    from .api import describe_failure
+    print(f"allocbench: the run failed: {solver} raised {describe_failure(exc)}", file=sys.stderr)
+    return EXIT_QUALITY
+
+
 def _check_out(out: str) -> None:
     path = Path(out)
     if path.exists() and not path.is_dir():
@@ -410,6 +483,19 @@ def _workers(requested: int) -> int:
     return min(requested, cpus) if requested else 0
 
 
+def _reference(name: str) -> str:
+    """The canonical label of the --reference heuristic; an unknown or exact solver is a usage error."""
+    from .solvers import resolve_solver
+    try:
+        spec = resolve_solver(name)
+    except ValueError as exc:
+        raise UsageError(f"--reference: {exc}") from None
+    if spec.kind != "heuristic":
+        raise UsageError(f"--reference: {spec.name} is an exact solver; the tests compare heuristics against a "
+                         "heuristic (default paper-de)")
+    return spec.name
+
+
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from .harness import (NoInstancesError, SchedulerError, SweepConfig, SweepInterrupted, interrupts_stop_the_sweep,
                           run_sweep)
@@ -423,18 +509,22 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                 resolve_solver(name)
             except ValueError as exc:
                 raise UsageError(f"--solvers: {exc}") from None
+    reference = _reference(args.reference)
     _check_out(args.out)
     config = SweepConfig(instances=args.instances, out=args.out, models=tuple(args.models) if args.models else None,
                          solvers=tuple(args.solvers) if args.solvers else None, runs=args.runs, seed=args.seed,
                          budget=args.budget, time_limit_s=args.time_limit, milp_max_pairs=args.milp_max_pairs,
                          workers=_workers(args.workers), scheduler=args.scheduler, plots=not args.no_plots,
                          fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance,
-                         reference=args.reference)
+                         reference=reference,
+                         open_readings=args.open_readings if args.open_readings is not None else not args.solvers)
+    progress = progress_for(args.quiet)
     try:
         with interrupts_stop_the_sweep():
             outcome = run_sweep(config, command="allocbench " + " ".join(shlex.quote(a) for a in argv),
-                                progress=progress_for(args.quiet), say=_say(args.quiet))
+                                progress=progress, say=_say(args.quiet, progress))
     except SweepInterrupted as exc:
+        getattr(progress, "close", lambda: None)()  # the bar is not drawn again after the message
         stored = f"{exc.stored} runs are stored in {exc.store}" if exc.store else "no run had started"
         print(f"allocbench: interrupted ({exc}): {stored}; run the same command to resume", file=sys.stderr)
         return exc.exit_code
@@ -519,11 +609,15 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
         comparison = compare_sweeps(args.out_a, args.out_b, args.alpha)
     except CompareError as exc:
         raise UsageError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
+        raise UsageError(f"{args.out_a}, {args.out_b}: cannot be compared as allocbench sweeps "
+                         f"({_first_line(exc)})") from None
     _check_out(args.out)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        comparison.cells.to_csv(out / "compare.csv", index=False)
+        from .report import csv_safe
+        csv_safe(comparison.cells).to_csv(out / "compare.csv", index=False)
         (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
                                                           "allocbench " + " ".join(shlex.quote(a) for a in argv)))
     except OSError as exc:
@@ -548,6 +642,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"--to: cannot write {exc.filename or args.to}: {exc.strerror or exc}") from None
+    except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
+        raise UsageError(f"OUT: {args.out}: cannot be exported as an allocbench sweep ({_first_line(exc)})") from None
     print(f"allocbench: wrote {len(written)} file{'s' if len(written) != 1 else ''} under {args.to}", file=sys.stderr)
     return 0
 
@@ -570,7 +666,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         return 0
     try:
         regressions = check_baseline(args.baseline, args.out, progress=progress)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except OSError as exc:
+        raise UsageError(f"{args.baseline}: {exc.strerror or exc}") from None
+    except (ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"{args.baseline}: {exc}") from None
     for line in regressions:
         print(f"allocbench: regression: {line}", file=sys.stderr)
@@ -601,7 +699,11 @@ def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:  # bare `allocbench`: the usage and every verb, not just "COMMAND is required"
+            sys.stderr.write(parser.format_help())
+            return EXIT_BAD_INPUT
         if args.command == "run":
             return cmd_run(args, argv)
         if args.command == "scaling":

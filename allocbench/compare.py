@@ -33,13 +33,11 @@ def _results(folder: str | Path, role: str) -> pd.DataFrame:
         raise CompareError(f"{role}: {folder}: no such folder")
     if not path.is_file():
         raise CompareError(f"{role}: {folder}: holds no results.csv (not the output folder of allocbench run)")
+    from .results_file import ResultsFileError, read_results_csv
     try:
-        frame = pd.read_csv(path)
-    except (ValueError, OSError) as exc:
-        raise CompareError(f"{role}: {path}: cannot be read: {exc}") from None
-    missing = {"instance", "model", "solver", "kind", "gap", "success", "seconds", "status"} - set(frame.columns)
-    if missing:
-        raise CompareError(f"{role}: {path}: lacks the columns {', '.join(sorted(missing))}")
+        frame = read_results_csv(path, {"instance", "model", "solver", "kind", "gap", "success", "seconds", "status"})
+    except ResultsFileError as exc:
+        raise CompareError(f"{role}: {exc}") from None
     return frame[frame["status"] != "skipped"]
 
 

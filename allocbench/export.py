@@ -40,7 +40,12 @@ def sweep_runs(out: str | Path) -> tuple[pd.DataFrame, dict[str, list[list[float
     results_path, store_path = folder / "results.csv", folder / "store.sqlite"
     if not results_path.is_file() or not store_path.is_file():
         raise ExportError(f"OUT: {out}: holds no results.csv and store.sqlite (not an allocbench run output)")
-    results = pd.read_csv(results_path)
+    from .results_file import ResultsFileError, read_results_csv
+    try:
+        results = read_results_csv(results_path, {"instance", "model", "solver", "kind", "status", "run_key",
+                                                  "code_id", "repetition", "nfe", "nfe_to_best", "cost", "optimum"})
+    except ResultsFileError as exc:
+        raise ExportError(f"OUT: {exc}") from None
     results = results[(results["kind"] == "heuristic") & (results["status"] != "skipped")]
     wanted = dict(zip(results["run_key"], results["code_id"]))
     with ResultStore(store_path) as store:

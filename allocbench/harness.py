@@ -22,11 +22,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .api import FAILED_STATUSES
+from .api import FAILED_STATUSES, describe_failure
 from .families import problem_data
 from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
 from .solvers import DEFAULT_BUDGET, SOLVERS, resolve_solver
+from .solvers.paper_de import OPEN_READINGS
 from .solvers.base import InfeasibleError, check_cost_matrix
 from .store import ResultStore, StoreError
 
@@ -160,9 +161,7 @@ def file_hash(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-# The paper leaves these choices of its DE open; each reading is run beside the faithful default
-# on the instances that carry published figures, so the report can show which reading matters.
-PAPER_DE_VARIANTS = ("paper-de[tie_break=random]", "paper-de[donors=include-target]", "paper-de[budget=20100]")
+PAPER_DE_VARIANTS = OPEN_READINGS  # the name of earlier releases
 
 
 def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: int,
@@ -237,26 +236,36 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
     return plan
 
 
-_WARMED: set[str] = set()
-
-
-def _warm_up(solver: str) -> None:
-    """Solve a 2 x 2 problem once per process and solver, so lazy imports (scipy.optimize, cvxpy,
-    OR-Tools) are not charged to the first timed run."""
-    if solver in _WARMED or solver not in SOLVERS or not SOLVERS[solver].builtin:
-        return  # a user's callable is never called behind its back
-    _WARMED.add(solver)
-    import warnings
-    from .api import solve
+def prepare_run(spec: RunSpec, data: Any) -> None:
+    """Compile or load the numba kernels (and the lazy imports) a run will need, before its clock,
+    its time limit and its kill deadline start (:func:`allocbench.compiled.prepare`); a user's
+    callable is never called behind its back."""
+    from .compiled import prepare
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            family = SOLVERS[solver].families[0]
-            gap = dict(weights=np.ones((2, 2)), capacities=np.ones(2)) if family == "gap" else {}
-            solve(np.array([[1.0, 2.0], [2.0, 1.0]]), solver=solver, seed=0, budget=200, time_limit_s=10.0,
-                  problem=family, **gap)
-    except Exception:  # noqa: BLE001 - the real run will record whatever goes wrong
-        pass
+        solver = resolve_solver(spec.solver)
+    except ValueError:
+        return  # the run records why it cannot be resolved
+    prepare(solver, spec.problem, int(np.shape(getattr(data, "costs", data))[1]))
+
+
+def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
+    """Prepare the compiled solvers once in the parent, before the workers are forked from it: they
+    inherit the compiled kernels, so a cold cache is compiled once, not once per worker."""
+    seen: set[tuple[str, str, bool]] = set()
+    from .certificate import COMPILED_FROM
+    for spec in specs:
+        large = spec.problem == "lap" and int(np.shape(getattr(data[spec.matrix_key], "costs",
+                                                              data[spec.matrix_key]))[1]) >= COMPILED_FROM
+        key = (spec.solver, spec.problem, large)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            if not (resolve_solver(spec.solver).compiled or large):
+                continue
+        except ValueError:
+            continue
+        prepare_run(spec, data[spec.matrix_key])
 
 
 def _base_record(spec: RunSpec) -> dict[str, Any]:
@@ -280,7 +289,6 @@ def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> d
 def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
     """Run one unit and flatten it to a record; an exception becomes a failed run, recorded as data."""
     from .api import solve
-    _warm_up(spec.solver)
     start = time.perf_counter()
     try:
         result = solve(costs, solver=spec.solver, seed=spec.seed, budget=spec.budget,
@@ -289,7 +297,7 @@ def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
         what = f"called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else "raised KeyboardInterrupt"
         return failed_record(spec, "crashed", f"the solver {what}", time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001 - failures are data: the sweep goes on
-        return failed_record(spec, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
+        return failed_record(spec, "error", describe_failure(exc), time.perf_counter() - start)
     message = result.message
     return {**_base_record(spec), **dict(
         cost=float(result.cost), assignment=list(result.assignment), status=result.status,
@@ -298,6 +306,40 @@ def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
         read_costs=bool(result.read_costs), certificate_s=float(result.certificate_s),
         total=float(result.total), lower_bound=float(result.lower_bound),
         finished_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"))}
+
+
+def _accepts(spec: RunSpec, record: Any) -> bool:
+    """Only this run's record is a record: anything else a solver sends down the pipe is not."""
+    return isinstance(record, dict) and record.get("run_key") == spec.run_key
+
+
+@contextlib.contextmanager
+def _children_allowed() -> Iterator[None]:
+    """A Dask worker is a daemonic process, which multiprocessing forbids to start children; ours are
+    killed with it anyway (PR_SET_PDEATHSIG, and the pool kills them when the run ends)."""
+    import multiprocessing
+    config = multiprocessing.current_process()._config  # noqa: SLF001 - the only switch multiprocessing has
+    daemon = config.get("daemon")
+    config["daemon"] = False
+    try:
+        yield
+    finally:
+        if daemon is not None:
+            config["daemon"] = daemon
+
+
+def execute_supervised(spec: RunSpec, data: Any) -> dict[str, Any]:
+    """One run on a Dask worker, in a child process of its own, as a local worker runs it: a solver
+    that kills its process, hangs past its deadline or poisons its interpreter fails this run only,
+    and the Dask worker (with the matrix scattered to it) lives on for the next."""
+    from .workers import WorkerPool
+    git_state()
+    if _builtin(spec.solver):
+        prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
+    with _children_allowed():
+        pool = WorkerPool(1, {spec.matrix_key: data}, execute, failed_record, kill_after, prepare_run,
+                          accepts=_accepts)
+        return list(pool.map([spec]))[0]
 
 
 def kill_after(spec: RunSpec) -> float | None:
@@ -374,7 +416,8 @@ def _dask_results(specs: list[RunSpec], matrices: dict[str, NDArray[np.float64]]
         with client:
             needed = sorted({spec.matrix_key for spec in specs})
             shared = {key: client.scatter(matrices[key], broadcast=False, hash=False) for key in needed}
-            futures = {client.submit(execute, spec, shared[spec.matrix_key], pure=False): spec for spec in specs}
+            futures = {client.submit(execute_supervised, spec, shared[spec.matrix_key], pure=False): spec
+                       for spec in specs}
             for future in as_completed(futures):
                 spec = futures[future]
                 if future.status == "cancelled" or client.status not in ("running", "connecting"):
@@ -485,29 +528,100 @@ def split_pending(specs: list[RunSpec], stored: dict[str, tuple[str, str]], fres
     return pending, outcome
 
 
+class TimeLeft:
+    """The time a sweep has left, from the mean measured time of each kind of run still to do.
+
+    A kind is a solver at a problem size: a 10 x 10 run says little about a 200 x 200 one. A kind
+    with no finished run yet borrows its solver's measured time per pair at other sizes; a solver
+    with no finished run at all makes the time left unknown (None), rather than a guess.
+    """
+
+    def __init__(self, specs: list[RunSpec], matrices: dict[str, Any], workers: int) -> None:
+        self.workers = max(1, workers)
+        self._pairs = {key: int(np.size(getattr(value, "costs", value))) for key, value in matrices.items()}
+        self.pending = Counter(self._kind(spec) for spec in specs)
+        self.spent: dict[tuple[str, int], list[float]] = {}
+
+    def _kind(self, spec: RunSpec) -> tuple[str, int]:
+        return spec.solver, self._pairs.get(spec.matrix_key, 0)
+
+    def finished(self, spec: RunSpec, seconds: float) -> None:
+        kind = self._kind(spec)
+        self.pending[kind] -= 1
+        total, count = self.spent.get(kind, [0.0, 0])
+        self.spent[kind] = [total + max(0.0, seconds), count + 1]
+
+    def seconds_left(self) -> float | None:
+        left = 0.0
+        for (solver, pairs), count in self.pending.items():
+            if count <= 0:
+                continue
+            measured = self.spent.get((solver, pairs))
+            if measured:
+                left += count * measured[0] / measured[1]
+                continue
+            others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
+            if not others:
+                return None
+            per_pair = sum(t for t, _, _ in others) / sum(c * p for _, c, p in others)
+            left += count * per_pair * pairs
+        return left / self.workers
+
+
 def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, NDArray[np.float64]],
                 workers: int = 1, scheduler: str | None = None,
-                progress: Callable[[int, int], None] | None = None, fresh: bool = False,
+                progress: Callable[[int, int, float | None], None] | None = None, fresh: bool = False,
                 rerun_failed: bool = False) -> Execution:
-    """Run every spec the store cannot supply; each record is saved the moment it arrives."""
+    """Run every spec the store cannot supply; each record is saved the moment it arrives.
+    ``progress(done, total, seconds_left)`` hears of each (seconds_left None: not known yet)."""
     pending, outcome = split_pending(specs, store.index(), fresh, rerun_failed)
+    clock = TimeLeft(pending, matrices, workers if not scheduler else 1)
+    by_key = {spec.run_key: spec for spec in pending}
     if scheduler:
         results = _dask_results(pending, matrices, _dask_client(scheduler), scheduler)
     else:
         from .workers import WorkerPool
-        results = WorkerPool(workers, matrices, execute, failed_record, kill_after).map(pending)
+        prepare_in_parent(pending, matrices)
+        git_state()  # asked once here: a worker forked later inherits the answer instead of running git
+        users = {label for label in {spec.solver for spec in pending} if not _builtin(label)}
+        for family in sorted({spec.problem for spec in pending if spec.solver in users}):
+            _warm_finish(family)  # each user run gets a fresh fork: it inherits these imports instead of paying them
+        results = WorkerPool(workers, matrices, execute, failed_record, kill_after, prepare_run,
+                             isolate=lambda spec: spec.solver in users, accepts=_accepts).map(pending)
     try:
         for count, record in enumerate(results, 1):
             with _signals_deferred():
                 store.add(record)
             outcome.executed = count
+            spec = by_key.get(record.get("run_key", ""))
+            if spec is not None:
+                clock.finished(spec, float(record.get("seconds") or 0.0) + float(record.get("certificate_s") or 0.0))
             if progress:
-                progress(count, len(pending))
+                progress(count, len(pending), clock.seconds_left())
     finally:
         close = getattr(results, "close", None)
         if close:
             close()
     return outcome
+
+
+def _warm_finish(family: str) -> None:
+    """Import (once, in this process) what checking and certifying a result of ``family`` needs, by
+    solving a small problem with a built-in heuristic: a worker forked afterwards does not import
+    scipy.optimize again for each user run."""
+    from .compiled import prepare
+    prepare(resolve_solver("random-search"), family, say=lambda text: None)
+
+
+def _builtin(label: str) -> bool:
+    """Whether a run's solver is allocbench's own (a user's callable gets a fresh process per run);
+    a ``module:callable`` label is a user's, known without importing its module."""
+    if ":" in label.split("[", 1)[0]:
+        return False
+    try:
+        return resolve_solver(label).builtin
+    except ValueError:
+        return False
 
 
 def default_workers() -> int:
@@ -516,23 +630,30 @@ def default_workers() -> int:
     return available_cpus()
 
 
-def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0) -> Callable[[int, int], None]:
+def time_left_text(seconds: float | None) -> str:
+    """'about 4 min left', or that it is not known yet."""
+    if seconds is None:
+        return "time left unknown (a solver has no finished run yet)"
+    if seconds < 90:
+        return f"about {seconds:.0f} s left"
+    return f"about {seconds / 60:.0f} min left" if seconds < 5400 else f"about {seconds / 3600:.1f} h left"
+
+
+def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0
+                    ) -> Callable[[int, int, float | None], None]:
     """A progress callback for a log (not a terminal): one line at most every ``interval_s`` seconds
-    and at the end, with percentage, rate and, once a full interval has been measured, the
-    estimated time left."""
+    and at the end, with percentage, rate and the time left (:class:`TimeLeft`)."""
     state = {"last": 0.0, "start": time.perf_counter()}
 
-    def report(done: int, total: int) -> None:
+    def report(done: int, total: int, seconds_left: float | None = None) -> None:
         now = time.perf_counter()
         if total and (done == total or now - state["last"] >= interval_s):
             state["last"] = now
             elapsed = now - state["start"]
             rate = done / elapsed if elapsed > 0 else 0.0
-            # no estimate from the first seconds: one slow first run (imports, numba) said "8140 s left"
-            measured = rate > 0 and done < total and elapsed >= interval_s
-            eta = f", about {(total - done) / rate:.0f} s left" if measured else ""
+            left = f", {time_left_text(seconds_left)}" if done < total else ""
             print(f"{prefix}: {done}/{total} runs ({100 * done / total:.0f}%), {rate:.1f} runs/s, "
-                  f"{elapsed:.0f} s{eta}", file=sys.stderr, flush=True)
+                  f"{elapsed:.0f} s{left}", file=sys.stderr, flush=True)
     return report
 
 
@@ -560,7 +681,7 @@ class SweepConfig:
     fresh: bool = False
     rerun_failed: bool = False
     clearance: float | None = None  # None: each instance's own clearance field
-    sensitivity: bool = True  # with paper-de: its open readings on the instances with references
+    open_readings: bool = False  # with paper-de: its open readings on the instances with published figures
     reference: str = "paper-de"  # the solver every heuristic is tested against (tests.csv)
 
 
@@ -612,17 +733,14 @@ def output_lock(out: Path) -> Iterator[None]:
 
 
 def run_sweep(config: SweepConfig, command: str = "allocbench run",
-              progress: Callable[[int, int], None] | None = None,
+              progress: Callable[[int, int, float | None], None] | None = None,
               say: Callable[[str], None] | None = None) -> SweepOutcome:
     """Plan, execute (resuming from the store), analyse and render one sweep.
 
-    Raises SweepInterrupted on SIGINT/SIGTERM (inside :func:`interrupts_stop_the_sweep`), with the
-    number of runs stored; NoInstancesError when there is nothing to run; StoreError for a damaged
-    store or a busy output folder.
+    Raises SweepInterrupted on SIGINT/SIGTERM (inside :func:`interrupts_stop_the_sweep`), at any
+    phase, with the number of runs stored; NoInstancesError when there is nothing to run;
+    StoreError for a damaged store or a busy output folder.
     """
-    from .identity import provenance
-    from .metrics import analyse
-    from .report import write_outputs
     say = say or (lambda text: None)
     solvers = list(config.solvers) if config.solvers else default_solvers()
     try:
@@ -633,27 +751,9 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
         raise NoInstancesError(f"--instances: {config.instances} holds no instance files (*.json)")
     out = Path(config.out)
     store_path = out / "store.sqlite"
-    phase_s: dict[str, float] = {}
-    clock = time.perf_counter()
     with output_lock(out):
         try:
-            plan = plan_runs(files, solvers, config.runs, config.seed,
-                             models=list(config.models) if config.models else None, budget=config.budget,
-                             time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
-                             clearance=config.clearance,
-                             reference_solvers=PAPER_DE_VARIANTS if config.sensitivity and "paper-de" in solvers
-                             else ())
-            for error in plan.errors:
-                print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
-            if config.fresh:
-                _set_damaged_store_aside(store_path)
-            phase_s["plan"], clock = time.perf_counter() - clock, time.perf_counter()
-            with ResultStore(store_path) as store:
-                execution = execute_all(plan.specs, store, plan.by_hash,
-                                        workers=config.workers or default_workers(), scheduler=config.scheduler,
-                                        progress=progress, fresh=config.fresh, rerun_failed=config.rerun_failed)
-                execution.set_aside[:0] = store.notes
-                records = store.records({spec.run_key: spec.code_id for spec in plan.specs})
+            return _sweep(config, command, solvers, files, progress, say)
         except SweepInterrupted as exc:
             exc.store = store_path
             try:
@@ -662,26 +762,118 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
             except StoreError:
                 exc.stored = 0
             raise
-        say(f"writing the report to {out} ...")
-        phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
-        tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
-                         reference=config.reference, data=plan.data)
-        phase_s["analyse"], clock = time.perf_counter() - clock, time.perf_counter()
-        milp_limit = config.milp_max_pairs
-        if milp_limit is None:
-            limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
-            milp_limit = min(limits) if limits else None
-        cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
-                   seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
-                   milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler,
-                   clearance=config.clearance)
-        prov = provenance(cfg)
-        report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots)
-        with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
-            store.set_meta(f"sweep {prov['utc']}", prov)
-        phase_s["render"] = time.perf_counter() - clock
+
+
+def plan_notes(config: SweepConfig, solvers: list[str], plan: Plan) -> list[str]:
+    """What the sweep will do that a user might not expect, one line each: the open readings it adds,
+    the reference of its tests (or why it has none), and requested solvers that run nowhere."""
+    notes = []
+    readings = sorted({s.solver for s in plan.specs if s.solver in OPEN_READINGS})
+    if readings:
+        cells = len({(s.instance, s.model) for s in plan.specs if s.solver in OPEN_READINGS})
+        notes.append(f"also running paper-de's open readings ({', '.join(readings)}) on the {cells} instance x "
+                     "models with published figures (--no-open-readings skips them)")
+    if config.solvers:
+        ran = {s.solver for s in plan.specs}
+        unfit = Counter(str(r["solver"]) for r in plan.skipped if "does not solve problem" in str(r["message"])
+                        and r["solver"] in ran)
+        for solver, cells in sorted(unfit.items()):
+            notes.append(f"{solver} is skipped on {cells} instance x models of a family it does not solve (a callable "
+                         "declares its families with a `families` attribute)")
+    planned = {s.solver for s in plan.specs} | {str(r["solver"]) for r in plan.skipped if r["status"] != "skipped"}
+    if config.reference in planned:
+        notes.append(f"every heuristic is tested against {config.reference} (--reference)")
+    else:
+        notes.append(f"no statistical tests: the reference {config.reference} runs on no instance of this sweep "
+                     "(choose one that does with --reference)")
+    return notes
+
+
+def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> list[str]:
+    """An error line for each solver the user asked for that runs on no instance of the sweep."""
+    if not config.solvers:
+        return []
+    planned = {s.solver for s in plan.specs}
+    lines = []
+    for name in solvers:
+        label = resolve_solver(name).name
+        if label in planned:
+            continue
+        why = sorted({str(r["message"]) for r in plan.skipped if r["solver"] == label})
+        lines.append(f"--solvers: {label} runs on no instance of this sweep"
+                     + (f": {why[0]}" if why else "") + (f" (and {len(why) - 1} more reasons)" if len(why) > 1 else "")
+                     + ("; a callable declares its families with a `families` attribute, e.g. "
+                        "fn.families = ('lap', 'gap')" if not resolve_solver(name).builtin else ""))
+    return lines
+
+
+def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Path],
+           progress: Callable[[int, int, float | None], None] | None, say: Callable[[str], None]) -> SweepOutcome:
+    from .identity import provenance
+    from .metrics import analyse
+    from .report import write_outputs
+    out = Path(config.out)
+    store_path = out / "store.sqlite"
+    phase_s: dict[str, float] = {}
+    clock = time.perf_counter()
+    if config.scheduler:  # an unusable scheduler is one line before anything else is said or computed
+        _dask_client(config.scheduler).close()
+    if config.fresh:
+        _set_damaged_store_aside(store_path)
+    with ResultStore(store_path) as store:  # so is a damaged store
+        store.index()
+        opened = list(store.notes)  # what opening it did (a store without code identity set aside)
+    plan = plan_runs(files, solvers, config.runs, config.seed,
+                     models=list(config.models) if config.models else None, budget=config.budget,
+                     time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
+                     clearance=config.clearance,
+                     reference_solvers=OPEN_READINGS if config.open_readings and "paper-de" in solvers else ())
+    plan.errors.extend(unplanned_solvers(config, solvers, plan))
+    for error in plan.errors:
+        print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
+    for note in plan_notes(config, solvers, plan):
+        say(note)
+    phase_s["plan"], clock = time.perf_counter() - clock, time.perf_counter()
+    with ResultStore(store_path) as store:
+        execution = execute_all(plan.specs, store, plan.by_hash,
+                                workers=config.workers or default_workers(), scheduler=config.scheduler,
+                                progress=progress, fresh=config.fresh, rerun_failed=config.rerun_failed)
+        wanted = {spec.run_key: spec.code_id for spec in plan.specs}
+        records = store.records(wanted)
+        kept = {r["run_key"] for r in records}
+        missing = [spec for spec in plan.specs if spec.run_key not in kept]
+        if missing:  # deleted or altered under the sweep: the plan, not the store, says what a report holds
+            print(f"allocbench: warning: {len(missing)} planned runs are missing from the store or failed its "
+                  "checksum after the sweep ran (deleted or altered rows); running them again", file=sys.stderr)
+            execute_all(missing, store, plan.by_hash, workers=config.workers or default_workers(),
+                        scheduler=config.scheduler, fresh=True)
+            records = store.records(wanted)
+            kept = {r["run_key"] for r in records}
+        lost = sum(spec.run_key not in kept for spec in plan.specs)
+        execution.set_aside[:0] = list(dict.fromkeys(opened + store.notes))
+    phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
+    say(f"analysing {len(records)} runs ...")
+    tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
+                     reference=config.reference, data=plan.data)
+    phase_s["analyse"], clock = time.perf_counter() - clock, time.perf_counter()
+    say(f"writing the report to {out} ...")
+    milp_limit = config.milp_max_pairs
+    if milp_limit is None:
+        limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
+        milp_limit = min(limits) if limits else None
+    cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
+               seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
+               milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler,
+               clearance=config.clearance, reference=config.reference, open_readings=config.open_readings)
+    prov = provenance(cfg)
+    report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots, say=say)
+    with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
+        store.set_meta(f"sweep {prov['utc']}", prov)
+    phase_s["render"] = time.perf_counter() - clock
+    lost_line = ([f"{lost} planned runs could not be kept in the store {store_path}; the report lacks them"]
+                 if lost else [])
     return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
-                        problems=tables.problems, failures=tables.failure_lines, failed_runs=tables.failed_runs,
+                        problems=tables.problems + lost_line, failures=tables.failure_lines, failed_runs=tables.failed_runs,
                         kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s,
                         unproven=tables.unproven)
 

@@ -40,16 +40,36 @@ def run_code_hash() -> str:
 
 
 def callable_source_hash(function: Any) -> str:
-    """Hash of the source file of a user callable's module (its whole module: helpers count too)."""
-    module = sys.modules.get(getattr(function, "__module__", "") or "")
+    """Hash of the source of a user callable's module and of the helper modules it has loaded from
+    beside it (its folder, or its top package's): editing a helper makes a new solver too."""
+    name = getattr(function, "__module__", "") or ""
+    module = sys.modules.get(name)
     try:
         path = inspect.getsourcefile(module) if module is not None else inspect.getsourcefile(function)
         if path and os.path.exists(path):
-            return _digest(Path(path).read_bytes())
+            top = sys.modules.get(name.split(".")[0])
+            top_file = getattr(top, "__file__", None) if "." in name else None
+            root = Path(top_file).resolve().parent if top_file else Path(path).resolve().parent
+            files = sorted({Path(path).resolve(), *_helpers(root)})
+            return _digest(*(str(f.relative_to(root) if f.is_relative_to(root) else f).encode() + b"\0" + f.read_bytes()
+                             for f in files))
         return _digest(inspect.getsource(function).encode())
     except (TypeError, OSError):
         # no source to hash (built in C, or typed at a prompt): an identity that never matches again
         return "unhashable-" + os.urandom(8).hex()
+
+
+def _helpers(root: Path) -> list[Path]:
+    """Source files of the loaded modules below ``root``, but for allocbench's own and installed ones."""
+    found = []
+    for module in list(sys.modules.values()):
+        file = getattr(module, "__file__", None)
+        if not file or not file.endswith(".py"):
+            continue
+        path = Path(file).resolve()
+        if path.is_relative_to(root) and not path.is_relative_to(PACKAGE) and "site-packages" not in path.parts:
+            found.append(path)
+    return found
 
 
 def code_identity(spec: Any) -> str:

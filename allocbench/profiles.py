@@ -185,7 +185,8 @@ def gap_bands(cell: pd.DataFrame, histories: Histories, points: int = 120) -> di
     the first (1) to the largest spend. Before a run's first evaluation its gap is infinite, so every run
     counts at every point; a gap of 0 (optimal) is drawn at :data:`GAP_FLOOR`."""
     bands = {}
-    spend = float(np.nanmax(cell["nfe"].to_numpy(float))) if len(cell) else 1.0
+    spent = cell["nfe"].to_numpy(float)
+    spend = float(np.nanmax(spent)) if np.isfinite(spent).any() else 1.0  # no run counted anything: one point
     grid = np.unique(np.round(np.geomspace(1.0, max(spend, 1.0), points)))
     for solver, runs in cell.groupby("solver", sort=True):
         rows = []

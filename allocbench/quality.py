@@ -40,7 +40,7 @@ def _sweep(config: dict[str, Any], out: str | None,
         target = out or scratch
         run_sweep(SweepConfig(instances=config["instances"], out=target, solvers=tuple(config["solvers"]),
                               runs=config["runs"], seed=config["seed"], budget=config["budget"],
-                              workers=config.get("workers", 0), plots=False, sensitivity=False), progress=progress)
+                              workers=config.get("workers", 0), plots=False, open_readings=False), progress=progress)
         return pd.read_csv(Path(target) / "summary.csv")
 
 
@@ -89,8 +89,33 @@ def check_baseline(path: str | Path, out: str | None = None,
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"not a baseline file: invalid JSON at line {exc.lineno} ({exc.msg})") from None
+    except UnicodeDecodeError:
+        raise ValueError("not a baseline file: not UTF-8 text") from None
+    except OSError as exc:
+        raise ValueError(f"cannot read the baseline: {exc.strerror or exc}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict) or not isinstance(doc.get("cells"), list):
         raise ValueError("not a baseline file (no config and cells); write one with check --write")
-    config = dict(doc["config"])
-    config["solvers"] = registered_solvers(list(config.get("solvers", [])), "config.solvers")
+    config = checked_config(doc["config"])
     return compare(doc["cells"], _sweep(config, out, progress))
+
+
+MAX_RUNS = 1_000  # a baseline is a data file: it may not ask for more work than a person would
+
+
+def checked_config(given: dict[str, Any]) -> dict[str, Any]:
+    """A baseline's configuration, held to what the command line allows (a data file may not ask
+    for 40 workers on 2 CPUs, or 10^8 runs)."""
+    from .workers import available_cpus
+    config = dict(given)
+    config["solvers"] = registered_solvers(list(config.get("solvers", [])), "config.solvers")
+    if not isinstance(config.get("instances"), str):
+        raise ValueError("config.instances: expected the instance folder (a string)")
+    for key, low, high in (("runs", 1, MAX_RUNS), ("seed", 0, 2**63 - 1), ("budget", 1, 10**9)):
+        value = config.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ValueError(f"config.{key}: expected a whole number from {low} to {high}, got {value!r}")
+    workers = config.get("workers", 0)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ValueError(f"config.workers: expected a whole number >= 0, got {workers!r}")
+    config["workers"] = min(workers, available_cpus())
+    return config

@@ -131,7 +131,7 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
     chosen = tuple(solvers) if solvers else ("lsa", *heuristics)
     run_sweep(SweepConfig(instances=str(instances), out=str(folder), models=("exact",), solvers=chosen,
                           runs=runs, seed=seed, budget=budget, workers=workers, plots=False,
-                          time_limit_s=time_limit_s, sensitivity=False),
+                          time_limit_s=time_limit_s, open_readings=False),
               command=command, progress=progress, say=say)
     table = scaling_table(pd.read_csv(folder / "summary.csv"), pd.read_csv(folder / "results.csv"))
     table.to_csv(folder / "scaling.csv", index=False)

@@ -13,7 +13,7 @@ from typing import Any
 COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
            "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
            "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
-           "commit_id", "dirty", "read_costs", "certificate_s", "problem", "total", "lower_bound")
+           "commit_id", "dirty", "read_costs", "certificate_s", "problem", "total", "lower_bound", "digest")
 _JSON = ("assignment", "history", "params")
 _NUMBERS = ("cost", "seconds", "time_limit_s", "certificate_s", "total", "lower_bound")
 
@@ -27,6 +27,20 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
 
 class StoreError(RuntimeError):
     """The store file cannot be used (damaged, or not an allocbench store)."""
+
+
+LOCK_WAIT_S = 60.0  # another process holding the store's write lock is waited for this long
+
+
+def _text(value: str) -> str:
+    """Text SQLite can store: a name from a file that is not UTF-8 (a lone surrogate) is escaped."""
+    return value.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def _digest(values: list[Any]) -> str:
+    """A checksum of a row as stored: a flipped byte or a hand edit of any column is detected."""
+    import hashlib
+    return hashlib.sha256(json.dumps(values, default=str).encode("utf-8")).hexdigest()[:24]
 
 
 def _number(value: float | None) -> Any:
@@ -49,7 +63,7 @@ class ResultStore:
         self.notes: list[str] = []
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._db = sqlite3.connect(self.path, timeout=1.0)
+            self._db = sqlite3.connect(self.path, timeout=LOCK_WAIT_S)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._migrate()
@@ -59,6 +73,10 @@ class ResultStore:
             raise self.damaged(exc) from None
 
     def damaged(self, exc: Exception) -> StoreError:
+        if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
+            return StoreError(f"{self.path}: another process has held the result store's lock for over "
+                              f"{LOCK_WAIT_S:.0f} s; the finished runs are kept: run the same command again when "
+                              "it has let go")
         return StoreError(f"{self.path}: the result store is damaged or not an allocbench store ({exc}); "
                           "move it away to start afresh, or rerun with --fresh to set it aside")
 
@@ -98,7 +116,9 @@ class ResultStore:
     def add(self, record: dict[str, Any]) -> None:
         """Insert (or replace) one finished run and commit at once."""
         values = [json.dumps(record.get(c)) if c in _JSON else
-                  _number(record.get(c)) if c in _NUMBERS else record.get(c) for c in COLUMNS]
+                  _number(record.get(c)) if c in _NUMBERS else record.get(c) for c in COLUMNS[:-1]]
+        values = [_text(v) if isinstance(v, str) else int(v) if isinstance(v, bool) else v for v in values]
+        values.append(_digest(values))
         try:
             self._db.execute(f"INSERT OR REPLACE INTO runs VALUES ({', '.join('?' for _ in COLUMNS)})", values)
             self._db.commit()
@@ -108,9 +128,13 @@ class ResultStore:
     def records(self, wanted: dict[str, str] | None = None) -> list[dict[str, Any]]:
         """Stored runs (those whose key is in ``wanted`` with the code identity it maps to), decoded."""
         out = []
+        altered = 0
         try:
             cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs ORDER BY rowid")
             for row in cursor:
+                if row[-1] is not None and row[-1] != _digest(list(row[:-1])):
+                    altered += 1  # not trusted, not returned: the harness runs it again
+                    continue
                 record = dict(zip(COLUMNS, row))
                 if wanted is not None and wanted.get(record["run_key"]) != record["code_id"]:
                     continue
@@ -128,6 +152,9 @@ class ResultStore:
         except (ValueError, TypeError) as exc:
             raise StoreError(f"{self.path}: a stored run cannot be read ({exc}); the store was edited or "
                              "damaged: move it away, or rerun with --fresh") from None
+        if altered:
+            self.notes.append(f"{altered} stored runs failed their checksum (the store was edited or damaged) and "
+                              "were not used")
         return out
 
     def count(self) -> int:

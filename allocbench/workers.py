@@ -3,11 +3,17 @@
 A solver may crash its process (``os._exit``, a segfault), exit, or hang; the parent notices through
 the process sentinel or the run's deadline, records the run as failed and starts a fresh worker, so
 the sweep always reaches its end. Each worker receives a cost matrix once and keeps the last few it
-was sent, so a matrix crosses the pipe once per (worker, instance, model), never once per run.
+was sent, so a matrix crosses the pipe at most once per (worker, instance, model), never once per run;
+a matrix the parent held when it forked the worker never crosses it (the child has it already).
+
+A run's deadline starts when its worker says it is ready: ``prepare(spec, matrix)`` (compiling or
+loading the solver's numba kernels) runs first, under its own, longer deadline, so a slow first
+compile is never charged to a run, and a worker killed while preparing says so.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing
 import os
@@ -23,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 MATRICES_PER_WORKER = 3
+PREPARE_LIMIT_S = 1800.0  # a compile this slow is a broken machine, not a busy one
 _POLL_S = 0.2
 
 
@@ -35,10 +42,19 @@ def _die_with_parent() -> None:
         pass
 
 
-def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]]) -> None:
+def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]],
+                 prepare: Callable[[Any, Any], None] | None = None,
+                 inherited: dict[str, Any] | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what an interrupt means
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
+    with contextlib.suppress(OSError):
+        os.setpgrp()  # its own group: what a solver spawns is killed with the worker
+    # a worker writes nothing to stdout; a process a solver spawns must not hold the sweep's stdout open
+    with contextlib.suppress(OSError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
     cache: OrderedDict[str, NDArray[np.float64]] = OrderedDict()
     while True:
         try:
@@ -48,12 +64,23 @@ def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]],
         if message is None:
             return
         spec, matrix = message
+        if matrix is None and spec.matrix_key not in cache and inherited is not None:
+            matrix = inherited[spec.matrix_key]  # the parent's, copy-on-write since the fork: nothing crossed the pipe
         if matrix is not None:
             cache[spec.matrix_key] = matrix
             while len(cache) > MATRICES_PER_WORKER:
                 cache.popitem(last=False)
         cache.move_to_end(spec.matrix_key)
+        if prepare is not None:
+            try:
+                prepare(spec, cache[spec.matrix_key])
+            except Exception:  # noqa: BLE001 - the run itself records whatever goes wrong
+                pass
+            conn.send(_READY)
         conn.send(execute(spec, cache[spec.matrix_key]))
+
+
+_READY = "ready"  # a worker's word that its run starts now
 
 
 @dataclass
@@ -64,6 +91,8 @@ class _Worker:
     spec: Any = None
     deadline: float | None = None
     started: float = 0.0
+    preparing: bool = False
+    inherited: frozenset[str] = frozenset()
 
 
 def describe_exit(code: int | None) -> str:
@@ -84,39 +113,56 @@ class WorkerPool:
 
     ``execute(spec, matrix)`` runs in the child. ``failed(spec, status, message, seconds)`` builds
     the record of a run whose worker died (status ``crashed``) or passed its deadline (``timeout``).
-    ``kill_after(spec)`` gives the seconds after which a run is killed, or None for no limit.
+    ``kill_after(spec)`` gives the seconds after which a run is killed, or None for no limit; with
+    ``prepare``, they count from the worker's word that its preparation is done. A worker that ran
+    a spec for which ``isolate(spec)`` holds (a user's callable) is replaced after that run, so no
+    later run inherits what it changed in its process; what a worker sends that ``accepts(spec,
+    record)`` refuses is not a record: the run is failed and the worker replaced.
     """
 
     def __init__(self, workers: int, matrices: dict[str, NDArray[np.float64]],
                  execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]],
                  failed: Callable[[Any, str, str, float], dict[str, Any]],
-                 kill_after: Callable[[Any], float | None]) -> None:
+                 kill_after: Callable[[Any], float | None],
+                 prepare: Callable[[Any, Any], None] | None = None,
+                 isolate: Callable[[Any], bool] | None = None,
+                 accepts: Callable[[Any, Any], bool] | None = None) -> None:
         self.size = max(1, workers)
         self.matrices = matrices
         self.execute = execute
         self.failed = failed
         self.kill_after = kill_after
+        self.prepare = prepare
+        self.isolate = isolate or (lambda spec: False)
+        self.accepts = accepts or (lambda spec, record: True)
         self._context = multiprocessing.get_context("fork")  # children inherit registered solvers
         self._workers: list[_Worker] = []
 
     def _start(self) -> _Worker:
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, self.execute), daemon=True)
+        process = self._context.Process(target=_worker_main, args=(child, self.execute, self.prepare, self.matrices),
+                                        daemon=True)
         process.start()
         child.close()
-        return _Worker(process, parent)
+        worker = _Worker(process, parent)
+        worker.inherited = frozenset(self.matrices)  # a forked child has every matrix the parent had
+        return worker
 
     def _assign(self, worker: _Worker, spec: Any) -> None:
         key = spec.matrix_key
-        matrix = None if key in worker.matrices else self.matrices[key]
+        matrix = None if key in worker.matrices or key in worker.inherited else self.matrices[key]
         worker.matrices[key] = None
         worker.matrices.move_to_end(key)
         while len(worker.matrices) > MATRICES_PER_WORKER:
             worker.matrices.popitem(last=False)
         worker.spec, worker.started = spec, time.monotonic()
-        limit = self.kill_after(spec)
-        worker.deadline = None if limit is None else worker.started + limit
+        worker.preparing = self.prepare is not None
+        self._set_deadline(worker)
         worker.conn.send((spec, matrix))
+
+    def _set_deadline(self, worker: _Worker) -> None:
+        limit = PREPARE_LIMIT_S if worker.preparing else self.kill_after(worker.spec)
+        worker.deadline = None if limit is None else worker.started + limit
 
     def _replace(self, worker: _Worker) -> None:
         self._kill(worker)
@@ -124,9 +170,13 @@ class WorkerPool:
 
     @staticmethod
     def _kill(worker: _Worker) -> None:
+        pid = worker.process.pid
         if worker.process.is_alive():
             worker.process.kill()
         worker.process.join(timeout=5)
+        if pid:
+            with contextlib.suppress(OSError):
+                os.killpg(pid, signal.SIGKILL)  # what its solver spawned (same group) goes with it
         worker.conn.close()
 
     def map(self, specs: list[Any]) -> Iterator[dict[str, Any]]:
@@ -156,9 +206,21 @@ class WorkerPool:
     def _collect(self, worker: _Worker) -> Iterator[dict[str, Any]]:
         spec = worker.spec
         try:
-            if worker.conn.poll():
+            while worker.conn.poll():
                 record = worker.conn.recv()
+                if worker.preparing and record == _READY:  # the run starts now: so does its deadline
+                    worker.preparing, worker.started = False, time.monotonic()
+                    self._set_deadline(worker)
+                    continue
+                if not self.accepts(spec, record):
+                    self._replace(worker)
+                    yield self.failed(spec, "crashed", "the worker sent something that is not this run's record "
+                                                       f"({type(record).__name__}); the worker was replaced",
+                                      time.monotonic() - worker.started)
+                    return
                 worker.spec = None
+                if self.isolate(spec):
+                    self._replace(worker)
                 yield record
                 return
         except (EOFError, OSError):
@@ -170,9 +232,14 @@ class WorkerPool:
             self._replace(worker)
             yield self.failed(spec, "crashed", message, elapsed)
         elif worker.deadline is not None and time.monotonic() > worker.deadline:
+            preparing = worker.preparing
             self._replace(worker)
-            yield self.failed(spec, "timeout", f"killed after {elapsed:.0f} s: the run passed its time limit "
-                                               "without stopping", elapsed)
+            if preparing:
+                yield self.failed(spec, "timeout", f"killed after {elapsed:.0f} s while preparing the solver "
+                                                   "(compiling its kernels), before the run started", 0.0)
+            else:
+                yield self.failed(spec, "timeout", f"killed after {elapsed:.0f} s: the run (not a compile) passed "
+                                                   "its time limit without stopping", elapsed)
 
 
 def available_cpus() -> int:

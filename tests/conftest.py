@@ -21,3 +21,17 @@ def write_instance(tmp_path):
         path.write_text(doc if isinstance(doc, str) else json.dumps(doc))
         return path
     return write
+
+
+@pytest.fixture(scope="session", autouse=True)
+def warm_numba_cache():
+    """Compile (or load) every compiled solver's kernels once per session, into numba's on-disk
+    cache, so the CLI subprocesses the tests start load them instead of compiling (and so their
+    stderr holds only what the test reads). A test of the cold path uses its own NUMBA_CACHE_DIR."""
+    from allocbench.compiled import prepare
+    from allocbench.solvers import SOLVERS
+    for spec in SOLVERS.values():
+        if spec.compiled:
+            for family in spec.families:
+                prepare(spec, family, n_tasks=10_000, say=lambda text: None)
+    yield

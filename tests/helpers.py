@@ -13,3 +13,25 @@ def simple_doc(**changes):
            "zones": [{"center": [50, 5], "radius": 3}]}
     doc.update(changes)
     return doc
+
+
+def run_cli(*args, env_extra=None, cwd=None, timeout=600):
+    """``python -m allocbench ARGS`` as a user runs it: a real process, its output captured."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.update(env_extra or {})
+    return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=timeout)
+
+
+def reseal(store_path):
+    """Recompute every stored row's checksum, as a forger who knows the format would after an edit."""
+    import sqlite3
+
+    from allocbench.store import COLUMNS, _digest
+    with sqlite3.connect(store_path) as db:
+        rows = db.execute(f"SELECT rowid, {', '.join(COLUMNS[:-1])} FROM runs").fetchall()
+        for rowid, *values in rows:
+            db.execute("UPDATE runs SET digest = ? WHERE rowid = ?", (_digest(list(values)), rowid))

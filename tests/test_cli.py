@@ -204,3 +204,80 @@ def test_matrix_and_solve_start_up_without_heavy_packages(verb):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+def test_bare_allocbench_prints_the_usage_and_every_verb():
+    proc = cli()
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    for verb in ("run", "solve", "matrix", "generate", "check", "solvers", "compare", "export", "scaling"):
+        assert verb in proc.stderr
+
+
+def test_help_shows_defaults_of_zero():
+    assert "(default: 0)" in cli("run", "--help").stdout
+    text = cli("generate", "--help").stdout
+    assert text.count("(default: 0)") >= 2  # --zones and --seed
+
+
+@pytest.mark.parametrize("args, pattern", [
+    (["check", "--baseline", "nosuch.json"],
+     r"^allocbench: error: nosuch\.json: cannot read the baseline: No such file or directory$"),
+    (["export", "OUT", "--format", "xml", "--to", "T"], r"invalid choice: 'xml' \(choose from 'ioh', 'csv'\)"),
+    (["solve", "GOOD", "--solver", "paper-de[f=0.7]"], r"unknown parameter 'f'; did you mean 'F'\?"),
+    (["generate", "--family", "gap", "--n-uavs", "2", "--n-tasks", "2", "--out", "OUT"],
+     r"'gap' is a problem family: give it as --problem gap"),
+    (["run", "--instances", "DIR", "--reference", "nosuch"], r"--reference: unknown solver 'nosuch'"),
+    (["run", "--instances", "DIR", "--reference", "lsa"], r"--reference: lsa is an exact solver"),
+])
+def test_more_bad_usage_is_one_line_exit_2(write_instance, tmp_path, args, pattern):
+    good = write_instance(simple_doc(), "good.json")
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    (folder / "one.json").write_text(json.dumps(simple_doc()))
+    args = [{"GOOD": good, "DIR": folder, "OUT": tmp_path / "out", "T": tmp_path / "t"}.get(a, a) for a in args]
+    assert_one_line_error(cli(*args, cwd=tmp_path), pattern)
+
+
+def test_solve_defaults_to_the_instances_own_model_and_says_which(write_instance):
+    path = write_instance(simple_doc(models=["euclidean"]))
+    out = json.loads(cli("solve", path, "--json").stdout)
+    assert out["model"] == "euclidean"
+    assert out["cost"] == pytest.approx(200.0)  # two straight flights of 100, not the detour around the zone
+    assert "[euclidean, lap]" in cli("solve", path).stdout
+
+
+def test_a_requested_solver_that_runs_on_no_instance_is_an_error_and_the_rest_runs(write_instance, tmp_path):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    (folder / "one.json").write_text(json.dumps(simple_doc()))
+    proc = cli("run", "--instances", folder, "--solvers", "lsa", "gap-tabu", "--runs", "1", "--no-plots", "--quiet",
+               "--out", tmp_path / "out")
+    assert proc.returncode == 2
+    assert "allocbench: error: --solvers: gap-tabu runs on no instance of this sweep" in proc.stderr
+    assert (tmp_path / "out" / "report.md").exists()
+
+
+def test_open_readings_run_only_when_asked_and_are_said(tmp_path):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    (folder / "p.json").write_text((PAPER / "simple-r5.json").read_text())
+    base = ("run", "--instances", folder, "--models", "fast", "--runs", "1", "--budget", "200", "--no-plots")
+    asked = cli(*base, "--solvers", "lsa", "paper-de", "--out", tmp_path / "a")
+    assert asked.returncode == 0, asked.stderr
+    assert set(pd.read_csv(tmp_path / "a" / "results.csv").solver) == {"lsa", "paper-de"}
+    assert "every heuristic is tested against paper-de" in asked.stderr
+    readings = cli(*base, "--solvers", "lsa", "paper-de", "--open-readings", "--out", tmp_path / "b")
+    assert "also running paper-de's open readings" in readings.stderr
+    solvers = set(pd.read_csv(tmp_path / "b" / "results.csv").solver)
+    assert {"paper-de[tie_break=random]", "paper-de[donors=include-target]", "paper-de[budget=20100]"} <= solvers
+    accounting = (tmp_path / "b" / "report.md").read_text()
+    assert "an open reading of the paper's DE" in accounting
+
+
+def test_without_the_reference_the_report_says_why_there_are_no_tests(tmp_path):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    (folder / "one.json").write_text(json.dumps(simple_doc()))
+    proc = cli("run", "--instances", folder, "--solvers", "lsa", "greedy", "--no-plots", "--out", tmp_path / "o")
+    assert "no statistical tests: the reference paper-de runs on no instance" in proc.stderr
+    assert "No tests: the reference paper-de ran on no instance" in (tmp_path / "o" / "report.md").read_text()

@@ -143,7 +143,9 @@ def sweep(tmp_path_factory):
 def test_export_ioh_round_trips_through_iohinspector(sweep, tmp_path):
     import warnings
 
-    import iohinspector  # the `ioh` extra, installed with the test extra
+    iohinspector = pytest.importorskip(
+        "iohinspector", reason="iohinspector is the optional `ioh` extra (pip install -e '.[ioh]'), left out of the "
+                               "test extra to keep its install short; .ci/run installs it, so CI runs this test")
     proc = cli("export", sweep, "--format", "ioh", "--to", tmp_path / "ioh")
     assert proc.returncode == 0, proc.stderr
     manager = iohinspector.DataManager()
@@ -178,7 +180,7 @@ def test_export_csv_is_the_long_trace_table(sweep, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["NOWHERE", "--format", "ioh"], "no such folder"),
     (["EMPTY", "--format", "ioh"], "not an allocbench run output"),
-    (["SWEEP", "--format", "iho"], "unknown format 'iho'; did you mean 'ioh'?"),
+    (["SWEEP", "--format", "iho"], "invalid choice: 'iho' (choose from 'ioh', 'csv') - did you mean 'ioh'?"),
 ])
 def test_export_bad_input_is_one_line_exit_2(sweep, tmp_path, args, message):
     (tmp_path / "empty").mkdir()

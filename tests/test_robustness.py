@@ -20,7 +20,7 @@ import pytest
 
 import allocbench
 from allocbench.certificate import certify, potentials, verify
-from helpers import ROOT, simple_doc
+from helpers import ROOT, reseal, simple_doc
 
 
 def cli(*args, extra_path=None, cwd=None, timeout=600):
@@ -399,6 +399,13 @@ def test_a_store_edited_to_a_wrong_cost_is_caught_by_rescoring(folder, tmp_path)
     db.execute("UPDATE runs SET cost = 1.0 WHERE instance = 'i0'")
     db.commit()
     db.close()
+    edited = cli(*args[:-1])  # an edit alone fails the row's checksum: the run is made again
+    assert edited.returncode == 0 and "failed their checksum" in edited.stderr, edited.stderr
+    db = sqlite3.connect(tmp_path / "o" / "store.sqlite")
+    db.execute("UPDATE runs SET cost = 1.0 WHERE instance = 'i0'")
+    db.commit()
+    db.close()
+    reseal(tmp_path / "o" / "store.sqlite")  # a consistent forgery: the checksum holds, the rescoring does not
     proc = cli(*args)
     assert proc.returncode == 1 and "is not the cost of its assignment" in proc.stderr
     results = pd.read_csv(tmp_path / "o" / "results.csv")

@@ -17,7 +17,7 @@ import pytest
 
 import allocbench
 from allocbench.problem import BudgetExhausted, Problem, private_copy
-from helpers import ROOT, simple_doc
+from helpers import ROOT, reseal, simple_doc
 
 
 def cli(*args, cwd=None, extra_path=None):
@@ -350,6 +350,21 @@ def test_kill_9_at_any_moment_loses_nothing_and_repeats_nothing(folder, tmp_path
                                   pd.read_csv(tmp_path / "whole" / "results.csv").drop(columns=drop))
 
 
+def test_a_row_edited_in_place_fails_its_checksum_and_is_run_again(folder, tmp_path):
+    out = tmp_path / "o"
+    args = ["run", "--instances", folder, "--out", out, "--solvers", "lsa", "--no-plots"]
+    assert cli(*args).returncode == 0
+    before = pd.read_csv(out / "results.csv")
+    db = sqlite3.connect(out / "store.sqlite")
+    db.execute("UPDATE runs SET history = '{not json'")
+    db.commit()
+    db.close()
+    proc = cli(*args)
+    assert proc.returncode == 0 and "failed their checksum" in proc.stderr and "running them again" in proc.stderr
+    drop = ["seconds", "certificate_s", "message"]
+    pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop), before.drop(columns=drop))
+
+
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "bad-json-row"])
 def test_a_damaged_store_is_one_clear_line(folder, tmp_path, damage):
     out = tmp_path / "o"
@@ -365,6 +380,7 @@ def test_a_damaged_store_is_one_clear_line(folder, tmp_path, damage):
         db.execute("UPDATE runs SET history = '{not json'")
         db.commit()
         db.close()
+        reseal(store)  # its checksum made to match: the row is read, and cannot be
     proc = cli(*args)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     (line,) = proc.stderr.strip().splitlines()

@@ -117,8 +117,11 @@ class ZoneGraph:
                 dist = math.hypot(*offset)
                 r_i, r_j = self.radii[i], self.radii[j]
                 if dist + r_i <= r_j * (1 + 1e-12):
-                    # circle i lies in disc j: its boundary is forbidden (identical zones keep one)
-                    if not (dist == 0.0 and r_i == r_j and i < j):
+                    # circle i lies in disc j: its boundary is forbidden. Two circles within that
+                    # tolerance of each other (identical, or concentric with radii 1e-12 apart) each
+                    # lie in the other: the larger (then the first) is kept, or no circle would be
+                    mutual = dist + r_j <= r_i * (1 + 1e-12)
+                    if not mutual or (r_i, -i) < (r_j, -j):
                         alive[i] = False
                     continue
                 if dist > (r_i + r_j) * (1 + JOIN_RTOL) or dist + r_j <= r_i:

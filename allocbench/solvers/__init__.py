@@ -93,5 +93,7 @@ def declared_families(function: Any) -> tuple[str, ...]:
 def did_you_mean(word: str, choices: Any) -> str:
     """'; did you mean X?' for the closest of ``choices``, or ''."""
     import difflib
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    options = [str(c) for c in choices]
+    same = [c for c in options if c.lower() == str(word).lower()]  # 'f' for 'F': difflib sees nothing alike
+    close = same or difflib.get_close_matches(str(word), options, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else ""

@@ -74,6 +74,7 @@ class SolverSpec:
     choices: dict[str, tuple[Any, ...]] = field(default_factory=dict)  # allowed values of a parameter
     budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
     families: tuple[str, ...] = ("lap",)  # the problem families it solves
+    compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.compiled)
 
     def supports(self, family: str) -> bool:
         return family in self.families
@@ -86,14 +87,15 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
              max_pairs_in_run: int | None = None, deterministic: bool = False,
              accounting: str | None = None, reads_costs: bool | None = None,
              choices: dict[str, tuple[Any, ...]] | None = None,
-             families: tuple[str, ...] = ("lap",)) -> Callable[[Solver], Solver]:
+             families: tuple[str, ...] = ("lap",), compiled: bool = False) -> Callable[[Solver], Solver]:
     """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once.
 
     ``params`` are the solver's settable parameters with their defaults (it reads them from
     ``problem.params``); ``choices`` lists the allowed values of a parameter where its default's
     type is not enough. ``accounting`` states how the solver's work is charged; a solver that reads
     ``problem.costs`` outside ``evaluate`` must say so (``reads_costs=True``). ``families`` are
-    the problem families (lap, gap, bottleneck) it solves; a sweep runs it on no other.
+    the problem families (lap, gap, bottleneck) it solves; a sweep runs it on no other. ``compiled``
+    marks a solver that runs numba kernels, which a sweep compiles once before forking its workers.
     """
     def add(function: Solver) -> Solver:
         if name in SOLVERS:
@@ -103,7 +105,7 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
                                    deterministic, accounting or (EXACT_ACCOUNTING if exact else COUNTED),
                                    exact if reads_costs is None else reads_costs,
                                    builtin=function.__module__.startswith("allocbench."),
-                                   choices=dict(choices or {}), families=tuple(families))
+                                   choices=dict(choices or {}), families=tuple(families), compiled=compiled)
         return function
     return add
 

@@ -34,9 +34,9 @@ def matching_size(allowed: NDArray[np.bool_]) -> int:
 
 def bottleneck_value(costs: NDArray[np.float64]) -> float:
     """The least t such that the pairs with cost <= t hold a complete assignment."""
-    try:
-        from .bottleneck_kernel import minimax_threshold
-    except ImportError:  # numba unavailable: the binary search finds the same value
+    from ..compiled import kernel
+    minimax_threshold = kernel("allocbench.solvers.bottleneck_kernel", "minimax_threshold")
+    if minimax_threshold is None:  # numba unavailable or switched off: the binary search finds the same value
         return bottleneck_value_bisect(costs)
     served = costs if costs.shape[0] <= costs.shape[1] else costs.T
     value, _ = minimax_threshold(np.ascontiguousarray(served, dtype=np.float64))
@@ -71,7 +71,7 @@ def restricted(costs: NDArray[np.float64], threshold: float) -> NDArray[np.float
 
 @register("bottleneck-threshold", "exact",
           "thresholding: the least longest flight by minimax augmenting paths, then LSA for the least total",
-          families=("bottleneck",))
+          families=("bottleneck",), compiled=True)
 def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveResult:
     """Exact min-max assignment, ties broken by the least total."""
     from scipy.optimize import linear_sum_assignment
@@ -91,7 +91,8 @@ def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveRes
 def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     """Phase 1, min t subject to every served flight <= t (a MILP); phase 2, the least total among
     the pairs no longer than t (the assignment MILP on those pairs), both on the same engine."""
-    from .exact import _native_stdout_silenced, highs_options, members_of, milp_cvxpy, milp_ortools, rows_of, scip_zero_gap
+    from .exact import (_native_stdout_silenced, highs_options, members_of, milp_cvxpy, milp_ortools, rows_of,
+                        scip_zero_gap, time_limit_ms)
     start = time.perf_counter()
     costs = problem.costs
     rows, cols = np.nonzero(np.isfinite(costs))
@@ -126,7 +127,7 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
                     solver.Add(solver.Sum([float(weights[k]) * xs[k] for k in members]) <= peak_var)
         solver.Minimize(peak_var)
         if limit is not None:
-            solver.SetTimeLimit(max(1, int(limit * 1000)))
+            solver.SetTimeLimit(time_limit_ms(limit))
         with _native_stdout_silenced():
             status = solver.Solve(scip_zero_gap())
         has = status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE)

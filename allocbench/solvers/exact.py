@@ -136,6 +136,11 @@ def _native_stdout_silenced() -> Iterator[None]:
             os.close(fd)
 
 
+def time_limit_ms(seconds: float) -> int:
+    """OR-Tools' limit in milliseconds: at least 1 (0 means no limit), at most what an int64 holds."""
+    return int(min(max(1.0, seconds * 1000.0), 2.0 ** 62))
+
+
 def highs_options(time_limit_s: float | None, zero_gap: bool = False) -> dict[str, bool | float]:
     """HiGHS options through cvxpy: silent, the run's time limit, and with ``zero_gap`` no
     relative or absolute MIP gap (HiGHS stops at 1e-4 relative by default)."""
@@ -284,7 +289,7 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
         return _failure(problem, "unavailable", str(exc))
     built = time.perf_counter()
     if problem.time_limit_s is not None:
-        solver.SetTimeLimit(max(1, int(problem.time_limit_s * 1000)))  # 0 would mean no limit
+        solver.SetTimeLimit(time_limit_ms(problem.time_limit_s))  # 0 would mean no limit
     with _native_stdout_silenced():
         status = solver.Solve()
     timing = f"build {built - start:.3f} s, solve {time.perf_counter() - built:.3f} s"

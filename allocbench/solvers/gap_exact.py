@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 from .. import families
 from ..problem import Problem
 from .base import SolveResult
-from .exact import MILP_INFINITY, _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap
+from .exact import (MILP_INFINITY, _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap,
+                    time_limit_ms)
 
 ZERO_GAP = 1e-12  # a relative MIP gap this small is rounding of a zero gap, not a gap
 CPSAT_WORKERS = 2  # this machine's cores; CP-SAT is a portfolio and is weak on one worker
@@ -118,7 +119,7 @@ def gap_ortools(problem: Problem) -> SolveResult:
         objective.SetCoefficient(var, float(weight))
     objective.SetMinimization()
     if problem.time_limit_s is not None:
-        solver.SetTimeLimit(max(1, int(problem.time_limit_s * 1000)))
+        solver.SetTimeLimit(time_limit_ms(problem.time_limit_s))
     with _native_stdout_silenced():
         status = solver.Solve(scip_zero_gap())
     timing = f"{time.perf_counter() - start:.3f} s"

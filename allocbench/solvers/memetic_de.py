@@ -86,9 +86,9 @@ def two_exchange(costs: NDArray[np.float64], perm: NDArray[np.int64], budget: En
     compiled loop of :mod:`allocbench.solvers.two_exchange_kernel` (the same swaps, the same
     values), charging its swaps in one call, or :func:`two_exchange_numpy` where numba is missing.
     """
-    try:
-        from .two_exchange_kernel import two_exchange_steps
-    except ImportError:
+    from ..compiled import kernel
+    two_exchange_steps = kernel("allocbench.solvers.two_exchange_kernel", "two_exchange_steps")
+    if two_exchange_steps is None:
         return two_exchange_numpy(costs, perm, budget, tol)
     size = len(perm)
     perm = np.array(perm, dtype=np.int64)
@@ -206,11 +206,8 @@ def _adapted(mu: float, rate: float, values: NDArray[np.float64], lehmer: bool) 
 
 
 def _compiled_generations() -> Any:
-    try:
-        from .memetic_kernel import memetic_generations
-    except ImportError:  # pragma: no cover - numba missing on this platform
-        return None
-    return memetic_generations
+    from ..compiled import kernel
+    return kernel("allocbench.solvers.memetic_kernel", "memetic_generations")
 
 
 def run_memetic_de(problem: Problem, rng: np.random.Generator, config: MemeticConfig = MemeticConfig(),
@@ -230,10 +227,9 @@ def run_memetic_de(problem: Problem, rng: np.random.Generator, config: MemeticCo
     below; the two make the same run from the same seed (tested). :func:`run_memetic_de_steady`,
     the per-trial loop the generations replaced, is kept as a reference.
     """
-    try:
-        from .two_exchange_kernel import two_exchange_batch
-    except ImportError:  # numba missing: the numpy 2-exchange, one trial at a time
-        two_exchange_batch = None
+    from ..compiled import kernel
+    # None where numba is missing or switched off: the numpy 2-exchange, one trial at a time
+    two_exchange_batch = kernel("allocbench.solvers.two_exchange_kernel", "two_exchange_batch")
     step_block = None if compiled is False else _compiled_generations()
     if compiled and step_block is None:
         raise RuntimeError("the compiled memetic-de loop needs numba, which cannot be imported")
@@ -385,7 +381,7 @@ def run_memetic_de_steady(problem: Problem, rng: np.random.Generator,
           params={"population": 20, "p_best": 0.2},
           reads_costs=True,
           accounting="full evaluations counted by the harness; each swap delta of its local search reads "
-                     "4 matrix entries directly and is charged 4/n of an evaluation (declared)")
+                     "4 matrix entries directly and is charged 4/n of an evaluation (declared)", compiled=True)
 def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """A strong permutation DE: every trial is polished to a 2-exchange local optimum."""
     config = MemeticConfig(population=int(problem.params.get("population", 20)),

@@ -136,6 +136,11 @@ def distinct_donors(rng: np.random.Generator, size: int, generations: int | None
     return step_over(donor_draws(rng, size, generations))
 
 
+# The paper leaves these choices of its DE open. A sweep that asks for them (`run --open-readings`,
+# on in the main job) runs each beside the faithful default on the instances that carry published
+# figures, so the report can show which reading matters.
+OPEN_READINGS = ("paper-de[tie_break=random]", "paper-de[donors=include-target]", "paper-de[budget=20100]")
+
 _GENERATION_BLOCK = 512  # random draws are made for this many generations at a time
 _KEYS_PER_BLOCK = 1 << 22  # random tie-break: at most this many drawn keys (32 MB) per block
 
@@ -143,11 +148,8 @@ _KEYS_PER_BLOCK = 1 << 22  # random tie-break: at most this many drawn keys (32 
 def _compiled_generations() -> Any:
     """The compiled generation loop, or None where numba cannot be imported (the numpy loop then
     runs the same generations)."""
-    try:
-        from .paper_de_kernel import de_generations
-    except ImportError:  # pragma: no cover - numba missing on this platform
-        return None
-    return de_generations
+    from ..compiled import kernel
+    return kernel("allocbench.solvers.paper_de_kernel", "de_generations")
 
 
 def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = DEConfig(),
@@ -206,7 +208,7 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
                   "generations": "auto", "constraints": "penalty"},
           choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
                    "generations": ("auto", int), "constraints": ("penalty", "repair")},
-          families=("lap", "gap", "bottleneck"))
+          families=("lap", "gap", "bottleneck"), compiled=True)
 def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
     """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices).
 
