@@ -271,7 +271,7 @@ def progress_for(quiet: bool, label: str = "allocbench") -> Callable[..., None] 
     from tqdm import tqdm
     state: dict[str, Any] = {}
 
-    def report(done: int, total: int, seconds_left: float | None = None) -> None:
+    def report(done: int, total: int, seconds_left: Any = None) -> None:
         bar = state.get("bar")
         if bar is None or bar.total != total:
             if bar is not None:

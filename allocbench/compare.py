@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .comparisons import compare_samples, holm
+from .comparisons import GAP_TESTS, compare_samples, holm
 
 
 class CompareError(ValueError):
@@ -60,8 +60,8 @@ def compare_sweeps(folder_a: str | Path, folder_b: str | Path, alpha: float = 0.
                    seconds_a=float(runs_a["seconds"].mean()), seconds_b=float(runs_b["seconds"].mean()))
         tests = {t["test"]: t for t in compare_samples(runs_b["gap"].to_numpy(float), runs_b["success"].to_numpy(bool),
                                                        runs_a["gap"].to_numpy(float), runs_a["success"].to_numpy(bool))}
-        row.update(p_gap=tests.get("mann-whitney-u", {}).get("p", math.nan),
-                   a12=tests.get("mann-whitney-u", {}).get("effect", math.nan),
+        gap = next((t for name, t in tests.items() if name in GAP_TESTS), {})
+        row.update(p_gap=gap.get("p", math.nan), a12=gap.get("effect", math.nan),
                    p_success=tests["fisher-exact"]["p"])
         rows.append(row)
     frame = pd.DataFrame(rows)

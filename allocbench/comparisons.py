@@ -6,7 +6,14 @@ successes:
 * ``mann-whitney-u``: two-sided Mann-Whitney U test of the final gaps (a failed run counts as an
   infinite gap); effect = Vargha-Delaney A12, the probability that a run of the solver has a
   smaller gap than a run of the reference, ties counting half (0.5: no difference; A12 > 0.5: the
-  solver tends to be better) [1]_;
+  solver tends to be better) [1]_. Its p-value is a permutation p-value (``method`` ``exact``
+  where every split is enumerated, ``permutation`` over 9,999 seeded resamples otherwise) when a
+  sample has fewer than :data:`ASYMPTOTIC_FROM` runs, where the normal approximation is wrong
+  (with one run against 30 tied ones it gives p = 1.2e-7; no split of 31 runs can give less than
+  1/31); from there on scipy's tie-corrected normal approximation (``asymptotic``);
+* ``sign``: where one side is a *deterministic* solver (one run that is its whole distribution),
+  the exact two-sided sign (binomial) test of the other side's gaps against that single value
+  (ties dropped); effect = A12 as above;
 * ``fisher-exact``: two-sided Fisher's exact test of the success counts; effect = the difference of
   success rates (solver minus reference).
 
@@ -24,12 +31,15 @@ References
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pandas as pd
 
 TEST_COLUMNS = ["instance", "model", "solver", "reference", "test", "statistic", "p", "p_holm", "effect",
-                "runs", "reference_runs"]
+                "runs", "reference_runs", "method"]
+GAP_TESTS = ("mann-whitney-u", "sign")  # the per-cell test of the final gaps, whichever fits the samples
+ASYMPTOTIC_FROM = 20  # runs per sample from which the normal approximation of U is used
 
 
 def a12(smaller_is_better: np.ndarray, reference: np.ndarray) -> float:
@@ -56,27 +66,89 @@ def holm(p_values: np.ndarray) -> np.ndarray:
     return out
 
 
+def gap_test(gaps: np.ndarray, reference_gaps: np.ndarray, deterministic: tuple[bool, bool] = (False, False),
+             rng: np.random.Generator | None = None) -> dict[str, object]:
+    """The test of two samples of final gaps that fits them (see the module docstring)."""
+    from scipy.stats import binomtest, mannwhitneyu, permutation_test
+    effect = a12(gaps, reference_gaps)
+    for single, other, flip in ((gaps, reference_gaps, False), (reference_gaps, gaps, True)):
+        if len(single) == 1 and deterministic[1 if flip else 0] and len(other) > 1:
+            below, above = int((other < single[0]).sum()), int((other > single[0]).sum())
+            p = binomtest(below, below + above, 0.5).pvalue if below + above else 1.0
+            # statistic: the runs in which the solver beats the other side (A12's numerator, ties dropped)
+            return dict(test="sign", statistic=float(below if flip else above), p=float(p), effect=effect,
+                        method="exact")
+    if len(gaps) == 1 and len(reference_gaps) == 1:
+        return dict(test="mann-whitney-u", statistic=math.nan, p=math.nan, effect=effect,
+                    method="none: one run against one run")
+    if np.array_equal(np.unique(gaps), np.unique(reference_gaps)) and len(np.unique(gaps)) == 1:
+        return dict(test="mann-whitney-u", statistic=len(gaps) * len(reference_gaps) / 2.0, p=1.0, effect=effect,
+                    method="exact")  # every run equal: every split gives the same U
+    if min(len(gaps), len(reference_gaps)) >= ASYMPTOTIC_FROM:
+        result = mannwhitneyu(gaps, reference_gaps, alternative="two-sided", method="asymptotic")
+        return dict(test="mann-whitney-u", statistic=float(result.statistic), p=float(result.pvalue),
+                    effect=effect, method="asymptotic")
+    finite = np.concatenate([gaps, reference_gaps])
+    finite = np.where(np.isfinite(finite), finite, np.finfo(float).max)  # inf (failed) ranks last, ties kept
+    x, y = finite[:len(gaps)], finite[len(gaps):]
+
+    def u_statistic(a: np.ndarray, b: np.ndarray, axis: int) -> np.ndarray:
+        a, b = np.moveaxis(a, axis, -1)[..., :, None], np.moveaxis(b, axis, -1)[..., None, :]
+        return (a > b).sum(axis=(-2, -1)) + 0.5 * (a == b).sum(axis=(-2, -1))
+    if min(len(x), len(y)) == 1:  # every split of one run against n, enumerated: the least p is 2/(n+1) or so
+        pooled = np.concatenate([x, y])
+        single_first = len(x) == 1
+        us = np.array([u_statistic(pooled[k:k + 1], np.delete(pooled, k), axis=0) for k in range(len(pooled))])
+        if not single_first:
+            us = (len(pooled) - 1) - us  # U of the n-sample against the single run
+        centre = (len(pooled) - 1) / 2.0
+        observed = us[0] if single_first else us[-1]
+        return dict(test="mann-whitney-u", statistic=float(observed),
+                    p=float(np.mean(np.abs(us - centre) >= abs(observed - centre) - 1e-12)), effect=effect,
+                    method="exact")
+    splits = math.comb(len(x) + len(y), len(x))
+    result = permutation_test((x, y), u_statistic, permutation_type="independent", vectorized=True,
+                              n_resamples=9_999, alternative="two-sided",
+                              rng=rng if rng is not None else np.random.default_rng(0))
+    return dict(test="mann-whitney-u", statistic=float(result.statistic), p=float(result.pvalue), effect=effect,
+                method="exact" if splits <= 9_999 else "permutation")
+
+
 def compare_samples(gaps: np.ndarray, wins: np.ndarray, reference_gaps: np.ndarray,
-                    reference_wins: np.ndarray) -> list[dict[str, float]]:
-    """The two tests of one solver's runs against the reference's runs (before Holm)."""
-    from scipy.stats import fisher_exact, mannwhitneyu
-    gaps = np.where(np.isnan(gaps), np.inf, gaps)
-    reference_gaps = np.where(np.isnan(reference_gaps), np.inf, reference_gaps)
+                    reference_wins: np.ndarray, deterministic: tuple[bool, bool] = (False, False),
+                    rng: np.random.Generator | None = None) -> list[dict[str, object]]:
+    """The two tests of one solver's runs against the reference's runs (before Holm): the gap test
+    that fits the samples (:func:`gap_test`) and Fisher's exact test of the successes.
+    ``deterministic`` says of (solver, reference) whether one run is its whole distribution."""
+    from scipy.stats import fisher_exact
+    gaps = np.where(np.isnan(gaps), np.inf, np.asarray(gaps, dtype=float))
+    reference_gaps = np.where(np.isnan(reference_gaps), np.inf, np.asarray(reference_gaps, dtype=float))
     rows = []
     if len(gaps) and len(reference_gaps):
-        if np.array_equal(np.unique(gaps), np.unique(reference_gaps)) and len(np.unique(gaps)) == 1:
-            statistic, p = len(gaps) * len(reference_gaps) / 2.0, 1.0  # all equal: no evidence either way
-        else:
-            result = mannwhitneyu(gaps, reference_gaps, alternative="two-sided")
-            statistic, p = float(result.statistic), float(result.pvalue)
-        rows.append(dict(test="mann-whitney-u", statistic=statistic, p=p, effect=a12(gaps, reference_gaps)))
+        rows.append(gap_test(gaps, reference_gaps, deterministic, rng))
     table = [[int(wins.sum()), len(wins) - int(wins.sum())],
              [int(reference_wins.sum()), len(reference_wins) - int(reference_wins.sum())]]
     odds, p = fisher_exact(table)
     rows.append(dict(test="fisher-exact", statistic=float(odds), p=float(p),
                      effect=float(wins.mean() - reference_wins.mean()) if len(wins) and len(reference_wins)
-                     else math.nan))
+                     else math.nan, method="exact"))
     return rows
+
+
+def cell_stream(instance: str, model: str, solver: str, reference: str) -> np.random.Generator:
+    """The permutation test's stream of one cell, seeded from its names: a table recomputes exactly."""
+    return np.random.default_rng(zlib.crc32(f"{instance}/{model}/{solver}/{reference}".encode("utf-8", "replace")))
+
+
+def _deterministic(label: str) -> bool:
+    """Whether a solver's one run is its whole distribution (a registered deterministic heuristic)."""
+    if ":" in label.split("[", 1)[0]:
+        return False
+    from .solvers import resolve_solver
+    try:
+        return bool(resolve_solver(label).deterministic)
+    except ValueError:
+        return False
 
 
 def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFrame:
@@ -91,8 +163,10 @@ def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFra
         for solver, runs in cell.groupby("solver", sort=True):
             if solver == reference:
                 continue
+            rng = cell_stream(str(name), str(model), str(solver), reference)
             for test in compare_samples(runs["gap"].to_numpy(float), runs["success"].to_numpy(bool),
-                                        base_gaps, base_wins):
+                                        base_gaps, base_wins, (_deterministic(solver), _deterministic(reference)),
+                                        rng):
                 rows.append(dict(instance=name, model=model, solver=solver, reference=reference, **test,
                                  runs=len(runs), reference_runs=len(base)))
     frame = pd.DataFrame(rows, columns=[c for c in TEST_COLUMNS if c != "p_holm"])

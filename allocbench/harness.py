@@ -551,8 +551,9 @@ class TimeLeft:
         total, count = self.spent.get(kind, [0.0, 0])
         self.spent[kind] = [total + max(0.0, seconds), count + 1]
 
-    def seconds_left(self) -> float | None:
-        left = 0.0
+    def remaining(self) -> tuple[float, int]:
+        """(seconds left for the runs whose solver has been timed, runs of solvers not timed yet)."""
+        left, untimed = 0.0, 0
         for (solver, pairs), count in self.pending.items():
             if count <= 0:
                 continue
@@ -562,18 +563,24 @@ class TimeLeft:
                 continue
             others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
             if not others:
-                return None
-            per_pair = sum(t for t, _, _ in others) / sum(c * p for _, c, p in others)
+                untimed += count
+                continue
+            per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
             left += count * per_pair * pairs
-        return left / self.workers
+        return left / self.workers, untimed
+
+    def seconds_left(self) -> float | None:
+        """The time left, or None while some solver still to run has no finished run."""
+        left, untimed = self.remaining()
+        return None if untimed else left
 
 
 def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, NDArray[np.float64]],
                 workers: int = 1, scheduler: str | None = None,
-                progress: Callable[[int, int, float | None], None] | None = None, fresh: bool = False,
+                progress: Callable[[int, int, tuple[float, int]], None] | None = None, fresh: bool = False,
                 rerun_failed: bool = False) -> Execution:
     """Run every spec the store cannot supply; each record is saved the moment it arrives.
-    ``progress(done, total, seconds_left)`` hears of each (seconds_left None: not known yet)."""
+    ``progress(done, total, (seconds_left, untimed_runs))`` hears of each (:meth:`TimeLeft.remaining`)."""
     pending, outcome = split_pending(specs, store.index(), fresh, rerun_failed)
     clock = TimeLeft(pending, matrices, workers if not scheduler else 1)
     by_key = {spec.run_key: spec for spec in pending}
@@ -597,7 +604,7 @@ def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, ND
             if spec is not None:
                 clock.finished(spec, float(record.get("seconds") or 0.0) + float(record.get("certificate_s") or 0.0))
             if progress:
-                progress(count, len(pending), clock.seconds_left())
+                progress(count, len(pending), clock.remaining())
     finally:
         close = getattr(results, "close", None)
         if close:
@@ -630,22 +637,24 @@ def default_workers() -> int:
     return available_cpus()
 
 
-def time_left_text(seconds: float | None) -> str:
-    """'about 4 min left', or that it is not known yet."""
-    if seconds is None:
-        return "time left unknown (a solver has no finished run yet)"
+def time_left_text(left: tuple[float, int] | float | None) -> str:
+    """'about 4 min left', with the runs whose solver has not been timed yet beside it."""
+    seconds, untimed = left if isinstance(left, tuple) else (left, 0) if left is not None else (0.0, 1)
     if seconds < 90:
-        return f"about {seconds:.0f} s left"
-    return f"about {seconds / 60:.0f} min left" if seconds < 5400 else f"about {seconds / 3600:.1f} h left"
+        text = f"about {seconds:.0f} s left"
+    else:
+        text = f"about {seconds / 60:.0f} min left" if seconds < 5400 else f"about {seconds / 3600:.1f} h left"
+    return text + (f" + {untimed} runs of solvers not timed yet" if untimed > 1 else
+                   " + runs of a solver not timed yet" if untimed else "")
 
 
 def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0
-                    ) -> Callable[[int, int, float | None], None]:
+                    ) -> Callable[[int, int, Any], None]:
     """A progress callback for a log (not a terminal): one line at most every ``interval_s`` seconds
     and at the end, with percentage, rate and the time left (:class:`TimeLeft`)."""
     state = {"last": 0.0, "start": time.perf_counter()}
 
-    def report(done: int, total: int, seconds_left: float | None = None) -> None:
+    def report(done: int, total: int, seconds_left: tuple[float, int] | float | None = None) -> None:
         now = time.perf_counter()
         if total and (done == total or now - state["last"] >= interval_s):
             state["last"] = now
@@ -733,7 +742,7 @@ def output_lock(out: Path) -> Iterator[None]:
 
 
 def run_sweep(config: SweepConfig, command: str = "allocbench run",
-              progress: Callable[[int, int, float | None], None] | None = None,
+              progress: Callable[[int, int, Any], None] | None = None,
               say: Callable[[str], None] | None = None) -> SweepOutcome:
     """Plan, execute (resuming from the store), analyse and render one sweep.
 
@@ -808,7 +817,7 @@ def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> li
 
 
 def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Path],
-           progress: Callable[[int, int, float | None], None] | None, say: Callable[[str], None]) -> SweepOutcome:
+           progress: Callable[[int, int, Any], None] | None, say: Callable[[str], None]) -> SweepOutcome:
     from .identity import provenance
     from .metrics import analyse
     from .report import write_outputs

@@ -326,7 +326,7 @@ def rank_test_rows(test: RankTest | None) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = [dict(
         instance="(all)", model="(all)", solver=" ".join(test.solvers), reference="", test="friedman",
         statistic=test.statistic, p=test.p, p_holm=math.nan, effect=test.kendall_w, runs=test.blocks,
-        reference_runs=len(test.solvers))]
+        reference_runs=len(test.solvers), method="asymptotic (chi-square)")]
     k, n = len(test.solvers), test.blocks
     scale = math.sqrt(k * (k + 1) / (6.0 * n))
     for i, a in enumerate(test.solvers):
@@ -334,5 +334,5 @@ def rank_test_rows(test: RankTest | None) -> list[dict[str, object]]:
             diff = test.mean_ranks[a] - test.mean_ranks[b]
             rows.append(dict(instance="(all)", model="(all)", solver=a, reference=b, test="nemenyi",
                              statistic=abs(diff) / scale, p=float(test.nemenyi_p.loc[a, b]), p_holm=math.nan,
-                             effect=diff, runs=n, reference_runs=n))
+                             effect=diff, runs=n, reference_runs=n, method="asymptotic (studentized range)"))
     return rows

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from . import anytime_report
+from .comparisons import GAP_TESTS
 from .drawing import Drawn, Figure
 from .instance import Instance
 from .metrics import SUCCESS_RTOL, Tables
@@ -46,9 +47,12 @@ def csv_safe(frame: pd.DataFrame) -> pd.DataFrame:
 
 def md_text(text: Any) -> str:
     """Text from a file, made inert in Markdown: no HTML, no table breaks, no code spans, no links
-    (brackets are escaped, so ``[x](javascript:...)`` in a name is text)."""
-    return (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
-            .replace("`", "'").replace("\n", " ").replace("\r", " ").replace("[", "\\[").replace("]", "\\]"))
+    (``[x](javascript:...)`` in a name is text: the bracket that would close the link is escaped)."""
+    import re
+    text = (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
+            .replace("`", "'").replace("\n", " ").replace("\r", " "))
+    # a "]" that would close a link's text ("](url)", "][ref]", "[ref]: url") is escaped; "[0, 11]" stays
+    return re.sub(r"\](?=[(\[:])", r"\\]", text)
 
 
 def file_stem(name: str) -> str:
@@ -136,7 +140,7 @@ def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[st
 
 def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame) -> list[str]:
     """Per solver: in how many cells it differs significantly from the reference, and which way."""
-    tests = tests[tests["test"].isin(["mann-whitney-u", "fisher-exact"])] if len(tests) else tests
+    tests = tests[tests["test"].isin([*GAP_TESTS, "fisher-exact"])] if len(tests) else tests
     if tests.empty:
         ran = set(results.loc[(results["kind"] == "heuristic") & (results["status"] != "skipped"), "solver"])
         why = (f"the reference {md_text(reference)} ran on no instance of this sweep (choose another with "
@@ -146,12 +150,15 @@ def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame) -> 
     out = [f"## Statistical comparisons against {md_text(reference)}", "",
            f"In every instance x model, each heuristic's runs against {md_text(reference)}'s: Mann-Whitney U on the "
            "final gaps (effect: Vargha-Delaney A12, the chance that a run of the solver has the smaller gap; 0.5 "
-           "is no difference) and Fisher's exact test on the successes (effect: difference of success rates). "
+           "is no difference; exact or permutation p-values where a side has fewer than 20 runs, the normal "
+           "approximation from there) or, against a deterministic solver's single run, the exact sign test of the "
+           "other side's gaps against that value; and Fisher's exact test on the successes (effect: difference of "
+           "success rates). The test and its method are in `tests.csv`. "
            f"All {len(tests)} p-values are Holm-corrected together. Every test, with its statistic, is in "
            "`tests.csv`.", ""]
     rows = []
     for solver, cell in tests.groupby("solver", sort=True):
-        gap = cell[cell["test"] == "mann-whitney-u"]
+        gap = cell[cell["test"].isin(GAP_TESTS)]
         significant = gap[gap["p_holm"] < 0.05]
         rows.append(dict(solver=solver, cells=len(gap), better=int((significant["effect"] > 0.5).sum()),
                          worse=int((significant["effect"] < 0.5).sum()), a12=float(gap["effect"].median()),

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 from scipy.stats import fisher_exact, mannwhitneyu
 
-from allocbench.comparisons import a12, compare_samples, holm
+from allocbench.comparisons import a12, compare_samples, holm, cell_stream
 from helpers import ROOT, simple_doc
 
 
@@ -67,8 +67,10 @@ def test_tests_csv_can_be_recomputed_from_results_csv(tmp_path):
     for _, row in tests.iterrows():
         cell = results[(results["instance"] == row["instance"]) & (results["model"] == row["model"])]
         mine, base = cell[cell["solver"] == row["solver"]], cell[cell["solver"] == "paper-de"]
+        rng = cell_stream(row["instance"], row["model"], row["solver"], "paper-de")
         again = {t["test"]: t for t in compare_samples(mine["gap"].to_numpy(float), mine["success"].to_numpy(bool),
-                                                        base["gap"].to_numpy(float), base["success"].to_numpy(bool))}
+                                                        base["gap"].to_numpy(float), base["success"].to_numpy(bool),
+                                                        rng=rng)}
         assert again[row["test"]]["p"] == pytest.approx(row["p"])
     np.testing.assert_allclose(holm(tests["p"].to_numpy(float)), tests["p_holm"].to_numpy(float))
     assert "## Statistical comparisons against paper-de" in (tmp_path / "o" / "report.md").read_text()
@@ -188,3 +190,38 @@ def test_export_bad_input_is_one_line_exit_2(sweep, tmp_path, args, message):
             else str(sweep) if a == "SWEEP" else a for a in args]
     proc = cli("export", *args, "--to", tmp_path / "x")
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_a_single_run_never_gives_a_significant_rank_sum():
+    """One run against 30 tied ones: the normal approximation said p = 1.2e-7; no split of 31 runs
+    gives less than 1/31, so the test is exact and Holm over two tests can never reject."""
+    tied = np.zeros(30)
+    for single in (np.array([0.1]), np.array([-0.1]), np.array([0.0])):
+        mwu = compare_samples(single, single < 0, tied, tied < 0)[0]
+        assert mwu["test"] == "mann-whitney-u" and mwu["method"] == "exact"
+        assert mwu["p"] >= 1 / 31 - 1e-12
+        assert holm(np.array([mwu["p"], 0.5]))[0] > 0.05
+    spread = np.random.default_rng(4).random(30)
+    mwu = compare_samples(np.array([2.0]), np.zeros(1, bool), spread, spread < 0)[0]
+    assert mwu["p"] == pytest.approx(2 / 31)  # the worst of all 31: as extreme as it gets, two splits in 31
+
+
+def test_a_deterministic_single_run_gets_the_exact_sign_test():
+    from scipy.stats import binomtest
+    sample = np.array([0.0] * 20 + [0.5] * 3 + [0.2] * 4)  # 20 below 0.2, 3 above, 4 tied (dropped)
+    sign = compare_samples(sample, sample == 0, np.array([0.2]), np.zeros(1, bool), deterministic=(False, True))[0]
+    assert sign["test"] == "sign" and sign["method"] == "exact"
+    assert sign["p"] == pytest.approx(binomtest(20, 23, 0.5).pvalue) and sign["statistic"] == 20
+    assert sign["effect"] == pytest.approx(a12(sample, np.array([0.2])))
+
+
+def test_small_samples_get_a_permutation_p_close_to_the_exact_one():
+    rng = np.random.default_rng(7)
+    a, b = rng.random(10), rng.random(12) + 0.3
+    mwu = compare_samples(a, a < 0.5, b, b < 0.5, rng=np.random.default_rng(0))[0]
+    assert mwu["method"] == "permutation"
+    exact = mannwhitneyu(a, b, method="exact").pvalue
+    assert abs(mwu["p"] - exact) < 4 * np.sqrt(exact * (1 - exact) / 9999) + 1e-4
+    small = compare_samples(a[:4], a[:4] < 0.5, b[:5], b[:5] < 0.5)[0]
+    assert small["method"] == "exact"  # 126 splits, every one enumerated
+    assert small["p"] == pytest.approx(mannwhitneyu(a[:4], b[:5], method="exact").pvalue)

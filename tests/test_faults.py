@@ -251,9 +251,11 @@ def test_the_time_left_is_weighed_by_solver_and_size():
     clock = TimeLeft(specs, {"s": small, "l": large}, workers=1)
     clock.finished(specs[0], 2.0)
     assert clock.seconds_left() is None  # solver b has no finished run yet: unknown, not a guess
+    assert clock.remaining() == (pytest.approx(202.0), 1)  # what is known, and the run that is not
     clock.finished(specs[3], 1.0)
     # one more small run of a (2 s), one large one at a's time per pair (2 s / 100 pairs x 10,000 pairs)
     assert clock.seconds_left() == pytest.approx(2.0 + 200.0)
+    assert clock.remaining() == (pytest.approx(202.0), 0)
 
 
 def _crafted_folders(root, good):
