@@ -98,7 +98,7 @@ def _clearance(text: str) -> float:
 
 
 def _add_budget(parser: argparse.ArgumentParser) -> None:
-    from .solvers.base import DEFAULT_BUDGET
+    from .problem import DEFAULT_BUDGET  # not the registry: `matrix` must not import every solver
     parser.add_argument("--budget", type=_int_at_least(1), default=DEFAULT_BUDGET,
                         help="cost evaluations per heuristic run, counted by the harness (Np 100 x G 200)")
     parser.add_argument("--time-limit", type=_positive_float, default=30.0, dest="time_limit",
@@ -117,14 +117,16 @@ def _solver_help() -> str:
     return ", ".join(SOLVERS)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argparse tree of every verb; usage errors raise UsageError instead of exiting."""
+def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
+    """The argparse tree of every verb; usage errors raise UsageError instead of exiting. The help
+    lists the registered solvers when ``describe_solvers`` (importing the registry costs 0.2 s, which
+    `matrix` and the other small calls do not pay unless help is asked for)."""
     from . import __version__
     parser = _Parser(prog="allocbench", description="Benchmark multi-UAV task-allocation heuristics "
                                                     "against proven optima.", formatter_class=_Help)
     parser.add_argument("--version", action="version", version=f"allocbench {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
-    solvers = _solver_help()
+    solvers = _solver_help() if describe_solvers else "see `allocbench solvers`"
 
     run = sub.add_parser("run", help="run instances x models x solvers x seeds and write a report",
                          formatter_class=_Help, description="The main job. Resumes from the store in --out: "
@@ -699,7 +701,7 @@ def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        parser = build_parser()
+        parser = build_parser(describe_solvers=any(a in ("-h", "--help") for a in argv))
         args = parser.parse_args(argv)
         if args.command is None:  # bare `allocbench`: the usage and every verb, not just "COMMAND is required"
             sys.stderr.write(parser.format_help())

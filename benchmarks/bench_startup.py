@@ -2,7 +2,10 @@
 instance with 25 zones, side by side with `python -c "import numpy, scipy.optimize"` (the oracle:
 what any scipy tool pays to start) and a bare `python -c pass`, interleaved round by round.
 
-    python benchmarks/bench_startup.py [--rounds 7]
+    python benchmarks/bench_startup.py [--rounds 7] [--compare-with CHECKOUT]
+
+``--compare-with`` adds the same `matrix --json` call run from another checkout's package (for
+example a worktree of an earlier commit), side by side in the same rounds.
 """
 
 from __future__ import annotations
@@ -16,15 +19,22 @@ import time
 from pathlib import Path
 
 
-def _timed(command: list[str]) -> float:
+def _timed(command: list[str], cwd: str) -> float:
+    env = None
+    if command and command[0].startswith("PYTHONPATH="):
+        import os
+        env = dict(os.environ, PYTHONPATH=command[0].split("=", 1)[1])
+        command = command[1:]
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    # run from an empty folder: `python -m` puts the working directory first on sys.path, ahead of PYTHONPATH
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=env, cwd=cwd)
     return time.perf_counter() - start
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--compare-with", help="another checkout whose allocbench package runs the same call")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         subprocess.run([sys.executable, "-m", "allocbench", "generate", "--family", "uniform", "--n-uavs", "400",
@@ -39,12 +49,16 @@ def main() -> None:
             "allocbench matrix --model exact (CSV)": [sys.executable, "-m", "allocbench", "matrix", instance,
                                                       "--model", "exact"],
         }
+        if args.compare_with:
+            commands[f"the same --json call, from {args.compare_with}"] = [
+                f"PYTHONPATH={args.compare_with}", sys.executable, "-m", "allocbench", "matrix", instance,
+                "--model", "exact", "--json"]
         for command in commands.values():  # warm the file cache and numba's
-            _timed(command)
+            _timed(command, folder)
         times: dict[str, list[float]] = {name: [] for name in commands}
         for _ in range(args.rounds):
             for name, command in commands.items():
-                times[name].append(_timed(command))
+                times[name].append(_timed(command, folder))
     oracle = statistics.median(times["import numpy, scipy.optimize (oracle)"])
     print(f"| whole process ({args.rounds} interleaved rounds) | median s | best s | median / oracle |")
     print("|---|---|---|---|")
