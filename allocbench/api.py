@@ -63,7 +63,7 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         Cost evaluations a heuristic may spend (default 20,000 = Np 100 x G 200, as in the paper).
     time_limit_s : float, optional
         Wall-time limit: passed to the MILP solvers; a heuristic is stopped at its next evaluation.
-        It starts after the solver's numba kernels are compiled or loaded (:mod:`allocbench.compiled`),
+        It starts after the solver's numba kernels are compiled or loaded (:mod:`allocbench.warmup`),
         so a cold cache never shortens a run; ``wall_time_s`` excludes that preparation too.
     params : dict, optional
         The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
@@ -97,8 +97,8 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
                          f"{', '.join(spec.families)})")
     # compile (or load) the solver's kernels before the problem, and so its time limit, exists
-    from .compiled import prepare
-    prepare(spec, data.family, data.n_tasks)
+    from .warmup import prepare
+    prepare(spec, data.family, data.n_tasks, solve=solve)
     counted = Problem.from_data(data, budget=int(spec.budget or budget), time_limit_s=time_limit_s,
                                 params=spec.params)
     rng = np.random.default_rng(seed)

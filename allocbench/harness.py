@@ -238,14 +238,15 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
 
 def prepare_run(spec: RunSpec, data: Any) -> None:
     """Compile or load the numba kernels (and the lazy imports) a run will need, before its clock,
-    its time limit and its kill deadline start (:func:`allocbench.compiled.prepare`); a user's
+    its time limit and its kill deadline start (:func:`allocbench.warmup.prepare`); a user's
     callable is never called behind its back."""
-    from .compiled import prepare
+    from .api import solve
+    from .warmup import prepare
     try:
         solver = resolve_solver(spec.solver)
     except ValueError:
         return  # the run records why it cannot be resolved
-    prepare(solver, spec.problem, int(np.shape(getattr(data, "costs", data))[1]))
+    prepare(solver, spec.problem, int(np.shape(getattr(data, "costs", data))[1]), solve=solve)
 
 
 def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
@@ -616,8 +617,9 @@ def _warm_finish(family: str) -> None:
     """Import (once, in this process) what checking and certifying a result of ``family`` needs, by
     solving a small problem with a built-in heuristic: a worker forked afterwards does not import
     scipy.optimize again for each user run."""
-    from .compiled import prepare
-    prepare(resolve_solver("random-search"), family, say=lambda text: None)
+    from .api import solve
+    from .warmup import prepare
+    prepare(resolve_solver("random-search"), family, say=lambda text: None, solve=solve)
 
 
 def _builtin(label: str) -> bool:

@@ -28,10 +28,11 @@ def warm_numba_cache():
     """Compile (or load) every compiled solver's kernels once per session, into numba's on-disk
     cache, so the CLI subprocesses the tests start load them instead of compiling (and so their
     stderr holds only what the test reads). A test of the cold path uses its own NUMBA_CACHE_DIR."""
-    from allocbench.compiled import prepare
+    from allocbench.api import solve
     from allocbench.solvers import SOLVERS
+    from allocbench.warmup import prepare
     for spec in SOLVERS.values():
         if spec.compiled:
             for family in spec.families:
-                prepare(spec, family, n_tasks=10_000, say=lambda text: None)
+                prepare(spec, family, n_tasks=10_000, say=lambda text: None, solve=solve)
     yield

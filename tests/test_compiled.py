@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 import allocbench
-from allocbench import compiled
+from allocbench import compiled, warmup
 from allocbench.solvers import SOLVERS
 from helpers import PAPER, run_cli
 
@@ -70,9 +70,9 @@ def test_a_kernel_that_cannot_compile_falls_back_to_numpy_with_a_warning(monkeyp
         raise numba.core.errors.TypingError("cannot type this on this platform")
     monkeypatch.setattr(kernel_module, "de_generations", broken)
     monkeypatch.setattr(compiled, "_OFF", [])
-    monkeypatch.setattr(compiled, "_READY", set())
+    monkeypatch.setattr(warmup, "_READY", set())
     said: list[str] = []
-    compiled.prepare(SOLVERS["paper-de"], "lap", say=said.append)
+    warmup.prepare(SOLVERS["paper-de"], "lap", say=said.append, solve=allocbench.solve)
     assert compiled.switched_off() and any(text.startswith("warning: numba could not compile paper-de") for text in said)
     fallback = allocbench.solve(costs, solver="paper-de", seed=11, budget=3_000)
     assert (fallback.cost, fallback.assignment, fallback.nfe) == (reference.cost, reference.assignment, reference.nfe)

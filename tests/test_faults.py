@@ -214,15 +214,14 @@ def test_a_spawned_process_does_not_hold_the_sweeps_stdout(poison_folder, tmp_pa
     assert time.monotonic() - start < 100  # the daemon sleeps 120 s; the pipe closed with the sweep
 
 
-@pytest.mark.parametrize("solver, status", [("fault_solvers:exits_process", "crashed"),
-                                            ("fault_solvers:hangs", "timeout")])
-def test_a_dask_worker_survives_a_solver_that_kills_or_hangs(poison_folder, tmp_path, solver, status):
+def test_a_dask_worker_survives_a_solver_that_kills_or_hangs(poison_folder, tmp_path):
     distributed = pytest.importorskip("distributed")
+    solvers = ["fault_solvers:exits_process", "fault_solvers:hangs", "lsa"]
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        outcome, rows = _sweep(poison_folder, tmp_path / "out", [solver, "lsa"], runs=2, scheduler=cluster.scheduler_address,
+        outcome, rows = _sweep(poison_folder, tmp_path / "out", solvers, runs=2, scheduler=cluster.scheduler_address,
                                time_limit_s=1.0)
-    mine = rows[rows.solver == solver]
-    assert list(mine.status) == [status, status]
+    assert list(rows[rows.solver == solvers[0]].status) == ["crashed", "crashed"]
+    assert list(rows[rows.solver == solvers[1]].status) == ["timeout", "timeout"]
     assert rows[rows.solver == "lsa"].cost.iloc[0] == 3 and math.isfinite(rows[rows.solver == "lsa"].cost.iloc[0])
 
 
@@ -282,7 +281,8 @@ def _crafted_folders(root, good):
     return cases
 
 
-def test_export_and_compare_on_damaged_folders_are_one_line(poison_folder, tmp_path):
+def test_export_and_compare_on_damaged_folders_are_one_line(poison_folder, tmp_path, capsys):
+    from allocbench.cli import main  # in this process: an exception that escaped would fail the test here
     good = tmp_path / "good"
     _sweep(poison_folder, good, ["lsa", "greedy", "random-search"], runs=2, budget=50)
     for name, folder in _crafted_folders(tmp_path, good).items():
@@ -290,9 +290,8 @@ def test_export_and_compare_on_damaged_folders_are_one_line(poison_folder, tmp_p
                      ("export", folder, "--format", "ioh", "--to", tmp_path / f"i-{name}"),
                      ("compare", good, folder, "--out", tmp_path / f"c-{name}"),
                      ("compare", folder, good, "--out", tmp_path / f"d-{name}")):
-            proc = run_cli(*args)
-            assert "Traceback" not in proc.stderr, (name, args, proc.stderr)
-            if proc.returncode != 0:
-                lines = proc.stderr.strip().splitlines()
-                assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("allocbench: error: "), \
-                    (name, args, proc.stderr)
+            code = main([str(a) for a in args])
+            err = capsys.readouterr().err
+            if code != 0:
+                lines = err.strip().splitlines()
+                assert code == 2 and len(lines) == 1 and lines[0].startswith("allocbench: error: "), (name, args, err)

@@ -74,7 +74,7 @@ class SolverSpec:
     choices: dict[str, tuple[Any, ...]] = field(default_factory=dict)  # allowed values of a parameter
     budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
     families: tuple[str, ...] = ("lap",)  # the problem families it solves
-    compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.compiled)
+    compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.warmup)
 
     def supports(self, family: str) -> bool:
         return family in self.families
