@@ -98,7 +98,7 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
                          f"{', '.join(spec.families)})")
     # compile (or load) the solver's kernels before the problem, and so its time limit, exists
     from .warmup import prepare
-    prepare(spec, data.family, data.n_tasks, solve=solve)
+    prepare(spec, data.family, solve, data.n_tasks)
     counted = Problem.from_data(data, budget=int(spec.budget or budget), time_limit_s=time_limit_s,
                                 params=spec.params)
     rng = np.random.default_rng(seed)
@@ -118,19 +118,6 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
     if caught:
         result = replace(result, message="; ".join(m for m in (result.message, *caught) if m))
     return result
-
-
-def describe_failure(exc: BaseException) -> str:
-    """'ZeroDivisionError: division by zero (at mysolver.py:12, in solve)': the exception and the
-    line that raised it, for a failed run's message."""
-    import traceback
-    text = str(exc).strip().splitlines()
-    line = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
-    if frames:
-        last = frames[-1]
-        line += f" (at {last.filename}:{last.lineno}, in {last.name})"
-    return line
 
 
 @contextlib.contextmanager

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any, Callable, NoReturn
 
+from .failures import first_line
+
 EXIT_BAD_INPUT = 2
 EXIT_QUALITY = 1
 PROVE_MAX_PAIRS = 4_000_000  # `solve` shows the optimum beside a heuristic up to 2000 x 2000 (LSA is fast there)
@@ -267,7 +269,7 @@ def progress_for(quiet: bool, label: str = "allocbench") -> Callable[..., None] 
     mean rate; the callback's ``close()`` ends the bar (an interrupted sweep closes it first)."""
     if quiet:
         return None
-    from .harness import stderr_progress, time_left_text
+    from .progress import stderr_progress, time_left_text
     if not sys.stderr.isatty():
         return stderr_progress(label)
     from tqdm import tqdm
@@ -348,8 +350,9 @@ def cmd_matrix(args: argparse.Namespace) -> int:
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
     if args.json:
-        # the rows by float.__repr__ (what json writes for a float), 4x faster than json.dump's encoder
-        # on 160,000 entries; inf is the only non-finite value a cost matrix holds, and it becomes null
+        # the rows by float.__repr__ (what json writes for a float): the same text as json.dump's
+        # encoder in half its time (benchmarks/bench_startup.py); inf, the only non-finite value a
+        # cost matrix holds, becomes null
         rows = ", ".join("[" + ", ".join(map(float.__repr__, row)) + "]" for row in costs.tolist())
         head = json.dumps({"instance": instance.name, "model": model})[:-1]
         sys.stdout.write(f'{head}, "matrix": [{rows.replace("inf", "null")}]}}\n')
@@ -446,11 +449,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_QUALITY if result.status in FAILED_STATUSES or not math.isfinite(result.cost) else 0
 
 
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-
-
 def _solver_spec(name: str | None, family: str) -> Any:
     from .families import DEFAULT_EXACT
     from .solvers import resolve_solver
@@ -461,7 +459,7 @@ def _solver_spec(name: str | None, family: str) -> Any:
 
 
 def _solver_failed(solver: str, exc: BaseException) -> int:
-    from .api import describe_failure
+    from .failures import describe_failure
     print(f"allocbench: the run failed: {solver} raised {describe_failure(exc)}", file=sys.stderr)
     return EXIT_QUALITY
 
@@ -613,7 +611,7 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
         raise UsageError(str(exc)) from None
     except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
         raise UsageError(f"{args.out_a}, {args.out_b}: cannot be compared as allocbench sweeps "
-                         f"({_first_line(exc)})") from None
+                         f"({first_line(exc)})") from None
     _check_out(args.out)
     out = Path(args.out)
     try:
@@ -645,7 +643,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UsageError(f"--to: cannot write {exc.filename or args.to}: {exc.strerror or exc}") from None
     except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
-        raise UsageError(f"OUT: {args.out}: cannot be exported as an allocbench sweep ({_first_line(exc)})") from None
+        raise UsageError(f"OUT: {args.out}: cannot be exported as an allocbench sweep ({first_line(exc)})") from None
     print(f"allocbench: wrote {len(written)} file{'s' if len(written) != 1 else ''} under {args.to}", file=sys.stderr)
     return 0
 

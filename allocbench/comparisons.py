@@ -142,13 +142,9 @@ def cell_stream(instance: str, model: str, solver: str, reference: str) -> np.ra
 
 def _deterministic(label: str) -> bool:
     """Whether a solver's one run is its whole distribution (a registered deterministic heuristic)."""
-    if ":" in label.split("[", 1)[0]:
-        return False
-    from .solvers import resolve_solver
-    try:
-        return bool(resolve_solver(label).deterministic)
-    except ValueError:
-        return False
+    from .solvers import registered
+    spec = registered(label)
+    return spec is not None and spec.deterministic
 
 
 def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFrame:

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from .failures import first_line
+
 
 @dataclass(frozen=True)
 class Figure:
@@ -35,12 +37,11 @@ def _draw_one(figure: Figure) -> str:
     try:
         figure.draw(*figure.args)
     except Exception as exc:  # noqa: BLE001 - a figure never sinks its report
-        text = str(exc).strip().splitlines()
         with contextlib.suppress(Exception):
             import matplotlib.pyplot as plt
             plt.close("all")
         figure.path.unlink(missing_ok=True)  # a half-written file is not a figure
-        return f"{type(exc).__name__}: {text[0] if text else 'no message'}"
+        return first_line(exc)
     return ""
 
 

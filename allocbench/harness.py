@@ -22,13 +22,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .api import FAILED_STATUSES, describe_failure
+from .api import FAILED_STATUSES
+from .failures import describe_failure
 from .families import problem_data
 from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
-from .solvers import DEFAULT_BUDGET, SOLVERS, resolve_solver
+from .solvers import DEFAULT_BUDGET, SOLVERS, registered, resolve_solver
 from .solvers.paper_de import OPEN_READINGS
 from .solvers.base import InfeasibleError, check_cost_matrix
+from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .store import ResultStore, StoreError
 
 
@@ -236,36 +238,33 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
     return plan
 
 
+def _n_tasks(data: Any) -> int:
+    """Tasks of what a worker solves: a cost matrix (lap) or ProblemData."""
+    return int(np.shape(getattr(data, "costs", data))[1])
+
+
 def prepare_run(spec: RunSpec, data: Any) -> None:
     """Compile or load the numba kernels (and the lazy imports) a run will need, before its clock,
     its time limit and its kill deadline start (:func:`allocbench.warmup.prepare`); a user's
     callable is never called behind its back."""
     from .api import solve
     from .warmup import prepare
-    try:
-        solver = resolve_solver(spec.solver)
-    except ValueError:
-        return  # the run records why it cannot be resolved
-    prepare(solver, spec.problem, int(np.shape(getattr(data, "costs", data))[1]), solve=solve)
+    prepare(registered(spec.solver), spec.problem, solve, _n_tasks(data))
 
 
 def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
-    """Prepare the compiled solvers once in the parent, before the workers are forked from it: they
-    inherit the compiled kernels, so a cold cache is compiled once, not once per worker."""
-    seen: set[tuple[str, str, bool]] = set()
+    """Prepare the compiled solvers (and, for large lap runs, the certificate) once in the parent,
+    before the workers are forked from it: they inherit the compiled kernels, so a cold cache is
+    compiled once, not once per worker."""
     from .certificate import COMPILED_FROM
+    seen: set[tuple[str, str, bool]] = set()
     for spec in specs:
-        large = spec.problem == "lap" and int(np.shape(getattr(data[spec.matrix_key], "costs",
-                                                              data[spec.matrix_key]))[1]) >= COMPILED_FROM
+        large = spec.problem == "lap" and _n_tasks(data[spec.matrix_key]) >= COMPILED_FROM
+        solver = registered(spec.solver)
         key = (spec.solver, spec.problem, large)
-        if key in seen:
+        if key in seen or not (large or (solver is not None and solver.compiled)):
             continue
         seen.add(key)
-        try:
-            if not (resolve_solver(spec.solver).compiled or large):
-                continue
-        except ValueError:
-            continue
         prepare_run(spec, data[spec.matrix_key])
 
 
@@ -335,8 +334,7 @@ def execute_supervised(spec: RunSpec, data: Any) -> dict[str, Any]:
     and the Dask worker (with the matrix scattered to it) lives on for the next."""
     from .workers import WorkerPool
     git_state()
-    if _builtin(spec.solver):
-        prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
+    prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
     with _children_allowed():
         pool = WorkerPool(1, {spec.matrix_key: data}, execute, failed_record, kill_after, prepare_run,
                           accepts=_accepts)
@@ -529,53 +527,6 @@ def split_pending(specs: list[RunSpec], stored: dict[str, tuple[str, str]], fres
     return pending, outcome
 
 
-class TimeLeft:
-    """The time a sweep has left, from the mean measured time of each kind of run still to do.
-
-    A kind is a solver at a problem size: a 10 x 10 run says little about a 200 x 200 one. A kind
-    with no finished run yet borrows its solver's measured time per pair at other sizes; a solver
-    with no finished run at all makes the time left unknown (None), rather than a guess.
-    """
-
-    def __init__(self, specs: list[RunSpec], matrices: dict[str, Any], workers: int) -> None:
-        self.workers = max(1, workers)
-        self._pairs = {key: int(np.size(getattr(value, "costs", value))) for key, value in matrices.items()}
-        self.pending = Counter(self._kind(spec) for spec in specs)
-        self.spent: dict[tuple[str, int], list[float]] = {}
-
-    def _kind(self, spec: RunSpec) -> tuple[str, int]:
-        return spec.solver, self._pairs.get(spec.matrix_key, 0)
-
-    def finished(self, spec: RunSpec, seconds: float) -> None:
-        kind = self._kind(spec)
-        self.pending[kind] -= 1
-        total, count = self.spent.get(kind, [0.0, 0])
-        self.spent[kind] = [total + max(0.0, seconds), count + 1]
-
-    def remaining(self) -> tuple[float, int]:
-        """(seconds left for the runs whose solver has been timed, runs of solvers not timed yet)."""
-        left, untimed = 0.0, 0
-        for (solver, pairs), count in self.pending.items():
-            if count <= 0:
-                continue
-            measured = self.spent.get((solver, pairs))
-            if measured:
-                left += count * measured[0] / measured[1]
-                continue
-            others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
-            if not others:
-                untimed += count
-                continue
-            per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
-            left += count * per_pair * pairs
-        return left / self.workers, untimed
-
-    def seconds_left(self) -> float | None:
-        """The time left, or None while some solver still to run has no finished run."""
-        left, untimed = self.remaining()
-        return None if untimed else left
-
-
 def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, NDArray[np.float64]],
                 workers: int = 1, scheduler: str | None = None,
                 progress: Callable[[int, int, tuple[float, int]], None] | None = None, fresh: bool = False,
@@ -619,53 +570,19 @@ def _warm_finish(family: str) -> None:
     scipy.optimize again for each user run."""
     from .api import solve
     from .warmup import prepare
-    prepare(resolve_solver("random-search"), family, say=lambda text: None, solve=solve)
+    prepare(resolve_solver("random-search"), family, solve, say=lambda text: None)
 
 
 def _builtin(label: str) -> bool:
-    """Whether a run's solver is allocbench's own (a user's callable gets a fresh process per run);
-    a ``module:callable`` label is a user's, known without importing its module."""
-    if ":" in label.split("[", 1)[0]:
-        return False
-    try:
-        return resolve_solver(label).builtin
-    except ValueError:
-        return False
+    """Whether a run's solver is allocbench's own (a user's callable gets a fresh process per run)."""
+    spec = registered(label)
+    return spec is not None and spec.builtin
 
 
 def default_workers() -> int:
     """One worker process per CPU this process may use."""
     from .workers import available_cpus
     return available_cpus()
-
-
-def time_left_text(left: tuple[float, int] | float | None) -> str:
-    """'about 4 min left', with the runs whose solver has not been timed yet beside it."""
-    seconds, untimed = left if isinstance(left, tuple) else (left, 0) if left is not None else (0.0, 1)
-    if seconds < 90:
-        text = f"about {seconds:.0f} s left"
-    else:
-        text = f"about {seconds / 60:.0f} min left" if seconds < 5400 else f"about {seconds / 3600:.1f} h left"
-    return text + (f" + {untimed} runs of solvers not timed yet" if untimed > 1 else
-                   " + runs of a solver not timed yet" if untimed else "")
-
-
-def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0
-                    ) -> Callable[[int, int, Any], None]:
-    """A progress callback for a log (not a terminal): one line at most every ``interval_s`` seconds
-    and at the end, with percentage, rate and the time left (:class:`TimeLeft`)."""
-    state = {"last": 0.0, "start": time.perf_counter()}
-
-    def report(done: int, total: int, seconds_left: tuple[float, int] | float | None = None) -> None:
-        now = time.perf_counter()
-        if total and (done == total or now - state["last"] >= interval_s):
-            state["last"] = now
-            elapsed = now - state["start"]
-            rate = done / elapsed if elapsed > 0 else 0.0
-            left = f", {time_left_text(seconds_left)}" if done < total else ""
-            print(f"{prefix}: {done}/{total} runs ({100 * done / total:.0f}%), {rate:.1f} runs/s, "
-                  f"{elapsed:.0f} s{left}", file=sys.stderr, flush=True)
-    return report
 
 
 def default_solvers() -> list[str]:
@@ -775,24 +692,24 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
             raise
 
 
-def plan_notes(config: SweepConfig, solvers: list[str], plan: Plan) -> list[str]:
+def plan_notes(config: SweepConfig, plan: Plan) -> list[str]:
     """What the sweep will do that a user might not expect, one line each: the open readings it adds,
-    the reference of its tests (or why it has none), and requested solvers that run nowhere."""
+    requested solvers skipped on a family they do not solve, and the reference of its tests (or why
+    it has none)."""
     notes = []
-    readings = sorted({s.solver for s in plan.specs if s.solver in OPEN_READINGS})
+    ran = {s.solver for s in plan.specs}
+    readings = sorted(ran & set(OPEN_READINGS))
     if readings:
         cells = len({(s.instance, s.model) for s in plan.specs if s.solver in OPEN_READINGS})
         notes.append(f"also running paper-de's open readings ({', '.join(readings)}) on the {cells} instance x "
                      "models with published figures (--no-open-readings skips them)")
     if config.solvers:
-        ran = {s.solver for s in plan.specs}
         unfit = Counter(str(r["solver"]) for r in plan.skipped if "does not solve problem" in str(r["message"])
                         and r["solver"] in ran)
         for solver, cells in sorted(unfit.items()):
             notes.append(f"{solver} is skipped on {cells} instance x models of a family it does not solve (a callable "
                          "declares its families with a `families` attribute)")
-    planned = {s.solver for s in plan.specs} | {str(r["solver"]) for r in plan.skipped if r["status"] != "skipped"}
-    if config.reference in planned:
+    if config.reference in ran:
         notes.append(f"every heuristic is tested against {config.reference} (--reference)")
     else:
         notes.append(f"no statistical tests: the reference {config.reference} runs on no instance of this sweep "
@@ -807,14 +724,15 @@ def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> li
     planned = {s.solver for s in plan.specs}
     lines = []
     for name in solvers:
-        label = resolve_solver(name).name
+        spec = resolve_solver(name)
+        label = spec.name
         if label in planned:
             continue
         why = sorted({str(r["message"]) for r in plan.skipped if r["solver"] == label})
         lines.append(f"--solvers: {label} runs on no instance of this sweep"
                      + (f": {why[0]}" if why else "") + (f" (and {len(why) - 1} more reasons)" if len(why) > 1 else "")
                      + ("; a callable declares its families with a `families` attribute, e.g. "
-                        "fn.families = ('lap', 'gap')" if not resolve_solver(name).builtin else ""))
+                        "fn.families = ('lap', 'gap')" if not spec.builtin else ""))
     return lines
 
 
@@ -822,7 +740,7 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
            progress: Callable[[int, int, Any], None] | None, say: Callable[[str], None]) -> SweepOutcome:
     from .identity import provenance
     from .metrics import analyse
-    from .report import write_outputs
+    from .outputs import write_outputs
     out = Path(config.out)
     store_path = out / "store.sqlite"
     phase_s: dict[str, float] = {}
@@ -842,7 +760,7 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
     plan.errors.extend(unplanned_solvers(config, solvers, plan))
     for error in plan.errors:
         print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
-    for note in plan_notes(config, solvers, plan):
+    for note in plan_notes(config, plan):
         say(note)
     phase_s["plan"], clock = time.perf_counter() - clock, time.perf_counter()
     with ResultStore(store_path) as store:

@@ -1,11 +1,9 @@
-"""Render a sweep's tables as results.csv, summary.csv, report.md and plots/, with provenance."""
+"""Render a sweep's tables as report.md (the Markdown helpers, and CSV cells made safe); the output
+folder is written by :mod:`allocbench.outputs`."""
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -13,8 +11,6 @@ import pandas as pd
 
 from . import anytime_report
 from .comparisons import GAP_TESTS
-from .drawing import Drawn, Figure
-from .instance import Instance
 from .metrics import SUCCESS_RTOL, Tables
 
 
@@ -467,92 +463,3 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                 "(shaded); a run counts as infinitely far before its first evaluation and at 1e-10 once optimal.", ""]
         out += [f"![convergence]({p})" for p in plot_files["convergence"]] + [""]
     return "\n".join(out)
-
-
-def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], prov: dict[str, Any],
-                  command: str, plots: bool = True, say: Callable[[str], None] | None = None) -> Path:
-    """Write results.csv, summary.csv, report.md, provenance.json (``prov``, see :func:`provenance`)
-    and plots/ into ``out_dir``; ``say`` hears of each step (the figures take most of the time)."""
-    say = say or (lambda text: None)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    csv_safe(tables.results).to_csv(out_dir / "results.csv", index=False)
-    csv_safe(tables.summary).to_csv(out_dir / "summary.csv", index=False)
-    figures = tables.figures.drop(columns=["claimed_model", "half_width"], errors="ignore")
-    csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
-    csv_safe(tables.tests).to_csv(out_dir / "tests.csv", index=False)
-    (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
-    say(f"wrote results.csv ({len(tables.results)} runs), summary.csv, references.csv, tests.csv")
-    drawn = Drawn()
-    if plots:
-        drawn = _draw(out_dir, tables, instances, say)
-    _remove_stale_figures(out_dir / "plots", drawn)
-    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed))
-    return out_dir / "report.md"
-
-
-def _remove_stale_figures(folder: Path, drawn: Drawn) -> None:
-    """A report folder holds the figures of its own report only: PNGs an older sweep drew there go."""
-    if not folder.is_dir():
-        return
-    keep = {Path(name).name for names in drawn.files.values() for name in names}
-    for path in folder.glob("*.png"):
-        if path.name not in keep:
-            path.unlink(missing_ok=True)
-
-
-def _figure_progress(say: Callable[[str], None], every_s: float = 10.0) -> Callable[[int, int], None]:
-    import time
-    state = {"last": time.perf_counter()}
-
-    def report(done: int, total: int) -> None:
-        now = time.perf_counter()
-        if done == total or now - state["last"] >= every_s:
-            state["last"] = now
-            say(f"drew {done} of {total} figures")
-    return report
-
-
-def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance], say: Callable[[str], None]) -> Drawn:
-    from .drawing import draw_all
-    folder = out_dir / "plots"
-    folder.mkdir(exist_ok=True)
-    try:
-        figures = _figure_jobs(folder, tables, instances)
-    except Exception as exc:  # noqa: BLE001 - no figure sinks the report, nor does planning them
-        text = str(exc).strip().splitlines()
-        return Drawn(failed=[("plots/*", f"the figures could not be planned: {type(exc).__name__}: "
-                                         f"{text[0] if text else 'no message'}")])
-    say(f"drawing {len(figures)} figures ...")
-    return draw_all(figures, progress=_figure_progress(say))
-
-
-def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -> list[Figure]:
-    from . import plots, profile_plots
-    from .metrics import optimal_assignment
-    from .profiles import gap_bands
-    figures = anytime_report.figures(folder, tables)
-    colors = anytime_report.solver_colors(tables)
-    results = tables.results
-    for name, inst in sorted(instances.items()):
-        models = [m for m in ("exact", "fast", "euclidean", "matrix") if ((results["instance"] == name)
-                                                                         & (results["model"] == m)).any()]
-        if not models:
-            continue
-        model = models[0]
-        # the paper's instances are drawn under the model the paper used for its figures
-        claimed = [ref.model for ref in inst.reference if ref.model in models]
-        if not inst.is_matrix and claimed:
-            model = claimed[0]
-        if not inst.is_matrix and inst.problem != "gap":  # a map draws one flight per UAV
-            assignment = optimal_assignment(results, name, model)
-            if assignment is not None:
-                path = folder / f"map-{file_stem(name)}.png"
-                figures.append(Figure("maps", path, plots.allocation_map, (inst, assignment, model, path)))
-        cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")]
-        if cell.empty or not np.isfinite(float(cell["optimum"].iloc[0])):
-            continue
-        path = folder / f"convergence-{file_stem(name)}.png"
-        figures.append(Figure("convergence", path, profile_plots.gap_convergence,
-                              (gap_bands(cell, tables.histories), path, f"{name} ({model} model): best-so-far gap",
-                               colors)))
-    return figures

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from .failures import first_line
+
 NUMERIC = ("cost", "optimum", "gap", "seconds", "nfe", "nfe_to_best", "repetition", "seed", "budget")
 FLAGS = ("success", "proven")
 
@@ -23,8 +25,7 @@ def read_results_csv(path: Path, required: set[str]) -> pd.DataFrame:
     except UnicodeDecodeError:
         raise ResultsFileError(f"{path}: is not UTF-8 text (not a results.csv written by allocbench run)") from None
     except (pd.errors.ParserError, ValueError, OSError, RecursionError) as exc:
-        text = str(exc).strip().splitlines()
-        raise ResultsFileError(f"{path}: cannot be read as CSV ({text[0] if text else type(exc).__name__})") from None
+        raise ResultsFileError(f"{path}: cannot be read as CSV ({first_line(exc)})") from None
     missing = required - set(frame.columns)
     if missing:
         raise ResultsFileError(f"{path}: lacks the columns {', '.join(sorted(missing))} (not a results.csv "

@@ -80,17 +80,17 @@ def _timed(what: str, work: Callable[[], None], say: Callable[[str], None]) -> N
         say(f"{what} ready after {time.perf_counter() - start:.1f} s ({how})")
 
 
-def prepare(solver: Any, family: str, n_tasks: int = 0, say: Callable[[str], None] | None = None,
-            solve: Callable[..., Any] | None = None) -> None:
+def prepare(solver: Any, family: str, solve: Callable[..., Any], n_tasks: int = 0,
+            say: Callable[[str], None] | None = None) -> None:
     """Compile (or load) what a run of ``solver`` on ``family`` will compile, before its clock starts.
 
-    ``solver`` is a :class:`allocbench.solvers.SolverSpec`; a user's callable is never called
-    behind its back. ``solve`` is :func:`allocbench.api.solve` (given by its caller: the API calls
-    this before every solve). Once per process and (solver, family); lap runs with at least
-    :data:`allocbench.certificate.COMPILED_FROM` tasks also prepare the certificate's kernel.
+    ``solver`` is a :class:`allocbench.solvers.SolverSpec`, or None for a user's callable, which is
+    never called behind its back. ``solve`` is :func:`allocbench.api.solve` (given by its caller:
+    the API calls this before every solve). Once per process and (solver, family); lap runs with
+    at least :data:`allocbench.certificate.COMPILED_FROM` tasks also prepare the certificate's kernel.
     """
     say = say or _stderr
-    if getattr(solver, "builtin", False) and (solver.name, family) not in _READY and solve is not None:
+    if getattr(solver, "builtin", False) and (solver.name, family) not in _READY:
         _READY.add((solver.name, family))
         _timed(f"{solver.name} for {family}", lambda: _warm_solve(solver, family, say, solve), say)
     from .certificate import COMPILED_FROM
@@ -110,8 +110,8 @@ def _warm_solve(solver: Any, family: str, say: Callable[[str], None], solve: Cal
         except Exception as exc:  # noqa: BLE001 - the real run records whatever else goes wrong
             if attempt or not _is_numba_error(exc) or switched_off():
                 return
-            detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            switch_off(f"numba could not compile {solver.name}'s kernels ({type(exc).__name__}: {detail})")
+            from .failures import first_line
+            switch_off(f"numba could not compile {solver.name}'s kernels ({first_line(exc)})")
             say(f"warning: {switched_off()}; running the numpy paths in this process (the same runs, slower)")
 
 

@@ -2,9 +2,8 @@
 
 A solver may crash its process (``os._exit``, a segfault), exit, or hang; the parent notices through
 the process sentinel or the run's deadline, records the run as failed and starts a fresh worker, so
-the sweep always reaches its end. Each worker receives a cost matrix once and keeps the last few it
-was sent, so a matrix crosses the pipe at most once per (worker, instance, model), never once per run;
-a matrix the parent held when it forked the worker never crosses it (the child has it already).
+the sweep always reaches its end. Workers are forked after every matrix is built, so each child
+reads the parent's matrices, copy-on-write; only the run's spec crosses the pipe.
 
 A run's deadline starts when its worker says it is ready: ``prepare(spec, matrix)`` (compiling or
 loading the solver's numba kernels) runs first, under its own, longer deadline, so a slow first
@@ -19,16 +18,15 @@ import multiprocessing
 import os
 import signal
 import time
-from collections import OrderedDict, deque
+from collections import deque
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-MATRICES_PER_WORKER = 3
 PREPARE_LIMIT_S = 1800.0  # a compile this slow is a broken machine, not a busy one
 _POLL_S = 0.2
 
@@ -43,8 +41,7 @@ def _die_with_parent() -> None:
 
 
 def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]],
-                 prepare: Callable[[Any, Any], None] | None = None,
-                 inherited: dict[str, Any] | None = None) -> None:
+                 prepare: Callable[[Any, Any], None] | None, matrices: dict[str, Any]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what an interrupt means
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
@@ -55,29 +52,21 @@ def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]],
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, 1)
         os.close(devnull)
-    cache: OrderedDict[str, NDArray[np.float64]] = OrderedDict()
     while True:
         try:
-            message = conn.recv()
+            spec = conn.recv()
         except (EOFError, OSError):
             return
-        if message is None:
+        if spec is None:
             return
-        spec, matrix = message
-        if matrix is None and spec.matrix_key not in cache and inherited is not None:
-            matrix = inherited[spec.matrix_key]  # the parent's, copy-on-write since the fork: nothing crossed the pipe
-        if matrix is not None:
-            cache[spec.matrix_key] = matrix
-            while len(cache) > MATRICES_PER_WORKER:
-                cache.popitem(last=False)
-        cache.move_to_end(spec.matrix_key)
+        matrix = matrices[spec.matrix_key]  # the parent's, inherited by the fork
         if prepare is not None:
             try:
-                prepare(spec, cache[spec.matrix_key])
+                prepare(spec, matrix)
             except Exception:  # noqa: BLE001 - the run itself records whatever goes wrong
                 pass
             conn.send(_READY)
-        conn.send(execute(spec, cache[spec.matrix_key]))
+        conn.send(execute(spec, matrix))
 
 
 _READY = "ready"  # a worker's word that its run starts now
@@ -87,12 +76,10 @@ _READY = "ready"  # a worker's word that its run starts now
 class _Worker:
     process: Any
     conn: Connection
-    matrices: OrderedDict[str, None] = field(default_factory=OrderedDict)  # mirrors the child's cache
     spec: Any = None
     deadline: float | None = None
     started: float = 0.0
     preparing: bool = False
-    inherited: frozenset[str] = frozenset()
 
 
 def describe_exit(code: int | None) -> str:
@@ -144,21 +131,13 @@ class WorkerPool:
                                         daemon=True)
         process.start()
         child.close()
-        worker = _Worker(process, parent)
-        worker.inherited = frozenset(self.matrices)  # a forked child has every matrix the parent had
-        return worker
+        return _Worker(process, parent)
 
     def _assign(self, worker: _Worker, spec: Any) -> None:
-        key = spec.matrix_key
-        matrix = None if key in worker.matrices or key in worker.inherited else self.matrices[key]
-        worker.matrices[key] = None
-        worker.matrices.move_to_end(key)
-        while len(worker.matrices) > MATRICES_PER_WORKER:
-            worker.matrices.popitem(last=False)
         worker.spec, worker.started = spec, time.monotonic()
         worker.preparing = self.prepare is not None
         self._set_deadline(worker)
-        worker.conn.send((spec, matrix))
+        worker.conn.send(spec)
 
     def _set_deadline(self, worker: _Worker) -> None:
         limit = PREPARE_LIMIT_S if worker.preparing else self.kill_after(worker.spec)

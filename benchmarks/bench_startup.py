@@ -59,12 +59,40 @@ def main() -> None:
         for _ in range(args.rounds):
             for name, command in commands.items():
                 times[name].append(_timed(command, folder))
+        writer = _writers(instance)
     oracle = statistics.median(times["import numpy, scipy.optimize (oracle)"])
     print(f"| whole process ({args.rounds} interleaved rounds) | median s | best s | median / oracle |")
     print("|---|---|---|---|")
     for name, spent in times.items():
         median = statistics.median(spent)
         print(f"| {name} | {median:.3f} | {min(spent):.3f} | {median / oracle:.2f} |")
+    print(f"\nIn one process, best of 5 interleaved: json.dump of the rows {writer[0]:.3f} s, the rows by "
+          f"float.__repr__ (what matrix --json writes) {writer[1]:.3f} s: {writer[0] / writer[1]:.1f}x")
+
+
+def _writers(instance: str) -> list[float]:
+    """The JSON body two ways, side by side: json.dump of the nested lists (with None for inf) as
+    before, and the join of float.__repr__ that `matrix --json` writes (the same text)."""
+    import io
+    import json
+    import math
+
+    sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
+    import allocbench
+    from common import best_of_interleaved
+    costs = allocbench.cost_matrix(allocbench.load_instance(instance), "exact")
+
+    def dumped() -> str:
+        rows = [[float(x) if math.isfinite(x) else None for x in row] for row in costs.tolist()]
+        out = io.StringIO()
+        json.dump(rows, out)
+        return out.getvalue()
+
+    def joined() -> str:
+        rows = ", ".join("[" + ", ".join(map(float.__repr__, row)) + "]" for row in costs.tolist())
+        return f"[{rows.replace('inf', 'null')}]"
+    assert json.loads(dumped()) == json.loads(joined())
+    return best_of_interleaved([dumped, joined], repeat=5)
 
 
 if __name__ == "__main__":

@@ -34,5 +34,5 @@ def warm_numba_cache():
     for spec in SOLVERS.values():
         if spec.compiled:
             for family in spec.families:
-                prepare(spec, family, n_tasks=10_000, say=lambda text: None, solve=solve)
+                prepare(spec, family, solve, n_tasks=10_000, say=lambda text: None)
     yield

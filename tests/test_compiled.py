@@ -72,7 +72,7 @@ def test_a_kernel_that_cannot_compile_falls_back_to_numpy_with_a_warning(monkeyp
     monkeypatch.setattr(compiled, "_OFF", [])
     monkeypatch.setattr(warmup, "_READY", set())
     said: list[str] = []
-    warmup.prepare(SOLVERS["paper-de"], "lap", say=said.append, solve=allocbench.solve)
+    warmup.prepare(SOLVERS["paper-de"], "lap", allocbench.solve, say=said.append)
     assert compiled.switched_off() and any(text.startswith("warning: numba could not compile paper-de") for text in said)
     fallback = allocbench.solve(costs, solver="paper-de", seed=11, budget=3_000)
     assert (fallback.cost, fallback.assignment, fallback.nfe) == (reference.cost, reference.assignment, reference.nfe)

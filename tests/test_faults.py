@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 
 from allocbench.harness import SweepConfig, run_sweep
-from allocbench.metrics import below_optimum, count_inconsistency, rescore
+from allocbench.audit import count_inconsistency, rescore
+from allocbench.metrics import below_optimum
 from allocbench.store import ResultStore
 from helpers import ROOT, run_cli
 
@@ -228,19 +229,20 @@ def test_a_dask_worker_survives_a_solver_that_kills_or_hangs(poison_folder, tmp_
 def test_an_interrupt_while_the_report_is_written_counts_the_stored_runs(poison_folder, tmp_path, monkeypatch):
     import signal
 
-    import allocbench.report
+    import allocbench.outputs
     from allocbench.harness import SweepInterrupted
 
     def interrupted(*args, **kwargs):
         raise SweepInterrupted(signal.SIGINT)
-    monkeypatch.setattr(allocbench.report, "write_outputs", interrupted)
+    monkeypatch.setattr(allocbench.outputs, "write_outputs", interrupted)
     with pytest.raises(SweepInterrupted) as caught:
         _sweep(poison_folder, tmp_path / "out", ["lsa", "greedy"], runs=1)
     assert caught.value.stored == 2 and caught.value.store == tmp_path / "out" / "store.sqlite"
 
 
 def test_the_time_left_is_weighed_by_solver_and_size():
-    from allocbench.harness import RunSpec, TimeLeft
+    from allocbench.harness import RunSpec
+    from allocbench.progress import TimeLeft
 
     def spec(solver, key):
         return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_key=key, path="p", model="m",

@@ -13,7 +13,7 @@ USER_ACCOUNTING = ("user callable: every evaluate() is counted by the harness; r
                    "detected and marked, not counted")
 
 __all__ = ["DEFAULT_BUDGET", "SOLVERS", "AssignmentProblem", "InfeasibleError", "SolveResult", "Solver",
-           "SolverSpec", "register", "resolve_solver"]
+           "SolverSpec", "register", "registered", "resolve_solver"]
 
 
 def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> SolverSpec:
@@ -41,6 +41,17 @@ def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> S
     budget = checked.pop("budget", None)
     return replace(spec, name=label(spec.name, {**checked, **({"budget": budget} if budget else {})}),
                    params={**(spec.params if spec.builtin else {}), **checked}, budget=budget)
+
+
+def registered(label: str) -> SolverSpec | None:
+    """The spec of a registered solver's label (a configured one too), or None: a
+    ``module:callable`` label (a user's, known without importing it) or an unknown name."""
+    if ":" in str(label).split("[", 1)[0]:
+        return None
+    try:
+        return resolve_solver(str(label))
+    except ValueError:
+        return None
 
 
 def _resolve_plain(solver: str | Any) -> SolverSpec:
