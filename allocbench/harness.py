@@ -586,8 +586,22 @@ def default_workers() -> int:
 
 
 def default_solvers() -> list[str]:
-    """Every registered solver; `run` limits the MILP ones by size."""
-    return list(SOLVERS)
+    """Every registered solver but the adapters of other libraries' optimizers (run when named:
+    their evaluations cost 0.1 to 3 ms each, see benchmarks/README.md); `run` limits the MILP ones
+    by size."""
+    return [name for name, spec in SOLVERS.items() if not spec.requires]
+
+
+def unavailable_solvers(solvers: list[str]) -> dict[str, str]:
+    """An error line for each solver whose libraries are not installed (it gets no runs)."""
+    from .solvers.libraries import LIBRARIES_EXTRA
+    lines = {}
+    for name in solvers:
+        spec = registered(name)
+        if spec is not None and (missing := spec.missing()):
+            lines[name] = (f"--solvers: {spec.name} needs {', '.join(missing)}, which is not installed "
+                           f"({LIBRARIES_EXTRA})")
+    return lines
 
 
 @dataclass(frozen=True)
@@ -752,12 +766,15 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
     with ResultStore(store_path) as store:  # so is a damaged store
         store.index()
         opened = list(store.notes)  # what opening it did (a store without code identity set aside)
+    unavailable = unavailable_solvers(solvers)
+    solvers = [name for name in solvers if name not in unavailable]
     plan = plan_runs(files, solvers, config.runs, config.seed,
                      models=list(config.models) if config.models else None, budget=config.budget,
                      time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
                      clearance=config.clearance,
                      reference_solvers=OPEN_READINGS if config.open_readings and "paper-de" in solvers else ())
     plan.errors.extend(unplanned_solvers(config, solvers, plan))
+    plan.errors.extend(unavailable.values())
     for error in plan.errors:
         print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
     for note in plan_notes(config, plan):

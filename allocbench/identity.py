@@ -80,7 +80,16 @@ def code_identity(spec: Any) -> str:
              json.dumps(spec.params, sort_keys=True, default=str).encode()]
     if not spec.builtin:
         parts.append(callable_source_hash(spec.function).encode())
+    for library in getattr(spec, "requires", ()):  # another library's optimizer: its release decides the run
+        parts.append(f"{library} {_version_or_none(library)}".encode())
     return _digest(*parts)
+
+
+def _version_or_none(distribution: str) -> str | None:
+    try:
+        return version(distribution)
+    except PackageNotFoundError:
+        return None
 
 
 @functools.lru_cache(maxsize=1)
@@ -103,12 +112,8 @@ def git_state() -> tuple[str | None, bool | None]:
 def provenance(config: dict[str, Any]) -> dict[str, Any]:
     """Version, commit (and dirty flag), run-code hash, machine, library versions, UTC time, configuration."""
     from . import __version__
-    libs: dict[str, str | None] = {}
-    for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools", "matplotlib"):
-        try:
-            libs[lib] = version(lib)
-        except PackageNotFoundError:
-            libs[lib] = None
+    libs = {lib: _version_or_none(lib) for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools",
+                                                   "matplotlib", "numba", "pymoo", "nevergrad", "deap", "ioh")}
     commit, dirty = git_state()
     return dict(allocbench_output="provenance", allocbench=__version__, commit=commit, dirty=dirty,
                 run_code=run_code_hash(), python=platform.python_version(),

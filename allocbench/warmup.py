@@ -56,7 +56,8 @@ def _small_problem(family: str) -> dict[str, Any]:
     return dict(costs=rng.uniform(1.0, 10.0, (6, 6)), problem=family)
 
 
-def _timed(what: str, work: Callable[[], None], say: Callable[[str], None]) -> None:
+def _timed(what: str, work: Callable[[], None], say: Callable[[str], None],
+           doing: str = "compiling or loading its numba kernels") -> None:
     """Run ``work``; say that it is happening once it takes longer than SAY_AFTER_S, and how long it
     took whenever numba compiled a kernel (a cache load that quick goes unsaid)."""
     misses = _cache_misses()
@@ -64,8 +65,7 @@ def _timed(what: str, work: Callable[[], None], say: Callable[[str], None]) -> N
 
     def announce() -> None:
         said.set()
-        say(f"preparing {what}: compiling or loading its numba kernels (once per process; not counted "
-            "in any run's time) ...")
+        say(f"preparing {what}: {doing} (once per process; not counted in any run's time) ...")
     timer = threading.Timer(SAY_AFTER_S, announce)
     timer.daemon = True
     start = time.perf_counter()
@@ -76,8 +76,9 @@ def _timed(what: str, work: Callable[[], None], say: Callable[[str], None]) -> N
         timer.cancel()
     compiled = _cache_misses() - misses
     if said.is_set() or compiled:
-        how = f"compiled {compiled} kernel{'s' * (compiled != 1)}" if compiled else "loaded from numba's cache"
-        say(f"{what} ready after {time.perf_counter() - start:.1f} s ({how})")
+        how = (f" (compiled {compiled} kernel{'s' * (compiled != 1)})" if compiled
+               else " (loaded from numba's cache)" if doing.startswith("compiling") else "")
+        say(f"{what} ready after {time.perf_counter() - start:.1f} s{how}")
 
 
 def prepare(solver: Any, family: str, solve: Callable[..., Any], n_tasks: int = 0,
@@ -92,7 +93,9 @@ def prepare(solver: Any, family: str, solve: Callable[..., Any], n_tasks: int = 
     say = say or _stderr
     if getattr(solver, "builtin", False) and (solver.name, family) not in _READY:
         _READY.add((solver.name, family))
-        _timed(f"{solver.name} for {family}", lambda: _warm_solve(solver, family, say, solve), say)
+        doing = f"importing {', '.join(solver.requires)}" if getattr(solver, "requires", ()) else None
+        _timed(f"{solver.name} for {family}", lambda: _warm_solve(solver, family, say, solve), say,
+               *([doing] if doing else []))
     from .certificate import COMPILED_FROM
     if family == "lap" and n_tasks >= COMPILED_FROM and not _CERTIFICATE_READY:
         _CERTIFICATE_READY.append(True)

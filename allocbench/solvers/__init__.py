@@ -6,6 +6,7 @@ import importlib
 from typing import Any
 
 from . import baselines, bottleneck, exact, gap_heuristics, memetic_de, paper_de  # noqa: F401 - registers the solvers
+from . import deap_adapter, nevergrad_adapter, pymoo_adapter  # noqa: F401 - the libraries' optimizers (an extra)
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
                    SolverSpec, register)
 
@@ -39,6 +40,8 @@ def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> S
         return spec
     checked = check_params(spec.name, spec.params if spec.builtin else given, spec.choices, given)
     budget = checked.pop("budget", None)
+    if spec.check is not None and not spec.missing():
+        spec.check({**spec.params, **checked})
     return replace(spec, name=label(spec.name, {**checked, **({"budget": budget} if budget else {})}),
                    params={**(spec.params if spec.builtin else {}), **checked}, budget=budget)
 

@@ -75,9 +75,16 @@ class SolverSpec:
     budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
     families: tuple[str, ...] = ("lap",)  # the problem families it solves
     compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.warmup)
+    requires: tuple[str, ...] = ()  # the optional libraries (import names) it runs on: an extra
+    check: Callable[[dict[str, Any]], None] | None = None  # refuses a configuration (ValueError) at once
 
     def supports(self, family: str) -> bool:
         return family in self.families
+
+    def missing(self) -> tuple[str, ...]:
+        """The libraries it requires that are not installed (found without importing them)."""
+        import importlib.util
+        return tuple(lib for lib in self.requires if importlib.util.find_spec(lib) is None)
 
 
 SOLVERS: dict[str, SolverSpec] = {}
@@ -87,7 +94,9 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
              max_pairs_in_run: int | None = None, deterministic: bool = False,
              accounting: str | None = None, reads_costs: bool | None = None,
              choices: dict[str, tuple[Any, ...]] | None = None,
-             families: tuple[str, ...] = ("lap",), compiled: bool = False) -> Callable[[Solver], Solver]:
+             families: tuple[str, ...] = ("lap",), compiled: bool = False,
+             requires: tuple[str, ...] = (),
+             check: Callable[[dict[str, Any]], None] | None = None) -> Callable[[Solver], Solver]:
     """Decorator adding a solver to :data:`SOLVERS`; a name may be registered only once.
 
     ``params`` are the solver's settable parameters with their defaults (it reads them from
@@ -96,6 +105,10 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
     ``problem.costs`` outside ``evaluate`` must say so (``reads_costs=True``). ``families`` are
     the problem families (lap, gap, bottleneck) it solves; a sweep runs it on no other. ``compiled``
     marks a solver that runs numba kernels, which a sweep compiles once before forking its workers.
+    ``requires`` names the optional libraries it imports (an adapter of another library's optimizer):
+    the default sweep leaves it out, and a sweep naming it refuses it where they are not installed.
+    ``check`` refuses a configuration (ValueError) when it is resolved, before any run, where the
+    parameters' types and ``choices`` are not enough (a name in the library's own registry).
     """
     def add(function: Solver) -> Solver:
         if name in SOLVERS:
@@ -105,7 +118,8 @@ def register(name: str, kind: Kind, summary: str, params: dict[str, Any] | None 
                                    deterministic, accounting or (EXACT_ACCOUNTING if exact else COUNTED),
                                    exact if reads_costs is None else reads_costs,
                                    builtin=function.__module__.startswith("allocbench."),
-                                   choices=dict(choices or {}), families=tuple(families), compiled=compiled)
+                                   choices=dict(choices or {}), families=tuple(families), compiled=compiled,
+                                   requires=tuple(requires), check=check)
         return function
     return add
 
