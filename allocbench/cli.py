@@ -145,7 +145,8 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                      help="local worker processes (default 0: one per CPU; capped at the CPUs available)")
     run.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port) instead of local processes")
     run.add_argument("--milp-max-pairs", type=_int_at_least(1), dest="milp_max_pairs",
-                     help="run the MILP cross-checks only up to this many UAV x task pairs (default 10000)")
+                     help="run the MILP cross-checks only up to this many UAV x task pairs (default 10000), and "
+                          "nevergrad (default 2000); a larger problem is a skipped row")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--fresh", action="store_true", help="ignore the store: run everything again")
     run.add_argument("--rerun-failed", action="store_true", dest="rerun_failed",

@@ -805,7 +805,8 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
     say(f"writing the report to {out} ...")
     milp_limit = config.milp_max_pairs
     if milp_limit is None:
-        limits = [limit for s in solvers if s in SOLVERS and (limit := SOLVERS[s].max_pairs_in_run) is not None]
+        limits = [limit for s in solvers if s in SOLVERS and SOLVERS[s].kind == "exact"
+                  and (limit := SOLVERS[s].max_pairs_in_run) is not None]
         milp_limit = min(limits) if limits else None
     cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,

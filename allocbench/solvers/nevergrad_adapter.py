@@ -25,6 +25,9 @@ from .base import register
 from .libraries import accounting, encoded_length, encoding_for, evaluate_encoded, library_failed, seed_from
 
 ENCODINGS = ("auto", "random-keys", "choice", "rounded")
+# ask-and-tell grows with the variables: about 50 ms an evaluation on a 20 x 200 gap problem (4 min
+# for 5,000 evaluations), so `run` skips larger problems unless --milp-max-pairs raises the limit
+MAX_PAIRS_IN_RUN = 2_000
 
 
 def check_optimizer(params: dict[str, Any]) -> None:
@@ -46,7 +49,7 @@ def check_optimizer(params: dict[str, Any]) -> None:
           "ask-and-tell in batches of `workers`",
           params={"optimizer": "NGOpt", "encoding": "auto", "workers": 1},
           choices={"encoding": ENCODINGS}, families=("lap", "gap", "bottleneck"), requires=("nevergrad",),
-          check=check_optimizer,
+          check=check_optimizer, max_pairs_in_run=MAX_PAIRS_IN_RUN,
           accounting=accounting("nevergrad", "each batch of `workers` asked candidates is one counted batch; "
                                 "encoding auto: random-keys (lap, bottleneck) or deterministic choice (gap)"))
 def nevergrad_solver(problem: Problem, rng: np.random.Generator) -> None:
