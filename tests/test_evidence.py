@@ -232,7 +232,8 @@ def test_the_readme_summary_matches_the_committed_reports():
     readme = (ROOT / "README.md").read_text()
     section = readme.split("### What the committed reports show", 1)[1].split("\n## ", 1)[0]
     reports = ((ROOT / "reports" / "main" / "report.md").read_text()
-               + (ROOT / "reports" / "scaling" / "scaling.md").read_text())
+               + (ROOT / "reports" / "scaling" / "scaling.md").read_text()
+               + (ROOT / "reports" / "libraries" / "report.md").read_text())
     numbers = set(re.findall(r"(?<![\w.])\d+\.\d+%?", section))
     assert len(numbers) > 10
     missing = [n for n in sorted(numbers) if n not in reports]

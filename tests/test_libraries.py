@@ -119,7 +119,8 @@ def test_the_solver_list_names_each_adapter_with_its_library_and_families():
     listing = run_cli("solvers").stdout
     from importlib.metadata import version
     for name, library in (("pymoo", "pymoo"), ("nevergrad", "nevergrad"), ("deap-ga", "deap")):
-        block = listing.split(f"\n{name} ", 1)[1].split("\n\n", 1)[0]
+        lines = listing.split(f"\n{name} ", 1)[1].splitlines()
+        block = "\n".join([lines[0]] + list(itertools.takewhile(lambda line: line.startswith(" "), lines[1:])))
         assert "families: lap, gap, bottleneck" in block
         assert f"{library} {version(library)}; counted by the harness" in block
     assert "algorithm=GA (GA|DE|" in listing and "optimizer=NGOpt" in listing
@@ -197,3 +198,12 @@ def test_an_ioh_gap_problem_has_the_brute_force_optimum():
     assert wrapped.optimum == pytest.approx(best, rel=1e-9)
     assert wrapped.ioh(list(wrapped.ioh.optimum.x)) == pytest.approx(best, rel=1e-9)
     assert wrapped.ioh.state.evaluations == wrapped.counted.evaluations == 1
+
+
+def test_every_pymoo_algorithm_offered_runs_within_its_budget():
+    from allocbench.solvers.pymoo_adapter import ALGORITHMS
+    for name in ALGORITHMS:
+        for family in ("lap", "gap"):
+            result = allocbench.solve(**PROBLEMS[family], solver=f"pymoo[algorithm={name},pop_size=20]", seed=1,
+                                      budget=200)
+            assert result.status == "feasible" and 0 < result.nfe <= 200, (name, family, result)
