@@ -96,6 +96,9 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
     if not spec.supports(data.family):
         raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
                          f"{', '.join(spec.families)})")
+    if missing := spec.missing():
+        from .solvers.libraries import LIBRARIES_EXTRA
+        raise ValueError(f"solver {spec.name} needs {', '.join(missing)}, which is not installed ({LIBRARIES_EXTRA})")
     # compile (or load) the solver's kernels before the problem, and so its time limit, exists
     from .warmup import prepare
     prepare(spec, data.family, solve, data.n_tasks)

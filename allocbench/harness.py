@@ -587,7 +587,7 @@ def default_workers() -> int:
 
 def default_solvers() -> list[str]:
     """Every registered solver but the adapters of other libraries' optimizers (run when named:
-    their evaluations cost 0.1 to 3 ms each, see benchmarks/README.md); `run` limits the MILP ones
+    their evaluations cost 0.05 to 4 ms each, see benchmarks/README.md); `run` limits the MILP ones
     by size."""
     return [name for name, spec in SOLVERS.items() if not spec.requires]
 

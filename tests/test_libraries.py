@@ -37,14 +37,14 @@ def _problems():
 
 
 PROBLEMS = _problems()
-BUDGET = 737  # no population size divides it: the last batch is cut by the counted problem
+BUDGET = 337  # no population size divides it: the last batch is cut by the counted problem
+# edge recombination is a permutation operator: on gap the GA is the integer one, tested by "pymoo"
+CASES = [(label, family) for label in ADAPTERS for family in ("lap", "bottleneck", "gap")
+         if not ("edge" in label and family == "gap")]
 
 
-@pytest.mark.parametrize("family", ["lap", "bottleneck", "gap"])
-@pytest.mark.parametrize("label", ADAPTERS)
+@pytest.mark.parametrize(("label", "family"), CASES)
 def test_an_adapter_spends_exactly_its_budget_and_repeats_from_its_seed(label, family):
-    if "edge" in label and family == "gap":
-        pytest.skip("edge recombination is a permutation operator; the gap GA is the integer one")
     first = allocbench.solve(**PROBLEMS[family], solver=label, seed=11, budget=BUDGET)
     again = allocbench.solve(**PROBLEMS[family], solver=label, seed=11, budget=BUDGET)
     assert first.nfe == BUDGET  # counted by the harness; the library would go on
@@ -156,6 +156,8 @@ def test_a_solver_whose_library_is_missing_is_refused_and_the_rest_runs(tmp_path
     assert any("needs-lib needs no_such_library_xyz, which is not installed" in e and "[libraries]" in e
                for e in outcome.errors)
     assert outcome.executed == 1
+    with pytest.raises(ValueError, match=r"needs-lib needs no_such_library_xyz, which is not installed \(pip install"):
+        allocbench.solve(PROBLEMS["lap"]["costs"], solver="needs-lib")
 
 
 # -- IOHexperimenter ------------------------------------------------------------------------------

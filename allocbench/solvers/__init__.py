@@ -8,7 +8,7 @@ from typing import Any
 from . import baselines, bottleneck, exact, gap_heuristics, memetic_de, paper_de  # noqa: F401 - registers the solvers
 from . import deap_adapter, nevergrad_adapter, pymoo_adapter  # noqa: F401 - the libraries' optimizers (an extra)
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
-                   SolverSpec, register)
+                   SolverSpec, did_you_mean, register)
 
 USER_ACCOUNTING = ("user callable: every evaluate() is counted by the harness; reads of problem.costs are "
                    "detected and marked, not counted")
@@ -102,12 +102,3 @@ def declared_families(function: Any) -> tuple[str, ...]:
         raise ValueError(f"solver {getattr(function, '__name__', function)!r}: unknown family "
                          f"{unknown[0] if unknown else '(none)'!r} in its families (expected {', '.join(FAMILIES)})")
     return declared
-
-
-def did_you_mean(word: str, choices: Any) -> str:
-    """'; did you mean X?' for the closest of ``choices``, or ''."""
-    import difflib
-    options = [str(c) for c in choices]
-    same = [c for c in options if c.lower() == str(word).lower()]  # 'f' for 'F': difflib sees nothing alike
-    close = same or difflib.get_close_matches(str(word), options, n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""

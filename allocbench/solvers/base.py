@@ -197,3 +197,12 @@ def is_complete_assignment(costs: NDArray[np.float64], assignment: tuple[int | N
     used = [j for j in assignment if j is not None]
     return (all(0 <= j < n_tasks for j in used) and len(set(used)) == len(used)
             and len(used) == min(n_uavs, n_tasks))
+
+
+def did_you_mean(word: str, choices: Any) -> str:
+    """'; did you mean X?' for the closest of ``choices``, or ''."""
+    import difflib
+    options = [str(c) for c in choices]
+    same = [c for c in options if c.lower() == str(word).lower()]  # 'f' for 'F': difflib sees nothing alike
+    close = same or difflib.get_close_matches(str(word), options, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -33,7 +33,7 @@ MAX_PAIRS_IN_RUN = 2_000
 def check_optimizer(params: dict[str, Any]) -> None:
     """ValueError unless ``params["optimizer"]`` is in nevergrad's registry (imports nevergrad) and
     ``workers`` is at least 1."""
-    from . import did_you_mean
+    from .base import did_you_mean
     if int(params.get("workers", 1)) < 1:
         raise ValueError(f"nevergrad: workers must be at least 1, got {params['workers']}")
     name = str(params.get("optimizer", "NGOpt"))
