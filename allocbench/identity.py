@@ -11,7 +11,6 @@ import platform
 import subprocess
 import sys
 from datetime import datetime, timezone
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -80,16 +79,10 @@ def code_identity(spec: Any) -> str:
              json.dumps(spec.params, sort_keys=True, default=str).encode()]
     if not spec.builtin:
         parts.append(callable_source_hash(spec.function).encode())
-    for library in getattr(spec, "requires", ()):  # another library's optimizer: its release decides the run
-        parts.append(f"{library} {_version_or_none(library)}".encode())
+    if getattr(spec, "requires", ()):  # another library's optimizer: its release decides the run
+        from .solvers.libraries import library_version
+        parts += [f"{library} {library_version(library)}".encode() for library in spec.requires]
     return _digest(*parts)
-
-
-def _version_or_none(distribution: str) -> str | None:
-    try:
-        return version(distribution)
-    except PackageNotFoundError:
-        return None
 
 
 @functools.lru_cache(maxsize=1)
@@ -112,7 +105,8 @@ def git_state() -> tuple[str | None, bool | None]:
 def provenance(config: dict[str, Any]) -> dict[str, Any]:
     """Version, commit (and dirty flag), run-code hash, machine, library versions, UTC time, configuration."""
     from . import __version__
-    libs = {lib: _version_or_none(lib) for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools",
+    from .solvers.libraries import library_version
+    libs = {lib: library_version(lib) for lib in ("numpy", "scipy", "pandas", "cvxpy", "highspy", "ortools",
                                                    "matplotlib", "numba", "pymoo", "nevergrad", "deap", "ioh")}
     commit, dirty = git_state()
     return dict(allocbench_output="provenance", allocbench=__version__, commit=commit, dirty=dirty,

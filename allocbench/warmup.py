@@ -56,8 +56,10 @@ def _small_problem(family: str) -> dict[str, Any]:
     return dict(costs=rng.uniform(1.0, 10.0, (6, 6)), problem=family)
 
 
-def _timed(what: str, work: Callable[[], None], say: Callable[[str], None],
-           doing: str = "compiling or loading its numba kernels") -> None:
+_COMPILING = "compiling or loading its numba kernels"
+
+
+def _timed(what: str, work: Callable[[], None], say: Callable[[str], None], doing: str = _COMPILING) -> None:
     """Run ``work``; say that it is happening once it takes longer than SAY_AFTER_S, and how long it
     took whenever numba compiled a kernel (a cache load that quick goes unsaid)."""
     misses = _cache_misses()
@@ -77,7 +79,7 @@ def _timed(what: str, work: Callable[[], None], say: Callable[[str], None],
     compiled = _cache_misses() - misses
     if said.is_set() or compiled:
         how = (f" (compiled {compiled} kernel{'s' * (compiled != 1)})" if compiled
-               else " (loaded from numba's cache)" if doing.startswith("compiling") else "")
+               else " (loaded from numba's cache)" if doing == _COMPILING else "")
         say(f"{what} ready after {time.perf_counter() - start:.1f} s{how}")
 
 
@@ -93,9 +95,9 @@ def prepare(solver: Any, family: str, solve: Callable[..., Any], n_tasks: int = 
     say = say or _stderr
     if getattr(solver, "builtin", False) and (solver.name, family) not in _READY:
         _READY.add((solver.name, family))
-        doing = f"importing {', '.join(solver.requires)}" if getattr(solver, "requires", ()) else None
+        requires = getattr(solver, "requires", ())
         _timed(f"{solver.name} for {family}", lambda: _warm_solve(solver, family, say, solve), say,
-               *([doing] if doing else []))
+               f"importing {', '.join(requires)}" if requires else _COMPILING)
     from .certificate import COMPILED_FROM
     if family == "lap" and n_tasks >= COMPILED_FROM and not _CERTIFICATE_READY:
         _CERTIFICATE_READY.append(True)
