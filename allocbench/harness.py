@@ -28,7 +28,7 @@ from .families import problem_data
 from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
 from .solvers import DEFAULT_BUDGET, SOLVERS, registered, resolve_solver
-from .solvers.paper_de import OPEN_READINGS
+from .solvers.paper_de import CONSTRAINT_HANDLINGS, OPEN_READINGS
 from .solvers.base import InfeasibleError, check_cost_matrix
 from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .store import ResultStore, StoreError
@@ -169,15 +169,19 @@ PAPER_DE_VARIANTS = OPEN_READINGS  # the name of earlier releases
 def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: int,
               models: list[str] | None = None, budget: int = DEFAULT_BUDGET,
               time_limit_s: float | None = None, milp_max_pairs: int | None = None,
-              clearance: float | None = None, reference_solvers: Iterable[str] = ()) -> Plan:
+              clearance: float | None = None, reference_solvers: Iterable[str] = (),
+              constrained_solvers: Iterable[str] = ()) -> Plan:
     """Load instances, build their matrices once per model, and list the runs to do.
 
-    ``reference_solvers`` run only on instances with published reference figures (the paper's).
+    ``reference_solvers`` run only on instances with published reference figures (the paper's);
+    ``constrained_solvers`` only on problems with capacities (a constraint handling has no
+    meaning elsewhere).
     """
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
     extra = [resolve_solver(name) for name in reference_solvers]
-    identities = {spec.name: code_identity(spec) for spec in specs + extra}
+    constrained = [resolve_solver(name) for name in constrained_solvers]
+    identities = {spec.name: code_identity(spec) for spec in specs + extra + constrained}
     for path in files:
         plan.files += 1
         try:
@@ -211,7 +215,9 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             key = data_hash(data)
             plan.by_hash[key] = costs if data.family == "lap" else data
             pairs = costs.shape[0] * costs.shape[1]
-            for spec in specs + (extra if instance.paper_references else []):
+            chosen = (specs + (extra if instance.paper_references else [])
+                      + (constrained if data.capacities is not None else []))
+            for spec in chosen:
                 if not spec.supports(data.family):
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name, kind=spec.kind,
                                              repetition=0, status="skipped", problem=data.family,
@@ -717,6 +723,11 @@ def plan_notes(config: SweepConfig, plan: Plan) -> list[str]:
         cells = len({(s.instance, s.model) for s in plan.specs if s.solver in OPEN_READINGS})
         notes.append(f"also running paper-de's open readings ({', '.join(readings)}) on the {cells} instance x "
                      "models with published figures (--no-open-readings skips them)")
+    handlings = sorted(ran & set(CONSTRAINT_HANDLINGS))
+    if handlings:
+        cells = len({(s.instance, s.model) for s in plan.specs if s.solver in CONSTRAINT_HANDLINGS})
+        notes.append(f"also running {', '.join(handlings)} on the {cells} instance x models with capacities, beside "
+                     "the penalised default at the same counted budget")
     if config.solvers:
         unfit = Counter(str(r["solver"]) for r in plan.skipped if "does not solve problem" in str(r["message"])
                         and r["solver"] in ran)
@@ -772,7 +783,9 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
                      models=list(config.models) if config.models else None, budget=config.budget,
                      time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
                      clearance=config.clearance,
-                     reference_solvers=OPEN_READINGS if config.open_readings and "paper-de" in solvers else ())
+                     reference_solvers=OPEN_READINGS if config.open_readings and "paper-de" in solvers else (),
+                     constrained_solvers=(CONSTRAINT_HANDLINGS if not config.solvers and "paper-de" in solvers
+                                          else ()))
     plan.errors.extend(unplanned_solvers(config, solvers, plan))
     plan.errors.extend(unavailable.values())
     for error in plan.errors:

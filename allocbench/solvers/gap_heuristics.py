@@ -34,17 +34,24 @@ def _loads(problem: Problem, weights: NDArray[np.float64], vector: NDArray[np.in
 def repair(problem: Problem, costs: NDArray[np.float64], weights: NDArray[np.float64], usable: NDArray[np.bool_],
            vector: NDArray[np.int64]) -> NDArray[np.int64]:
     """Move tasks off overloaded UAVs, each time the move with the least cost increase per unit of
-    weight freed onto a UAV that has room, until no UAV is overloaded or no such move is left."""
+    weight freed onto a UAV that has room, until no UAV is overloaded or no such move is left.
+
+    The data it reads is charged to the counted budget at the rate of an evaluation, which reads
+    one (cost, weight) entry per task: ``entries / n_tasks`` evaluations (so repair and penalty
+    are compared at an equal counted budget)."""
     vector = vector.copy()
     capacities = problem.capacities
     n_tasks = len(vector)
     tasks = np.arange(n_tasks)
     # a task on a forbidden pair goes to its cheapest usable UAV first
     bad = ~usable[vector, tasks]
+    entries = n_tasks  # the loads: one weight per task
     if bad.any():
         cheapest = np.where(usable, costs, np.inf).argmin(axis=0)
         vector[bad] = cheapest[bad]
+        entries += int(bad.sum()) * problem.n_uavs  # a column of costs per misplaced task
     loads = _loads(problem, np.where(usable, weights, 0.0), vector)
+    problem.charge(entries / n_tasks)
     for _ in range(n_tasks):
         over = loads - capacities
         i = int(np.argmax(over))
@@ -56,6 +63,7 @@ def repair(problem: Problem, costs: NDArray[np.float64], weights: NDArray[np.flo
         allowed[i] = False
         if not allowed.any():
             break
+        problem.charge(2 * allowed.size / n_tasks)  # the costs and weights of i's tasks on every UAV
         rise = np.where(allowed, (costs[:, mine] - costs[i, mine]) / np.maximum(weights[i, mine], 1e-12), np.inf)
         k, t = np.unravel_index(int(np.argmin(rise)), rise.shape)
         j = mine[t]
@@ -79,6 +87,7 @@ def run_gap_de(problem: Problem, rng: np.random.Generator, population: int, scal
     if handling == "repair":
         costs, weights = problem.costs, problem.weights
         usable = _usable(problem)
+        problem.charge(2 * problem.n_uavs)  # the usable pairs read every cost and weight once
         fix = lambda rows: np.array([repair(problem, costs, weights, usable, r) for r in rows])  # noqa: E731
     pop = random_vectors(rng, population, problem)
     if fix is not None:

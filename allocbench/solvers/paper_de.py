@@ -140,6 +140,8 @@ def distinct_donors(rng: np.random.Generator, size: int, generations: int | None
 # on in the main job) runs each beside the faithful default on the instances that carry published
 # figures, so the report can show which reading matters.
 OPEN_READINGS = ("paper-de[tie_break=random]", "paper-de[donors=include-target]", "paper-de[budget=20100]")
+# gap: the other constraint handling, run beside the penalised default at the same counted budget
+CONSTRAINT_HANDLINGS = ("paper-de[constraints=repair]",)
 
 _GENERATION_BLOCK = 512  # random draws are made for this many generations at a time
 _KEYS_PER_BLOCK = 1 << 22  # random tie-break: at most this many drawn keys (32 MB) per block
@@ -208,7 +210,9 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
                   "generations": "auto", "constraints": "penalty"},
           choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
                    "generations": ("auto", int), "constraints": ("penalty", "repair")},
-          families=("lap", "gap", "bottleneck"), compiled=True)
+          families=("lap", "gap", "bottleneck"), compiled=True,
+          accounting="every trial is scored by the counted evaluate; gap with constraints=repair also pays "
+                     "for what the repair reads (entries / n_tasks evaluations)")
 def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
     """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices).
 
