@@ -93,13 +93,30 @@ def ecdf_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     if files.get("ecdf_panels"):
         out += ["Per family and size (the curves of a panel compare only solvers that ran on all its cells):", ""]
         out += [f"![ECDF per family and size]({p})" for p in files["ecdf_panels"]] + [""]
-        for panel in panels:
-            final = ecdf_final(panel)
-            best = max(final.values()) if final else math.nan
-            leaders = [s for s, v in final.items() if v == best]
-            out.append(f"- {panel.title}: most pairs reached by {', '.join(leaders)} ({_pct(best)}).")
-        out.append("")
+        out += [leader_sentence(panel) for panel in panels] + [""]
     return out
+
+
+def leader_sentence(panel: EcdfPanel) -> str:
+    """Who reached the most (run, target) pairs in a panel, with a bootstrap interval over runs; a
+    leader whose interval holds the runner-up's share is not named."""
+    from .profiles import share_interval
+    final = ecdf_final(panel)
+    if not final:
+        return f"- {panel.title}: no solver ran on every cell."
+    order = sorted(final, key=lambda s: (-final[s], s))
+    leader = order[0]
+    low, high = share_interval(panel, leader)
+    runs = len(panel.per_run.get(leader, ()))
+    shown = f"{leader} ({_pct(final[leader])}" + (f" [{_pct(low)}, {_pct(high)}] over {runs} runs)"
+                                                 if math.isfinite(low) else f", {runs} run{'s' * (runs != 1)})")
+    if len(order) == 1:
+        return f"- {panel.title}: only {shown} ran on every cell."
+    second = order[1]
+    if not math.isfinite(low) or low <= final[second]:
+        return (f"- {panel.title}: no leader is named: {shown} and {second} ({_pct(final[second])}) are within the "
+                "noise of these runs (the runner-up's share lies inside the leader's 95% interval).")
+    return f"- {panel.title}: most pairs reached by {shown}; next {second} ({_pct(final[second])})."
 
 
 def _ert_text(row: pd.Series) -> str:
@@ -164,14 +181,16 @@ def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05,
     heading = "##" if family == "lap" else "###"
     scope = "" if family == "lap" else f" ({family})"
     out = [f"{heading} Across instances{scope}: Friedman test and critical differences", "",
-           f"Friedman's test over {test.blocks} instance x models (blocks) of the mean final gap of "
-           f"{len(test.solvers)} heuristics (a failed run counts as an infinite gap, a gap within the success "
+           f"Friedman's test over {test.blocks} distinct problems (blocks: {test.blocking}) of the mean final gap "
+           f"of {len(test.solvers)} heuristics (a failed or infeasible run counts as an infinite gap, a gap within "
+           "the success "
            "tolerance as 0; ties share a rank), "
            "followed by Nemenyi's all-pairs test (scikit-posthocs); Demsar (2006).", "",
            f"Friedman chi-square = {test.statistic:.3f}, p = {test.p:.3g}, Kendall's W = {test.kendall_w:.3f}. "
            "Mean ranks (1 = smallest mean gap): " + ", ".join(f"{s} {r:.2f}" for s, r in ranks) + ".", ""]
     if test.p >= alpha:
-        out.append(f"At alpha = {alpha:g} the test finds no difference between the solvers' ranks.")
+        out.append(f"At alpha = {alpha:g} no difference between the solvers' ranks is detected with {test.blocks} "
+                   "blocks (not evidence that they are equal).")
     elif separated:
         out.append(f"Nemenyi separates at alpha = {alpha:g} (critical difference {test.critical_difference:.2f}): "
                    + "; ".join(f"{a} and {b}" for a, b in separated) + ". Pairs not named are not separated.")

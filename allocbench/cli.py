@@ -69,8 +69,11 @@ def _numbers_list(text: str) -> list[float]:
 
 def _int_at_least(low: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
+        import re
+        # "2584615852.0": a whole number as earlier results.csv files wrote it
+        whole = re.fullmatch(r"\s*([+-]?\d+)\.0*\s*", text)
         try:
-            value = int(text)
+            value = int(whole.group(1) if whole else text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
         if value < low:
@@ -628,7 +631,7 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     for label, cells in (("only in OUT_A", comparison.only_a), ("only in OUT_B", comparison.only_b)):
         if cells:
             print(f"{len(cells)} cells {label} (listed in {out / 'compare.md'})")
-    worse = [s for s, v in comparison.verdicts.items() if v == "worse"]
+    worse = [s for s, v in comparison.verdicts.items() if v.startswith("worse")]
     return EXIT_QUALITY if worse and args.fail_on_worse else 0
 
 
@@ -680,6 +683,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
     from .harness import SweepInterrupted, interrupts_stop_the_sweep
     from .scaling import run_scaling
+    from .store import StoreError
     _check_out(args.out)
     try:
         with interrupts_stop_the_sweep():
@@ -691,7 +695,7 @@ def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
     except SweepInterrupted as exc:
         print(f"allocbench: interrupted ({exc}); run the same command to resume", file=sys.stderr)
         return exc.exit_code
-    except ValueError as exc:
+    except (ValueError, StoreError) as exc:  # a busy or damaged output folder is one line, not a traceback
         raise UsageError(str(exc)) from None
     print(f"allocbench: report: {report}", file=sys.stderr)
     return 0

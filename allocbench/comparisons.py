@@ -36,8 +36,9 @@ import zlib
 import numpy as np
 import pandas as pd
 
-TEST_COLUMNS = ["instance", "model", "solver", "reference", "test", "statistic", "p", "p_holm", "effect",
-                "runs", "reference_runs", "method"]
+from .columns import TEST_FIELDS
+
+TEST_COLUMNS = list(TEST_FIELDS)
 GAP_TESTS = ("mann-whitney-u", "sign")  # the per-cell test of the final gaps, whichever fits the samples
 ASYMPTOTIC_FROM = 20  # runs per sample from which the normal approximation of U is used
 
@@ -53,17 +54,81 @@ def a12(smaller_is_better: np.ndarray, reference: np.ndarray) -> float:
 
 
 def holm(p_values: np.ndarray) -> np.ndarray:
-    """Holm's step-down adjusted p-values (NaN entries are left out and stay NaN)."""
+    """Holm's step-down adjusted p-values (statsmodels' ``multipletests``); NaN entries are left out
+    and stay NaN."""
+    from statsmodels.stats.multitest import multipletests
     p = np.asarray(p_values, dtype=float)
     out = np.full(p.shape, np.nan)
     keep = np.flatnonzero(~np.isnan(p))
-    if keep.size == 0:
-        return out
-    order = keep[np.argsort(p[keep], kind="stable")]
-    m = len(order)
-    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
-    out[order] = adjusted
+    if keep.size:
+        out[keep] = multipletests(p[keep], method="holm")[1]
     return out
+
+
+#: the "large" effect whose power a null result is reported with: Cohen's d = 0.8, which for two
+#: normal samples is A12 = Phi(0.8 / sqrt 2) = 0.71; for success rates, 0.25 against 0.75
+LARGE_D = 0.8
+LARGE_A12 = 0.714
+LARGE_RATES = (0.25, 0.75)
+ALPHA = 0.05
+_RESAMPLES = 9_999
+
+
+def least_p(test: str, method: str, n: int, m: int, usable: int | None = None) -> float:
+    """The least two-sided p-value ``test`` can return with samples of ``n`` and ``m`` runs (for the
+    sign test, ``usable`` untied runs): above the level, no outcome can be significant."""
+    from scipy.stats import fisher_exact, norm
+    if n < 1 or m < 1:
+        return math.nan
+    if test == "sign":
+        k = m if usable is None else usable
+        return min(1.0, 2.0 * 0.5 ** k) if k else 1.0
+    if test == "fisher-exact":
+        return float(fisher_exact([[n, 0], [0, m]])[1])
+    if method.startswith("none"):
+        return math.nan
+    if method == "asymptotic":
+        z = (n * m / 2.0) / math.sqrt(n * m * (n + m + 1) / 12.0)
+        return float(2 * norm.sf(z))
+    exact = min(1.0, 2.0 / math.comb(n + m, n))
+    return max(exact, 2.0 / (_RESAMPLES + 1)) if method == "permutation" else exact
+
+
+def power_large(test: str, n: int, m: int, usable: int | None = None) -> float:
+    """Power at alpha = 0.05 to detect a large effect with these sample sizes: the rank-sum test
+    through the t-test's power at d = 0.8 with the Wilcoxon test's asymptotic relative efficiency
+    3/pi (statsmodels); the sign test exactly, for a share of 0.71 of the runs on one side; Fisher's
+    test through the normal approximation for rates 0.25 against 0.75 (statsmodels)."""
+    if n < 1 or m < 1:
+        return math.nan
+    if test == "sign":
+        from scipy.stats import binom, binomtest
+        k = m if usable is None else usable
+        if k == 0:
+            return 0.0
+        reject = [x for x in range(k + 1) if binomtest(x, k, 0.5).pvalue <= ALPHA]
+        return float(sum(binom.pmf(x, k, LARGE_A12) for x in reject))
+    if test == "fisher-exact":
+        from statsmodels.stats.power import NormalIndPower
+        from statsmodels.stats.proportion import proportion_effectsize
+        effect = abs(proportion_effectsize(*LARGE_RATES))
+        return float(NormalIndPower().power(effect_size=effect, nobs1=n, alpha=ALPHA, ratio=m / n))
+    if n + m < 3:
+        return 0.0
+    from statsmodels.stats.power import TTestIndPower
+    are = 3.0 / math.pi
+    return float(TTestIndPower().power(effect_size=LARGE_D, nobs1=max(n * are, 1.01), alpha=ALPHA, ratio=m / n))
+
+
+def null_wording(p_holm: float, runs: int, reference_runs: int, power: float, alpha: float = ALPHA) -> str:
+    """How a test that did not reject is worded: never "no better", but what was not detected with
+    how many runs, and how likely a large effect would have been detected."""
+    if math.isfinite(p_holm) and p_holm <= alpha:
+        return "significant"
+    if not math.isfinite(power):
+        return f"not testable with {runs} against {reference_runs} runs"
+    return (f"not detected with {runs} against {reference_runs} runs (power for a large effect, A12 = 0.71: "
+            f"{power:.0%})")
 
 
 def gap_test(gaps: np.ndarray, reference_gaps: np.ndarray, deterministic: tuple[bool, bool] = (False, False),
@@ -116,22 +181,35 @@ def gap_test(gaps: np.ndarray, reference_gaps: np.ndarray, deterministic: tuple[
 
 def compare_samples(gaps: np.ndarray, wins: np.ndarray, reference_gaps: np.ndarray,
                     reference_wins: np.ndarray, deterministic: tuple[bool, bool] = (False, False),
-                    rng: np.random.Generator | None = None) -> list[dict[str, object]]:
-    """The two tests of one solver's runs against the reference's runs (before Holm): the gap test
-    that fits the samples (:func:`gap_test`) and Fisher's exact test of the successes.
-    ``deterministic`` says of (solver, reference) whether one run is its whole distribution."""
+                    rng: np.random.Generator | None = None,
+                    measures: tuple[str, str] = ("gap", "success")) -> list[dict[str, object]]:
+    """The two tests of one solver's runs against the reference's runs (before Holm): the test of
+    the final values that fits the samples (:func:`gap_test`; NaN, an infeasible or failed run,
+    ranks last) and Fisher's exact test of the binary outcome (success, or feasibility where no
+    optimum is known: ``measures``). Each row says the least p-value its sizes allow and its power
+    for a large effect. ``deterministic`` says of (solver, reference) whether one run is its whole
+    distribution."""
     from scipy.stats import fisher_exact
     gaps = np.where(np.isnan(gaps), np.inf, np.asarray(gaps, dtype=float))
     reference_gaps = np.where(np.isnan(reference_gaps), np.inf, np.asarray(reference_gaps, dtype=float))
+    wins, reference_wins = np.asarray(wins, dtype=bool), np.asarray(reference_wins, dtype=bool)
+    n, m = len(gaps), len(reference_gaps)
     rows = []
-    if len(gaps) and len(reference_gaps):
-        rows.append(gap_test(gaps, reference_gaps, deterministic, rng))
+    if n and m:
+        row = gap_test(gaps, reference_gaps, deterministic, rng)
+        usable = None
+        if row["test"] == "sign":
+            single, other = (gaps, reference_gaps) if n == 1 and deterministic[0] else (reference_gaps, gaps)
+            usable = int((other != single[0]).sum())
+        sizes = (n, m) if row["test"] != "sign" else (1, max(n, m))
+        rows.append(dict(row, measure=measures[0], min_p=least_p(str(row["test"]), str(row["method"]), *sizes, usable),
+                         power=power_large(str(row["test"]), *sizes, usable)))
     table = [[int(wins.sum()), len(wins) - int(wins.sum())],
              [int(reference_wins.sum()), len(reference_wins) - int(reference_wins.sum())]]
     odds, p = fisher_exact(table)
-    rows.append(dict(test="fisher-exact", statistic=float(odds), p=float(p),
-                     effect=float(wins.mean() - reference_wins.mean()) if len(wins) and len(reference_wins)
-                     else math.nan, method="exact"))
+    rows.append(dict(test="fisher-exact", measure=measures[1], statistic=float(odds), p=float(p),
+                     effect=float(wins.mean() - reference_wins.mean()) if n and m else math.nan, method="exact",
+                     min_p=least_p("fisher-exact", "exact", n, m), power=power_large("fisher-exact", n, m)))
     return rows
 
 
@@ -148,21 +226,33 @@ def _deterministic(label: str) -> bool:
 
 
 def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFrame:
-    """Every heuristic against ``reference`` in every instance x model where both ran (tests.csv)."""
+    """Every heuristic against ``reference`` in every instance x model where both ran (tests.csv).
+
+    With a proven optimum: the final gaps and the successes. Without one there is no gap and no
+    success to test, so the tests are of what is known: the final costs (an infeasible run ranks
+    last) and the feasible runs."""
+    from .metrics import flags
     ran = results[(results["kind"] == "heuristic") & (results["status"] != "skipped")]
     rows = []
     for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
         base = cell[cell["solver"] == reference]
         if base.empty:
             continue
-        base_gaps, base_wins = base["gap"].to_numpy(float), base["success"].to_numpy(bool)
+        proven = bool(np.isfinite(cell["optimum"].astype(float)).all())
+        value, outcome = ("gap", "success") if proven else ("cost", "feasible")
+
+        def sample(runs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+            values = runs[value].to_numpy(float, na_value=np.nan)
+            values = np.where(flags(runs["feasible"]), values, np.nan)  # an infeasible run ranks last
+            return values, flags(runs[outcome])
+        base_values, base_wins = sample(base)
         for solver, runs in cell.groupby("solver", sort=True):
             if solver == reference:
                 continue
             rng = cell_stream(str(name), str(model), str(solver), reference)
-            for test in compare_samples(runs["gap"].to_numpy(float), runs["success"].to_numpy(bool),
-                                        base_gaps, base_wins, (_deterministic(solver), _deterministic(reference)),
-                                        rng):
+            values, wins = sample(runs)
+            for test in compare_samples(values, wins, base_values, base_wins,
+                                        (_deterministic(solver), _deterministic(reference)), rng, (value, outcome)):
                 rows.append(dict(instance=name, model=model, solver=solver, reference=reference, **test,
                                  runs=len(runs), reference_runs=len(base)))
     frame = pd.DataFrame(rows, columns=[c for c in TEST_COLUMNS if c != "p_holm"])

@@ -1,12 +1,18 @@
 """Export a sweep's best-so-far traces: IOHprofiler's format (for IOHanalyzer and iohinspector) or a long CSV.
 
 IOHprofiler (IOHexperimenter 0.3 layout): one folder per algorithm (solver, with its parameters),
-one problem per instance x model (``function_id`` numbered in sorted order, ``dimension`` = number
-of UAVs), one run per repetition. Each problem has a JSON meta file beside a ``data_f*`` folder
-whose ``.dat`` file holds, run after run, the header ``evaluations raw_y`` and one row per
-improvement of the best-so-far cost. The harness records every improvement, so a trace starts at
-evaluation 1; a run whose first feasible cost came later starts with ``1 inf`` (nothing known yet).
-Only the runs of ``results.csv`` (the sweep's own, made by its code) are exported.
+one problem per instance x model (``function_id`` numbered in sorted order, ``dimension`` = entries
+of an assignment), one run per repetition. Each problem has a JSON meta file beside a ``data_f*``
+folder whose ``.dat`` file holds, run after run, the header ``evaluations raw_y cost`` and one row
+per improvement of the best-so-far cost. ``raw_y`` is the relative gap to the proven optimum
+(cost - optimum) / |optimum|, so IOHanalyzer's and iohinspector's fixed-target views (targets
+1e-1, 1e-2, ...) need no lookup; where no optimum is proven it is the gap to the certified lower
+bound (an *at most* gap), and without either the cost itself. The meta file says which
+(``experiment_attributes``: ``optimum`` and ``lower_bound`` on the cost scale where known, ``raw_y_is``
+0 = gap to the optimum, 1 = gap to the bound, 2 = cost), and each run's ``best.y`` is on the same
+scale as ``raw_y``. The harness records every improvement, so a trace starts at evaluation 1; a
+run whose first feasible cost came later starts with ``1 inf`` (nothing known yet). Only the runs
+of ``results.csv`` (the sweep's own, made by its code) are exported.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ def sweep_runs(out: str | Path) -> tuple[pd.DataFrame, dict[str, list[list[float
     try:
         results = read_results_csv(results_path, {"instance", "model", "solver", "kind", "status", "run_key",
                                                   "code_id", "repetition", "nfe", "nfe_to_best", "cost", "optimum"})
+        if "lower_bound" in results:
+            results["lower_bound"] = pd.to_numeric(results["lower_bound"], errors="coerce")
     except ResultsFileError as exc:
         raise ExportError(f"OUT: {exc}") from None
     results = results[(results["kind"] == "heuristic") & (results["status"] != "skipped")]
@@ -87,27 +95,44 @@ def export_ioh(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
             data_dir = folder / f"data_f{fid}_{fname}"
             data_dir.mkdir(parents=True, exist_ok=True)
             data_file = data_dir / f"IOHprofiler_f{fid}_DIM{dimension}.dat"
+            optimum = float(cell["optimum"].iloc[0])
+            bound = float(cell["lower_bound"].iloc[0]) if "lower_bound" in cell else math.nan
+            reference, kind = ((optimum, 0) if math.isfinite(optimum) else
+                               (bound, 1) if math.isfinite(bound) and bound > 0 else (math.nan, 2))
             lines, runs = [], []
             for _, run in cell.sort_values("repetition").iterrows():
                 trace = [(int(p[0]), float(p[1])) for p in histories.get(run["run_key"], [])]
                 if not trace or trace[0][0] != 1:
                     trace.insert(0, (1, math.inf))
-                lines.append("evaluations raw_y")
-                lines += [f"{e} {y!r}" for e, y in trace]
+                lines.append("evaluations raw_y cost")
+                lines += [f"{e} {_scaled(y, reference, kind)!r} {y!r}" for e, y in trace]
                 x = [-1 if t == "-" else int(t) for t in str(run["assignment"]).split()] if isinstance(
                     run["assignment"], str) else []
                 runs.append({"instance": 1, "evals": int(run["nfe"]),
-                             "best": {"evals": int(run["nfe_to_best"]), "y": float(run["cost"]), "x": x}})
+                             "best": {"evals": int(run["nfe_to_best"]),
+                                      "y": _scaled(float(run["cost"]), reference, kind), "x": x}})
             data_file.write_text("\n".join(lines) + "\n")
             meta = {"version": f"allocbench-{__version__}", "suite": "allocbench", "function_id": fid,
                     "function_name": fname, "maximization": False,
                     "algorithm": {"name": str(solver), "info": f"allocbench solver {solver}"},
-                    "attributes": ["evaluations", "raw_y"],
+                    # only the known references (a missing one reads as null, not as text)
+                    "experiment_attributes": [{"raw_y_is": str(kind)}]
+                    + [{name: repr(value)} for name, value in (("optimum", optimum), ("lower_bound", bound))
+                       if math.isfinite(value)],
+                    "attributes": ["evaluations", "raw_y", "cost"],
                     "scenarios": [{"dimension": dimension, "path": f"{data_dir.name}/{data_file.name}", "runs": runs}]}
             path = folder / f"IOHprofiler_f{fid}_{fname}.json"
             path.write_text(json.dumps(meta, indent=1) + "\n")
             written.append(path)
     return written
+
+
+def _scaled(cost: float, reference: float, kind: int) -> float:
+    """A cost as ``raw_y``: the relative gap to ``reference`` (kinds 0, 1), or the cost (kind 2)."""
+    if kind == 2 or not math.isfinite(cost):
+        return cost
+    gap = (cost - reference) / abs(reference) if reference else (0.0 if cost == 0 else math.inf)
+    return 0.0 if abs(gap) <= 1e-9 else gap  # within the success tolerance is optimal
 
 
 def export_sweep(out: str | Path, fmt: str, to: str | Path) -> list[Path]:

@@ -218,9 +218,13 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             chosen = (specs + (extra if instance.paper_references else [])
                       + (constrained if data.capacities is not None else []))
             for spec in chosen:
+                # a skipped pair still has the seed and budget its first run would have had, and spent
+                # nothing: its integer columns are filled, so results.csv reads back as integers
+                unrun = dict(seed=derive_seed(root_seed, instance.name, model, spec.name, 0),
+                             budget=spec.budget or budget, nfe=0, nfe_to_best=0)
                 if not spec.supports(data.family):
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name, kind=spec.kind,
-                                             repetition=0, status="skipped", problem=data.family,
+                                             repetition=0, status="skipped", problem=data.family, **unrun,
                                              message=f"{spec.name} does not solve problem {data.family} (it solves: "
                                                      f"{', '.join(spec.families)})"))
                     continue
@@ -228,6 +232,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                 if spec.max_pairs_in_run is not None and limit is not None and pairs > limit:
                     plan.skipped.append(dict(instance=instance.name, model=model, solver=spec.name,
                                              kind=spec.kind, repetition=0, status="skipped", problem=data.family,
+                                             **unrun,
                                              message=f"{costs.shape[0]} x {costs.shape[1]} exceeds the "
                                                      f"{limit}-pair limit for this solver in run"))
                     continue

@@ -12,6 +12,7 @@ import pandas as pd
 
 from .bootstrap import cell_rng, ert_interval, mean_interval, median_interval
 from .instance import Instance
+from .columns import RESULT_FIELDS, SUMMARY_FIELDS
 from .solvers.base import assignment_cost
 
 
@@ -47,6 +48,7 @@ class Tables:
     families: dict[str, dict[str, Any]] = field(default_factory=dict)  # gap, bottleneck: their own tests
     unproven: list[str] = field(default_factory=list)  # gap cells no engine proved: bounds only
     published: pd.DataFrame = field(default_factory=pd.DataFrame)  # gap, bottleneck: published optima
+    instances: dict[str, Instance] = field(default_factory=dict)  # the sweep's instances, by name
 
     @property
     def failed_runs(self) -> int:
@@ -64,15 +66,8 @@ NO_FEASIBLE = "no_feasible"  # gap: a heuristic run that met the capacities nowh
 AGREE_RTOL = 1e-9
 WILSON_Z = 1.959963984540054
 
-RESULT_COLUMNS = ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success", "nfe",
-                  "nfe_to_best", "seconds", "status", "message", "kind", "repetition", "proven", "assignment",
-                  "failed", "read_costs", "budget", "run_key", "instance_hash", "code_id", "certificate_s",
-                  "problem", "total", "best_known", "lower_bound", "gap_at_most"]
-SUMMARY_COLUMNS = ["instance", "model", "solver", "runs", "success_rate", "success_ci_low", "success_ci_high",
-                   "gap_mean", "gap_median", "gap_max", "ert_nfe", "seconds_mean", "kind", "optimum",
-                   "n_uavs", "n_tasks", "n_zones", "failed", "gap_mean_ci_low", "gap_mean_ci_high",
-                   "gap_median_ci_low", "gap_median_ci_high", "ert_ci_low", "ert_ci_high", "problem", "best_known",
-                   "lower_bound", "gap_at_most_mean", "time_limited"]
+RESULT_COLUMNS = list(RESULT_FIELDS)
+SUMMARY_COLUMNS = list(SUMMARY_FIELDS)
 
 
 def is_failed(status: str, cost: float) -> bool:
@@ -124,8 +119,43 @@ def bound_figures(records: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[
     return out
 
 
+def first_hit(history: Any, optimum: float) -> float:
+    """Evaluations at which a history (evaluations, best value, ...) first came within the success
+    tolerance of ``optimum`` on the primary objective; NaN if it never did."""
+    if not math.isfinite(optimum):
+        return math.nan
+    threshold = optimum + SUCCESS_RTOL * abs(optimum)
+    for point in history or ():
+        if len(point) >= 2 and point[1] <= threshold:
+            return float(point[0])
+    return math.nan
+
+
+def _no_negative_zero(value: float) -> float:
+    return 0.0 if value == 0 else value
+
+
+def typed(frame: pd.DataFrame, fields: dict[str, tuple[str, str]], ints: bool = True) -> pd.DataFrame:
+    """Flags as nullable booleans (an unanswered flag stays empty) and, with ``ints`` (when writing or
+    reading a CSV), integer columns as pandas' nullable integers, so that a CSV writes
+    ``2584615852``, not ``2584615852.0``. In memory the integer columns stay floats (NaN: none)."""
+    out = frame.copy()
+    for name, (kind, _) in fields.items():
+        if name not in out:
+            continue
+        if kind == "int" and ints:
+            values = pd.to_numeric(out[name], errors="coerce")
+            out[name] = values.where(np.isfinite(values.astype(float))).round().astype("Int64")
+        elif kind == "flag":
+            out[name] = out[name].astype("boolean")
+    return out
+
+
 def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] | None = None) -> pd.DataFrame:
-    """One row per run (and per skipped solver), with the design's results.csv columns first."""
+    """One row per run (and per skipped solver), with the design's results.csv columns first.
+
+    A skipped row has no success, feasibility or gap; a run without a proven optimum has no
+    success or gap (its ``gap_at_most`` is the figure to read); an infeasible run has no gap."""
     best = optima(records)
     bounds = bound_figures(records)
     rows = []
@@ -134,27 +164,37 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
         known, lower = bounds.get((r["instance"], r["model"]), (math.nan, math.nan))
         cost = r.get("cost", math.nan)
         ran = r.get("status") not in ("skipped",)
-        gap = relative_gap(cost, optimum) if ran else math.nan
         failed = ran and is_failed(r["status"], cost)
+        feasible = ran and not failed and math.isfinite(cost) and r["status"] != NO_FEASIBLE
+        gap = _no_negative_zero(relative_gap(cost, optimum)) if feasible else math.nan
+        success = (None if not ran or not math.isfinite(optimum)
+                   else bool(feasible and cost <= optimum + SUCCESS_RTOL * abs(optimum)))
+        to_optimum = first_hit(r.get("history"), optimum) if success else math.nan
+        if success and not math.isfinite(to_optimum):
+            to_optimum = float(r.get("nfe_to_best") or 0)  # a run without a history (an exact one)
         rows.append(dict(
             instance=r["instance"], model=r["model"], solver=r["solver"], seed=r.get("seed"),
-            cost=cost, optimum=optimum, gap=gap if not failed else math.nan,
-            success=bool(ran and not failed and math.isfinite(optimum)
-                         and cost <= optimum + SUCCESS_RTOL * abs(optimum)),
-            nfe=r.get("nfe"), nfe_to_best=r.get("nfe_to_best"), seconds=r.get("seconds"), status=r["status"],
-            message=r.get("message", ""), kind=r["kind"], repetition=r.get("repetition", 0),
+            cost=cost, optimum=optimum, gap=gap, success=success,
+            nfe=r.get("nfe"), nfe_to_best=r.get("nfe_to_best"), nfe_to_optimum=to_optimum, seconds=r.get("seconds"),
+            status=r["status"], message=r.get("message", ""), kind=r["kind"], repetition=r.get("repetition", 0),
             proven=bool(r.get("proven", False)),
             assignment=" ".join("-" if j is None else str(j) for j in r.get("assignment", []) or []),
-            failed=failed, read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
+            failed=failed, feasible=feasible if ran else None,
+            read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
             run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id"),
             certificate_s=r.get("certificate_s"), problem=r.get("problem", "lap"), total=r.get("total", math.nan),
             best_known=known if math.isfinite(known) else math.nan,
             lower_bound=lower if math.isfinite(lower) else math.nan,
-            gap_at_most=(relative_gap(cost, lower) if ran and not failed and math.isfinite(lower) and lower > 0
+            gap_at_most=(_no_negative_zero(relative_gap(cost, lower)) if feasible and math.isfinite(lower) and lower > 0
                          else math.nan)))
-    frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
+    frame = typed(pd.DataFrame(rows, columns=RESULT_COLUMNS), RESULT_FIELDS, ints=False)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
                              ignore_index=True)
+
+
+def flags(column: pd.Series) -> np.ndarray:
+    """A nullable flag column as a plain bool array (an empty flag reads False)."""
+    return column.astype("boolean").fillna(False).to_numpy(bool)
 
 
 def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:
@@ -170,35 +210,42 @@ def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[f
     return low, high
 
 
-def expected_running_time(success: np.ndarray, nfe: np.ndarray, nfe_to_best: np.ndarray) -> float:
-    """COCO's ERT: evaluations summed over all runs (to success, or all spent) per success.
+def expected_running_time(success: np.ndarray, nfe: np.ndarray, nfe_to_optimum: np.ndarray) -> float:
+    """COCO's ERT: evaluations summed over all runs (to the first hit of the target, or all spent)
+    per success.
 
     Hansen et al., "COCO: performance assessment", arXiv:1605.03560, Section 3.
     """
     wins = int(success.sum())
     if wins == 0:
         return math.inf
-    return float(np.where(success, nfe_to_best, nfe).sum() / wins)
+    return float(np.where(success, nfe_to_optimum, nfe).sum() / wins)
 
 
 def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
-    """One row per instance x model x solver."""
+    """One row per instance x model x solver. A cell without a proven optimum has no success rate,
+    gap or ERT (its ``gap_at_most_mean`` and ``feasible`` count say what is known); the gap
+    statistics are over the feasible runs."""
     rows = []
     ran = results[results["status"] != "skipped"]
     for (name, model, solver), cell in ran.groupby(["instance", "model", "solver"], sort=True):
-        success = cell["success"].to_numpy(bool)
+        success = flags(cell["success"])
         low, high = wilson_interval(int(success.sum()), len(cell))
-        failed = cell["failed"].to_numpy(bool)
-        gaps = cell.loc[~failed, "gap"].to_numpy(float)  # a failed run has no gap: it is counted in `failed`
+        failed = flags(cell["failed"])
+        feasible = flags(cell["feasible"])
+        gaps = cell.loc[feasible, "gap"].to_numpy(float)
+        gaps = gaps[np.isfinite(gaps)]
         kind = cell["kind"].iloc[0]
         inst = instances.get(str(name))
         rng = cell_rng(name, model, solver)
         mean_ci = mean_interval(gaps, rng) if len(gaps) > 1 else (math.nan, math.nan)
         median_ci = median_interval(gaps, rng) if len(gaps) > 1 else (math.nan, math.nan)
-        spent = np.where(success, cell["nfe_to_best"].to_numpy(float), cell["nfe"].to_numpy(float))
+        nfe = cell["nfe"].to_numpy(float, na_value=np.nan)
+        to_optimum = cell["nfe_to_optimum"].to_numpy(float, na_value=np.nan)
+        spent = np.where(success, to_optimum, nfe)
         ert_ci = ert_interval(success, spent, rng) if kind == "heuristic" and len(cell) > 1 else (math.nan, math.nan)
         proven_optimum = bool(np.isfinite(cell["optimum"].astype(float)).all())
-        at_most = cell.loc[~failed, "gap_at_most"].to_numpy(float)
+        at_most = cell.loc[feasible, "gap_at_most"].to_numpy(float)
         rows.append(dict(
             problem=cell["problem"].iloc[0], best_known=cell["best_known"].iloc[0],
             lower_bound=cell["lower_bound"].iloc[0],
@@ -206,18 +253,19 @@ def summary_frame(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.D
             instance=name, model=model, solver=solver, runs=len(cell),
             success_rate=success.mean() if proven_optimum else math.nan,
             success_ci_low=low if proven_optimum else math.nan, success_ci_high=high if proven_optimum else math.nan,
-            failed=int(failed.sum()),
+            failed=int(failed.sum()), feasible=int(feasible.sum()),
             gap_mean=float(np.mean(gaps)) if len(gaps) else math.nan,
             gap_median=float(np.median(gaps)) if len(gaps) else math.nan,
             gap_max=float(np.max(gaps)) if len(gaps) else math.nan,
-            ert_nfe=(expected_running_time(success, cell["nfe"].to_numpy(float), cell["nfe_to_best"].to_numpy(float))
-                     if kind == "heuristic" and proven_optimum else math.nan),
+            ert_nfe=(expected_running_time(success, nfe, to_optimum) if kind == "heuristic" and proven_optimum
+                     else math.nan),
             seconds_mean=float(cell["seconds"].mean()), kind=kind, optimum=cell["optimum"].iloc[0],
             n_uavs=inst.n_uavs if inst else None, n_tasks=inst.n_tasks if inst else None,
             n_zones=inst.n_zones if inst else None, gap_mean_ci_low=mean_ci[0], gap_mean_ci_high=mean_ci[1],
-            gap_median_ci_low=median_ci[0], gap_median_ci_high=median_ci[1], ert_ci_low=ert_ci[0],
-            ert_ci_high=ert_ci[1], time_limited=int((cell["status"] == "time_limit").sum())))
-    return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+            gap_median_ci_low=median_ci[0], gap_median_ci_high=median_ci[1],
+            ert_ci_low=ert_ci[0] if proven_optimum else math.nan, ert_ci_high=ert_ci[1] if proven_optimum else math.nan,
+            time_limited=int((cell["status"] == "time_limit").sum())))
+    return typed(pd.DataFrame(rows, columns=SUMMARY_COLUMNS), SUMMARY_FIELDS, ints=False)
 
 
 def cross_check(results: pd.DataFrame) -> list[str]:
@@ -465,27 +513,40 @@ def _family(inst: Instance) -> str:
     return layout if inst.problem == "lap" else f"{inst.problem} {layout}"
 
 
-SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "gap_mean",
-                 "instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max", "seconds_mean"]
+SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "feasible", "gap_mean",
+                 "gap_at_most_mean", "instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max",
+                 "seconds_mean"]
 
 
 def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
     """Heuristics over the generated instances, by generator family, size and model (never pooled
-    across families), with the spread of the per-instance mean gaps beside the pooled mean."""
+    across families), with the spread of the per-instance mean gaps beside the pooled mean. A group
+    with a cell that has no proven optimum has no success rate or gap: its feasible runs and its
+    mean *at most* gap (against the certified bound) are what is known."""
     family = {name: _family(inst) for name, inst in instances.items() if inst.generator}
     cell = summary[summary["instance"].isin(family) & (summary["kind"] == "heuristic")]
     if cell.empty:
         return pd.DataFrame(columns=SUITE_COLUMNS)
-    ran = cell["runs"] - cell["failed"].fillna(0)
-    weighted = cell.assign(family=cell["instance"].map(family), wins=cell["success_rate"] * cell["runs"],
-                           gap_sum=cell["gap_mean"].fillna(0) * ran, ran=ran)
+    feasible = cell["feasible"].astype(float)
+    proven = np.isfinite(cell["optimum"].astype(float))
+    weighted = cell.assign(family=cell["instance"].map(family), wins=cell["success_rate"].astype(float) * cell["runs"],
+                           gap_sum=cell["gap_mean"].astype(float).fillna(0) * feasible, ran=feasible,
+                           at_most_sum=cell["gap_at_most_mean"].astype(float) * feasible, unproven=~proven,
+                           feasible=feasible)
     grouped = weighted.groupby(["family", "n_uavs", "model", "solver"], sort=True)
     out = grouped.agg(instances=("instance", "nunique"), runs=("runs", "sum"), wins=("wins", "sum"),
-                      gap_sum=("gap_sum", "sum"), ran=("ran", "sum"), instance_gap_min=("gap_mean", "min"),
-                      instance_gap_median=("gap_mean", "median"), instance_gap_max=("gap_mean", "max"),
-                      gap_max=("gap_max", "max"), seconds_mean=("seconds_mean", "mean")).reset_index()
-    out["success_rate"] = out["wins"] / out["runs"]
-    out["gap_mean"] = out["gap_sum"] / out["ran"].where(out["ran"] > 0)
+                      gap_sum=("gap_sum", "sum"), ran=("ran", "sum"), feasible=("feasible", "sum"),
+                      at_most_sum=("at_most_sum", "sum"), unproven=("unproven", "sum"),
+                      instance_gap_min=("gap_mean", "min"), instance_gap_median=("gap_mean", "median"),
+                      instance_gap_max=("gap_mean", "max"), gap_max=("gap_max", "max"),
+                      seconds_mean=("seconds_mean", "mean")).reset_index()
+    some_unproven = out["unproven"] > 0
+    out["success_rate"] = (out["wins"] / out["runs"]).where(~some_unproven)
+    out["gap_mean"] = (out["gap_sum"] / out["ran"].where(out["ran"] > 0)).where(~some_unproven)
+    out["gap_at_most_mean"] = (out["at_most_sum"] / out["feasible"].where(out["feasible"] > 0)).where(some_unproven)
+    for column in ("instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max"):
+        out[column] = out[column].where(~some_unproven)
+    out["feasible"] = out["feasible"].astype(int)
     return out[SUITE_COLUMNS]
 
 
@@ -544,13 +605,14 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                  for r in records if r["kind"] == "heuristic"}
     hits = hitting_times(results, histories, instances)
     lap_results, lap_hits = _of_family(results, hits, "lap")
-    rank_test = friedman(lap_results, lap_hits)
+    keys = matrix_keys(matrices, data)
+    rank_test = friedman(lap_results, lap_hits, keys)
     tests = cell_tests(results, reference)
     across_rows = rank_test_rows(rank_test) if rank_test is not None else []
     families: dict[str, dict[str, Any]] = {}
     for family in sorted(set(results["problem"]) - {"lap"}):
         sub_results, sub_hits = _of_family(results, hits, family)
-        family_test = friedman(sub_results, sub_hits)
+        family_test = friedman(sub_results, sub_hits, keys)
         families[family] = dict(rank_test=family_test, ecdf=ecdf_panels(sub_hits)[0])
         if family_test is not None:
             across_rows += [{**row, "instance": f"(all {family})"} for row in rank_test_rows(family_test)]
@@ -573,7 +635,24 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   published=published_optima(instances, results),
                   model_error=model_error(instances, results, matrices),
                   suite=suite_by_size(summary, instances), histories=histories,
-                  errors=list(errors or []), notes=list(notes or []))
+                  errors=list(errors or []), notes=list(notes or []), instances=dict(instances))
+
+
+def matrix_keys(matrices: dict[tuple[str, str], np.ndarray],
+                data: dict[tuple[str, str], Any] | None = None) -> dict[tuple[str, str], str]:
+    """Per (instance, model), a hash of the data its runs solved: equal keys are the same problem."""
+    import hashlib
+    keys = {}
+    for cell, costs in matrices.items():
+        digest = hashlib.sha256(np.ascontiguousarray(costs, dtype=float).tobytes())
+        extra = (data or {}).get(cell)
+        for name in ("weights", "capacities"):
+            values = getattr(extra, name, None)
+            if values is not None:
+                digest.update(np.ascontiguousarray(values, dtype=float).tobytes())
+        digest.update(str(np.shape(costs)).encode())
+        keys[cell] = digest.hexdigest()[:16]
+    return keys
 
 
 def _of_family(results: pd.DataFrame, hits: pd.DataFrame, family: str) -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -23,11 +23,13 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     and plots/ into ``out_dir``; ``say`` hears of each step (the figures take most of the time)."""
     say = say or (lambda text: None)
     out_dir.mkdir(parents=True, exist_ok=True)
-    csv_safe(tables.results).to_csv(out_dir / "results.csv", index=False)
-    csv_safe(tables.summary).to_csv(out_dir / "summary.csv", index=False)
+    from .columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS
+    from .metrics import typed
+    csv_safe(typed(tables.results, RESULT_FIELDS)).to_csv(out_dir / "results.csv", index=False)
+    csv_safe(typed(tables.summary, SUMMARY_FIELDS)).to_csv(out_dir / "summary.csv", index=False)
     figures = tables.figures.drop(columns=["claimed_model", "half_width"], errors="ignore")
     csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
-    csv_safe(tables.tests).to_csv(out_dir / "tests.csv", index=False)
+    csv_safe(typed(tables.tests, TEST_FIELDS)).to_csv(out_dir / "tests.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
     say(f"wrote results.csv ({len(tables.results)} runs), summary.csv, references.csv, tests.csv")
     drawn = Drawn()
@@ -95,7 +97,8 @@ def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -
             if assignment is not None:
                 path = folder / f"map-{file_stem(name)}.png"
                 figures.append(Figure("maps", path, plots.allocation_map, (inst, assignment, model, path)))
-        cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")]
+        cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")
+                       & (results["status"] != "skipped")]  # the legend names only the solvers that ran here
         if cell.empty or not np.isfinite(float(cell["optimum"].iloc[0])):
             continue
         path = folder / f"convergence-{file_stem(name)}.png"

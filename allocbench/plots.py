@@ -62,10 +62,19 @@ def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: s
     """Simple labelled line plot (used by the scaling study)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    floor = None
+    if logy:  # a log axis with zeros drawn at a labelled floor below every positive value (no symlog jump)
+        positive = [y for _, ys in series.values() for y in ys if y is not None and np.isfinite(y) and y > 0]
+        floor = (min(positive) / 10) if positive else 1e-10
+        series = {label: (xs, [floor if y is not None and np.isfinite(y) and y <= 0 else y for y in ys])
+                  for label, (xs, ys) in series.items()}
     for label, (xs, ys) in series.items():
         ax.plot(xs, ys, marker="o", label=label)
     if logy:
-        ax.set_yscale("symlog", linthresh=1e-4)
+        ax.set_yscale("log")
+        ax.axhline(floor, color="black", ls="--", lw=0.8)
+        ax.annotate(f"0 (drawn at {floor:.0e})", (0.01, floor), xycoords=("axes fraction", "data"),
+                    textcoords="offset points", xytext=(2, 3), fontsize=6)
     if logx:
         ax.set_xscale("log")
     _finish(fig, ax, path, title, xlabel, ylabel)
@@ -92,10 +101,11 @@ def save_figure(fig, path: Path, margins: tuple[float, float, float, float] | No
     """Write ``fig`` at ``dpi``. Fixed (left, right, top, bottom) margins, or matplotlib's tight layout
     when ``margins`` is None: the tight layout draws the figure twice, which doubles its cost."""
     plt = _pyplot()
-    if margins is None:
+    if margins is None:  # the tight box also takes in a legend placed beside the axes
         fig.tight_layout()
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
     else:
         left, right, top, bottom = margins
         fig.subplots_adjust(left=left, right=right, top=top, bottom=bottom)
-    fig.savefig(path, dpi=dpi)
+        fig.savefig(path, dpi=dpi)
     plt.close(fig)

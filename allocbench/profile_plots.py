@@ -15,11 +15,30 @@ from .profiles import GAP_FLOOR, Band, EcdfPanel, RankTest
 DPI = 150
 
 
+#: one colour per solver name in every report: the built-in solvers fixed, any other name hashed
+#: into matplotlib's tab20 (so a solver keeps its colour from sweep to sweep)
+FIXED_COLORS = {
+    "paper-de": "#1f77b4", "memetic-de": "#2ca02c", "random-search": "#7f7f7f", "greedy": "#8c564b",
+    "regret-greedy": "#e377c2", "gap-tabu": "#d62728", "paper-de[constraints=repair]": "#17becf",
+    "paper-de[tie_break=random]": "#aec7e8", "paper-de[donors=include-target]": "#9edae5",
+    "paper-de[budget=20100]": "#393b79", "pymoo": "#ff7f0e", "nevergrad": "#9467bd",
+    "nevergrad[optimizer=NGOpt]": "#9467bd", "nevergrad[optimizer=DiscreteLenglerOnePlusOne]": "#c5b0d5",
+    "deap-ga": "#bcbd22",
+}
+_TAB20 = ("#1f77b4", "#aec7e8", "#ff7f0e", "#ffbb78", "#2ca02c", "#98df8a", "#d62728", "#ff9896", "#9467bd",
+          "#c5b0d5", "#8c564b", "#c49c94", "#e377c2", "#f7b6d2", "#7f7f7f", "#c7c7c7", "#bcbd22", "#dbdb8d",
+          "#17becf", "#9edae5")
+
+
+def solver_color(solver: str) -> str:
+    """The colour of a solver name, the same in every figure of every report."""
+    import zlib
+    return FIXED_COLORS.get(solver) or _TAB20[zlib.crc32(solver.encode("utf-8", "replace")) % len(_TAB20)]
+
+
 def palette(solvers: list[str]) -> dict[str, str]:
-    """One colour per solver, the same in every figure of a report."""
-    plt = _pyplot()
-    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    return {s: cycle[k % len(cycle)] for k, s in enumerate(sorted(solvers))}
+    """One colour per solver, keyed by its name (:func:`solver_color`)."""
+    return {s: solver_color(s) for s in solvers}
 
 
 def _colors(solvers: list[str], colors: dict[str, str] | None) -> dict[str, str]:
@@ -30,24 +49,31 @@ def _save(fig, path: Path, tight: bool = False) -> None:
     save_figure(fig, path, None if tight else (0.12, 0.97, 0.88, 0.13), dpi=DPI)
 
 
+def _legend_outside(ax, fontsize: float = 6) -> None:
+    """The legend beside the axes, never over the data."""
+    ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
+
+
 def _ecdf_axes(ax, panel: EcdfPanel, colors: dict[str, str], legend: bool) -> None:
     top = max([b for b in panel.budget.values() if np.isfinite(b)] + [10.0])
+    start = min([float(x[0]) for x, _ in panel.curves.values() if x.size] + [1.0])
     for solver, (x, y) in sorted(panel.curves.items()):
         end = panel.budget[solver]
-        xs = np.concatenate([[1.0], x, [max(end, 1.0)]])
+        xs = np.concatenate([[start], x, [max(end, start)]])
         ys = np.concatenate([[0.0], y, [y[-1] if y.size else 0.0]])
         ax.step(xs, ys, where="post", color=colors[solver], lw=1.4, label=solver)
-        ax.plot([max(end, 1.0)], [ys[-1]], marker="x", color=colors[solver], ms=6)  # the end of its budget
+        ax.plot([max(end, start)], [ys[-1]], marker="x", color=colors[solver], ms=6)  # the end of its budget
     ax.set_xscale("log")
-    ax.set_xlim(0.7, top * 1.3)
+    ax.set_xlim(start * 0.7, top * 1.3)
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(plain(f"{panel.title} ({panel.cells} instance x models)"), fontsize=8)
-    ax.set_xlabel("cost evaluations (log)", fontsize=7)
+    ax.set_xlabel("cost evaluations / dimension (log; sizes are mixed)" if panel.per_dimension
+                  else "cost evaluations (log)", fontsize=7)
     ax.set_ylabel("fraction of (run, target) pairs reached", fontsize=7)
     ax.grid(alpha=0.3, lw=0.5)
     ax.tick_params(labelsize=6)
     if legend:
-        ax.legend(fontsize=6, loc="upper left")
+        _legend_outside(ax)
 
 
 def ecdf(panel: EcdfPanel, path: Path, colors: dict[str, str] | None = None) -> None:
@@ -57,7 +83,7 @@ def ecdf(panel: EcdfPanel, path: Path, colors: dict[str, str] | None = None) -> 
     _ecdf_axes(ax, panel, _colors(list(panel.curves), colors), legend=True)
     ax.set_title(f"ECDF over relative-gap targets 1e-1 ... 1e-8 and optimal\n{plain(panel.title)} "
                  f"({panel.cells} instance x models)", fontsize=8)
-    _save(fig, path)
+    _save(fig, path, tight=True)
 
 
 def ecdf_grid(panels: list[EcdfPanel], path: Path, colors: dict[str, str] | None = None) -> None:
@@ -109,7 +135,7 @@ def ert_against_n(ert: pd.DataFrame, family: str, path: Path, targets: list[str]
         ax.set_ylabel("ERT (cost evaluations, log)", fontsize=7)
         ax.grid(alpha=0.3, lw=0.5)
         ax.tick_params(labelsize=6)
-        ax.legend(fontsize=5.5)
+        _legend_outside(ax, 5.5)
     _save(fig, path, tight=True)
 
 
@@ -117,12 +143,17 @@ def gap_convergence(bands: dict[str, Band], path: Path, title: str, colors: dict
     """Best-so-far relative gap (log) against evaluations (log): per solver the median over its runs
     (line) and the interquartile band; the floor is the optimum."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
     colors = _colors(list(bands), colors)
     for solver, band in sorted(bands.items()):
         within = band.evals <= band.spend  # a curve ends where its runs' budget did
         shown = np.isfinite(band.median) & within
         label = f"{solver} (median of {band.runs}, quartiles shaded)"
+        if not (np.isfinite(band.q25) & within).any():  # no feasible run: named, not drawn empty
+            ax.plot([], [], color=colors[solver], lw=0, marker="x", label=f"{solver}: no feasible run in {band.runs}")
+            continue
+        if not shown.any():
+            label = f"{solver} (median of {band.runs}: no feasible result; best quartile shaded)"
         ax.plot(band.evals[shown], band.median[shown], color=colors[solver], lw=1.6, label=label,
                 marker="o" if shown.sum() == 1 else None)
         upper = np.where(np.isfinite(band.q75) & within, band.q75, np.nan)
@@ -139,8 +170,8 @@ def gap_convergence(bands: dict[str, Band], path: Path, title: str, colors: dict
     ax.set_ylabel("best-so-far relative gap to the proven optimum (log)", fontsize=8)
     ax.grid(alpha=0.3, lw=0.5)
     ax.tick_params(labelsize=7)
-    ax.legend(fontsize=6)
-    _save(fig, path)
+    _legend_outside(ax)
+    _save(fig, path, tight=True)
 
 
 def performance_profiles(curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]], cells: int, path: Path,
@@ -167,7 +198,7 @@ def performance_profiles(curves: dict[str, dict[str, tuple[np.ndarray, np.ndarra
         ax.set_ylabel("fraction of instance x models", fontsize=7)
         ax.grid(alpha=0.3, lw=0.5)
         ax.tick_params(labelsize=6)
-        ax.legend(fontsize=6, loc="lower right")
+        _legend_outside(ax)
     _save(fig, path, tight=True)
 
 

@@ -38,7 +38,7 @@ GAP_FLOOR = 1e-10
 Histories = dict[tuple[str, str, str, int], list[list[float]]]
 
 HIT_COLUMNS = ["family", "n_uavs", "instance", "model", "solver", "repetition", "target", "reached", "evals",
-               "seconds", "nfe", "run_seconds"]
+               "seconds", "nfe", "run_seconds", "dimension"]
 
 
 def target_label(target: float) -> str:
@@ -81,6 +81,7 @@ def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[s
         seconds[has] = np.minimum.reduceat(np.where(hit, stacked[:, [2]], np.inf), starts, axis=0)
     family = ran["instance"].map(lambda name: family_of(instances.get(str(name))))
     n_uavs = ran["instance"].map(lambda name: instances[str(name)].n_uavs if str(name) in instances else -1)
+    dimension = ran["instance"].map(lambda name: _dimension(instances.get(str(name))))
     nfe = pd.to_numeric(ran["nfe"], errors="coerce").fillna(0.0).to_numpy(float)
     k = t.size
     return pd.DataFrame(dict(
@@ -89,7 +90,15 @@ def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[s
         solver=np.repeat(ran["solver"].to_numpy(object), k), repetition=np.repeat(ran["repetition"].to_numpy(int), k),
         target=np.tile(t, len(ran)), reached=np.isfinite(evals).ravel(), evals=evals.ravel(),
         seconds=seconds.ravel(), nfe=np.repeat(nfe, k),
-        run_seconds=np.repeat(pd.to_numeric(ran["seconds"], errors="coerce").to_numpy(float), k)))[HIT_COLUMNS]
+        run_seconds=np.repeat(pd.to_numeric(ran["seconds"], errors="coerce").to_numpy(float), k),
+        dimension=np.repeat(dimension.to_numpy(int), k)))[HIT_COLUMNS]
+
+
+def _dimension(inst: Instance | None) -> int:
+    """Entries of an assignment (gap: one per task; otherwise one per UAV): cocopp's dimension."""
+    if inst is None:
+        return 1
+    return max(1, inst.n_tasks if inst.problem == "gap" else inst.n_uavs)
 
 
 def _points(history: list[list[float]] | None) -> np.ndarray:
@@ -116,19 +125,39 @@ class EcdfPanel:
     curves: dict[str, tuple[np.ndarray, np.ndarray]]
     budget: dict[str, float]
     left_out: list[str] = field(default_factory=list)
+    per_dimension: bool = False   # evaluations divided by the dimension (sizes are mixed in the panel)
+    per_run: dict[str, np.ndarray] = field(default_factory=dict)  # per solver: each run's share of targets reached
 
 
 def _ecdf(group: pd.DataFrame, title: str) -> EcdfPanel:
+    """One panel; where its problems have different sizes, evaluations are divided by the dimension
+    (entries of an assignment), as cocopp divides by the dimension, so sizes share one axis."""
     solvers, left_out = complete_solvers(group)
+    per_dimension = "dimension" in group and group["dimension"].nunique() > 1
+    scale = group["dimension"].to_numpy(float) if per_dimension else np.ones(len(group))
+    group = group.assign(evals=group["evals"].to_numpy(float) / scale, nfe=group["nfe"].to_numpy(float) / scale)
+    floor = float(1.0 / scale.max()) if per_dimension else 1.0
     curves, budget = {}, {}
     for solver in solvers:
         mine = group[group["solver"] == solver]
         x = np.sort(mine.loc[mine["reached"], "evals"].to_numpy(float))
-        x = np.maximum(x, 1.0)
+        x = np.maximum(x, floor)
         curves[solver] = (x, np.arange(1, x.size + 1) / len(mine))
         budget[solver] = float(mine["nfe"].max()) if len(mine) else math.nan
+    per_run = {solver: group[group["solver"] == solver].groupby(["instance", "model", "repetition"])["reached"]
+               .mean().to_numpy(float) for solver in solvers}
     return EcdfPanel(title=title, cells=len(group[["instance", "model"]].drop_duplicates()), curves=curves,
-                     budget=budget, left_out=left_out)
+                     budget=budget, left_out=left_out, per_dimension=per_dimension, per_run=per_run)
+
+
+def share_interval(panel: EcdfPanel, solver: str) -> tuple[float, float]:
+    """Bootstrap 95% interval of a solver's final share of (run, target) pairs, resampling its runs
+    (the targets of one run are not independent)."""
+    from .bootstrap import mean_interval
+    shares = panel.per_run.get(solver, np.empty(0))
+    if shares.size < 2:
+        return math.nan, math.nan
+    return mean_interval(shares, cell_rng("ecdf", panel.title, solver))
 
 
 def ecdf_panels(hits: pd.DataFrame) -> tuple[EcdfPanel | None, list[EcdfPanel]]:
@@ -194,7 +223,8 @@ def gap_bands(cell: pd.DataFrame, histories: Histories, points: int = 120) -> di
             h = _points(histories.get((run.instance, run.model, run.solver, int(run.repetition))))
             optimum = float(run.optimum)
             curve = np.full(grid.size, np.inf)
-            if len(h) and not run.failed:
+            feasible = getattr(run, "feasible", True)  # an infeasible run's penalised values are no gap
+            if len(h) and not run.failed and feasible is not pd.NA and bool(feasible):
                 idx = np.searchsorted(h[:, 0], grid, side="right") - 1
                 gaps = (h[:, 1] - optimum) / abs(optimum) if optimum else np.where(h[:, 1] == 0, 0.0, np.inf)
                 curve = np.where(idx >= 0, gaps[np.maximum(idx, 0)], np.inf)
@@ -263,7 +293,7 @@ def profile_curves(ratios: pd.DataFrame, measure: str) -> dict[str, tuple[np.nda
 
 @dataclass(frozen=True)
 class RankTest:
-    """Friedman's test over instance x model blocks on the mean final gap, with Nemenyi's post-hoc test."""
+    """Friedman's test over distinct problems on the mean final gap, with Nemenyi's post-hoc test."""
 
     solvers: list[str]
     blocks: int
@@ -274,6 +304,7 @@ class RankTest:
     nemenyi_p: pd.DataFrame        # solvers x solvers
     critical_difference: float
     left_out: list[str]
+    blocking: str = ""             # how the blocks were formed, in words
 
 
 # Studentized range q_{0.05}(k, inf) / sqrt(2), Demsar (2006) Table 5a, for the CD at alpha = 0.05
@@ -282,23 +313,48 @@ def _q_alpha(k: int, alpha: float = 0.05) -> float:
     return float(studentized_range.ppf(1 - alpha, k, np.inf) / math.sqrt(2))
 
 
-def friedman(results: pd.DataFrame, hits: pd.DataFrame) -> RankTest | None:
-    """Friedman's test of the heuristics that ran on every instance x model, blocks being the cells and
-    the measure each solver's mean final gap there (a failed run counts as infinite, a gap within the
-    success tolerance as 0, so that optima found by different assignments tie), with Nemenyi's
-    all-pairs post-hoc test (scikit-posthocs) and the critical difference at alpha = 0.05. None when
-    fewer than three solvers or two blocks are comparable."""
+def distinct_blocks(table: pd.DataFrame, matrix_keys: dict[tuple[str, str], str] | None) -> tuple[pd.DataFrame, str]:
+    """One block per distinct problem: cells (instance x model) whose data is identical are one
+    problem (their rows averaged), and the models of one instance are one block (averaged), since
+    the models of an instance are the same tasks measured differently, not independent problems."""
+    cells = len(table)
+    keys = [(matrix_keys or {}).get((str(i), str(m)), f"{i}\0{m}") for i, m in table.index]
+    owner: dict[str, str] = {}
+    for (instance, _), key in zip(table.index, keys):
+        owner.setdefault(key, str(instance))
+    merged = table.groupby(keys, sort=False).mean()
+    distinct = len(merged)
+    blocks = merged.groupby([owner[k] for k in merged.index], sort=True).mean()
+    words = (f"one block per instance ({len(blocks)}): the mean gap over its distinct models; {cells} instance x "
+             f"model cells, of which {cells - distinct} repeat the data of another and are merged with it")
+    return blocks, words
+
+
+def friedman(results: pd.DataFrame, hits: pd.DataFrame,
+             matrix_keys: dict[tuple[str, str], str] | None = None) -> RankTest | None:
+    """Friedman's test of the heuristics that ran on every instance x model, over distinct problems
+    (:func:`distinct_blocks`), the measure being each solver's mean final gap (an infeasible or
+    failed run counts as infinite, a gap within the success tolerance as 0, so that optima found by
+    different assignments tie), with Nemenyi's all-pairs post-hoc test (scikit-posthocs) and the
+    critical difference at alpha = 0.05. None when fewer than three solvers or two blocks are
+    comparable."""
     from scipy.stats import friedmanchisquare
+    from .metrics import flags
     if hits.empty:
         return None
     solvers, left_out = complete_solvers(hits)
     heur = results[(results["kind"] == "heuristic") & results["solver"].isin(solvers)
                    & (results["status"] != "skipped") & np.isfinite(results["optimum"].astype(float))]
-    gap = heur["gap"].to_numpy(float)
+    gap = heur["gap"].to_numpy(float, na_value=np.nan)
     gap = np.where(gap <= SUCCESS_RTOL, 0.0, gap)  # within the success tolerance is optimal: ties rank as ties
-    gaps = heur.assign(gap=np.where(heur["failed"].to_numpy(bool), np.inf, gap))
+    feasible = flags(heur["feasible"]) if "feasible" in heur else np.ones(len(heur), bool)
+    usable = feasible & ~flags(heur["failed"]) & np.isfinite(gap)
+    gaps = heur.assign(gap=np.where(usable, gap, np.inf))
     table = gaps.pivot_table(index=["instance", "model"], columns="solver", values="gap", aggfunc="mean")
     table = table[solvers].dropna()
+    if table.empty:
+        return None
+    table, blocking = distinct_blocks(table, matrix_keys)
     k, n = len(solvers), len(table)
     if k < 3 or n < 2:
         return None
@@ -315,7 +371,7 @@ def friedman(results: pd.DataFrame, hits: pd.DataFrame) -> RankTest | None:
     cd = _q_alpha(k) * math.sqrt(k * (k + 1) / (6.0 * n))
     return RankTest(solvers=solvers, blocks=n, statistic=statistic, p=p,
                     kendall_w=statistic / (n * (k - 1)), mean_ranks={s: float(ranks[s].mean()) for s in solvers},
-                    nemenyi_p=nemenyi, critical_difference=cd, left_out=left_out)
+                    nemenyi_p=nemenyi, critical_difference=cd, left_out=left_out, blocking=blocking)
 
 
 def rank_test_rows(test: RankTest | None) -> list[dict[str, object]]:
@@ -326,7 +382,7 @@ def rank_test_rows(test: RankTest | None) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = [dict(
         instance="(all)", model="(all)", solver=" ".join(test.solvers), reference="", test="friedman",
         statistic=test.statistic, p=test.p, p_holm=math.nan, effect=test.kendall_w, runs=test.blocks,
-        reference_runs=len(test.solvers), method="asymptotic (chi-square)")]
+        reference_runs=len(test.solvers), method="asymptotic (chi-square)", measure="mean gap")]
     k, n = len(test.solvers), test.blocks
     scale = math.sqrt(k * (k + 1) / (6.0 * n))
     for i, a in enumerate(test.solvers):
@@ -334,5 +390,6 @@ def rank_test_rows(test: RankTest | None) -> list[dict[str, object]]:
             diff = test.mean_ranks[a] - test.mean_ranks[b]
             rows.append(dict(instance="(all)", model="(all)", solver=a, reference=b, test="nemenyi",
                              statistic=abs(diff) / scale, p=float(test.nemenyi_p.loc[a, b]), p_holm=math.nan,
-                             effect=diff, runs=n, reference_runs=n, method="asymptotic (studentized range)"))
+                             effect=diff, runs=n, reference_runs=n, method="asymptotic (studentized range)",
+                             measure="mean gap"))
     return rows

@@ -88,6 +88,8 @@ def markdown_table(frame: pd.DataFrame, columns: dict[str, tuple[str, str]]) -> 
 
 
 def _ci(row: pd.Series) -> str:
+    if not isinstance(row["success_rate"], (int, float)) or not math.isfinite(row["success_rate"]):
+        return "- (no proven optimum)"
     return f"{100 * row['success_rate']:.1f}% [{100 * row['success_ci_low']:.0f}, {100 * row['success_ci_high']:.0f}]"
 
 
@@ -134,8 +136,10 @@ def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[st
     return lines
 
 
-def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame) -> list[str]:
-    """Per solver: in how many cells it differs significantly from the reference, and which way."""
+def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame, alpha: float = 0.05) -> list[str]:
+    """Per solver: in how many cells it differs significantly from the reference, which way, and in
+    how many no difference was detected, with what power; cells whose sizes cannot reach the level
+    are counted apart, never as evidence of equality."""
     tests = tests[tests["test"].isin([*GAP_TESTS, "fisher-exact"])] if len(tests) else tests
     if tests.empty:
         ran = set(results.loc[(results["kind"] == "heuristic") & (results["status"] != "skipped"), "solver"])
@@ -149,20 +153,33 @@ def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame) -> 
            "is no difference; exact or permutation p-values where a side has fewer than 20 runs, the normal "
            "approximation from there) or, against a deterministic solver's single run, the exact sign test of the "
            "other side's gaps against that value; and Fisher's exact test on the successes (effect: difference of "
-           "success rates). The test and its method are in `tests.csv`. "
-           f"All {len(tests)} p-values are Holm-corrected together. Every test, with its statistic, is in "
-           "`tests.csv`.", ""]
+           "success rates). Where a cell has no proven optimum there is no gap or success to test: the final costs "
+           "(an infeasible run ranks last) and the feasible runs are tested instead (`measure` in `tests.csv`). "
+           f"All {len(tests)} p-values are Holm-corrected together (statsmodels). `min_p` in `tests.csv` is the "
+           "least p-value a test can give with its sample sizes, `power` its power for a large effect (A12 = 0.71, "
+           f"Cohen's d = 0.8; success rates 0.25 against 0.75) at alpha = {alpha:g} before correction.", ""]
     rows = []
     for solver, cell in tests.groupby("solver", sort=True):
         gap = cell[cell["test"].isin(GAP_TESTS)]
-        significant = gap[gap["p_holm"] < 0.05]
+        significant = gap[gap["p_holm"] <= alpha]
+        unreachable = gap[~(gap["min_p"].astype(float) <= alpha)]
+        null = gap[(gap["p_holm"] > alpha) & (gap["min_p"].astype(float) <= alpha)]
         rows.append(dict(solver=solver, cells=len(gap), better=int((significant["effect"] > 0.5).sum()),
                          worse=int((significant["effect"] < 0.5).sum()), a12=float(gap["effect"].median()),
-                         success=int((cell[(cell["test"] == "fisher-exact")]["p_holm"] < 0.05).sum())))
-    out.append(markdown_table(pd.DataFrame(rows), {
-        "solver": ("solver", ""), "cells": ("cells", ""), "better": ("gaps significantly smaller", ""),
-        "worse": ("gaps significantly larger", ""), "a12": ("median A12", ".3f"),
-        "success": ("success rate significantly different", "")}))
+                         null=len(null), power=float(null["power"].median()) if len(null) else math.nan,
+                         unreachable=len(unreachable),
+                         success=int((cell[(cell["test"] == "fisher-exact")]["p_holm"] <= alpha).sum())))
+    frame = pd.DataFrame(rows)
+    out.append(markdown_table(frame, {
+        "solver": ("solver", ""), "cells": ("cells", ""), "better": ("better (significant)", ""),
+        "worse": ("worse (significant)", ""), "null": ("not detected", ""),
+        "power": ("median power there", "%1"), "unreachable": ("cannot be significant (sizes)", ""),
+        "a12": ("median A12", ".3f"), "success": ("success/feasible rate significantly different", "")}))
+    for r in frame.itertuples(index=False):
+        if r.unreachable:
+            out.append(f"- {md_text(r.solver)}: in {r.unreachable} of {r.cells} cells no outcome could be significant "
+                       f"with the runs there (the least possible p-value is above {alpha:g}); they are not evidence "
+                       "either way.")
     return out + [""]
 
 
@@ -238,10 +255,12 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
         "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"), "fisher_p": ("p vs default", ".3g")}))
     significant = frame[frame["fisher_p"] < 0.05]
     if significant.empty:
-        out.append(f"- No reading differs from the faithful default at p < 0.05 in any cell, with {frame['runs'].max()} "
-                   "runs each. A sample this small detects only large effects (a success rate moving by about 30 "
-                   "points), so this does not show that the open choices are irrelevant: smaller effects need more "
-                   "runs (`--runs`).")
+        from .comparisons import power_large
+        runs = int(frame["runs"].max())
+        out.append(f"- A difference from the faithful default is not detected at p < 0.05 in any cell with {runs} "
+                   f"runs each (power for success rates 0.25 against 0.75: "
+                   f"{power_large('fisher-exact', runs, runs):.0%}). This does not show that the open choices are "
+                   "irrelevant: smaller effects need more runs (`--runs`).")
     for _, r in significant.iterrows():
         base = frame[(frame["instance"] == r["instance"]) & (frame["model"] == r["model"])
                      & (frame["solver"] == "paper-de")].iloc[0]
@@ -250,72 +269,11 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
     return out + [""]
 
 
-def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
-                    plot_files: dict[str, list[str]], figure_failures: list[tuple[str, str]] | None = None) -> str:
-    """The whole report.md text from precomputed tables (no computing here beyond formatting);
-    ``figure_failures`` lists (file, why) for each figure that could not be drawn."""
-    out = ["# allocbench report", "",
-           f"Generated by `{command}`. Regenerate it with the same command; never edit it by hand.", "",
-           f"allocbench {prov['allocbench']}, commit {prov['commit'] or 'unknown'}"
-           f"{' (uncommitted changes)' if prov['dirty'] else ''}, Python {prov['python']}, {prov['machine']}, "
-           f"{prov['cpus']} CPUs, {prov['utc']}. Libraries: "
-           + ", ".join(f"{k} {v}" for k, v in prov["libraries"].items() if v) + ".", ""]
-    cfg = prov["config"]
-    milp = (f"; MILP cross-checks only up to {cfg['milp_max_pairs']} UAV x task pairs"
-            if cfg.get("milp_max_pairs") is not None
-            else "; MILP cross-checks at every size" if any("milp" in str(s) for s in cfg.get("solvers", [])) else "")
-    limit = (f"time limit {cfg['time_limit_s']:g} s per run" if cfg.get("time_limit_s") is not None
-             else "no time limit")
-    out += [f"Runs per heuristic: {cfg.get('runs')}, root seed {cfg.get('seed')}, budget {cfg.get('budget')} "
-            f"evaluations, counted by the harness{milp}; {limit}. A run succeeds when its cost is within "
-            f"{SUCCESS_RTOL:g} (relative) of the proven optimum. Per-run seeds come from "
-            "`SeedSequence(seed, spawn_key=(instance, model, solver, repetition))` and are in results.csv.", ""]
-
-    if figure_failures:
-        out += ["## Figures that could not be drawn", "",
-                f"{len(figure_failures)} figure{'s' * (len(figure_failures) != 1)} of this report could not be drawn; "
-                "the tables and the other figures are complete.", ""]
-        out += [f"- `{md_text(name)}`: {md_text(why)}" for name, why in figure_failures] + [""]
-    limited = tables.summary[tables.summary["time_limited"] > 0] if "time_limited" in tables.summary else []
-    if len(limited):
-        cells = ", ".join(f"{md_text(r.solver)} on {md_text(r.instance)} / {md_text(r.model)} ({int(r.time_limited)} of "
-                          f"{int(r.runs)})" for r in limited.itertuples())
-        out += [f"**{int(limited['time_limited'].sum())} runs were stopped by the time limit** (status `time_limit`; "
-                "their results depend on the machine's speed, not only on their seed): " + cells + ".", ""]
-    out += ["## Failures", ""]
-    if tables.failures.empty:
-        out += ["No run failed.", ""]
-    else:
-        out += [f"**{tables.failed_runs} runs failed.** A failed run has no cost: it counts against its "
-                "solver's success rate and is left out of its gaps (`failed` in summary.csv).", ""]
-        out.append(markdown_table(tables.failures, {
-            "solver": ("solver", ""), "instance": ("instance", ""), "model": ("model", ""),
-            "runs": ("failed runs", ""), "of": ("of", ""), "status": ("status", ""),
-            "message": ("first message", "")}))
-
-    out += ["## Cross-checks", ""]
-    if tables.problems:
-        out += ["**FAILED**: these optima are not proven or the exact solvers disagree:", ""]
-        out += [f"- {p}" for p in tables.problems] + [""]
-    else:
-        n_cells = len(tables.proven)
-        families = sorted(set(tables.results["problem"])) if "problem" in tables.results else ["lap"]
-        evidence = {"lap": "a dual certificate (lap)", "bottleneck": "a threshold certificate (bottleneck)",
-                    "gap": "agreeing zero-gap engines checked independently, or the certified bound (gap)"}
-        proven = n_cells - len(tables.unproven)
-        out += [f"{'All' if not tables.unproven else f'{proven} of'} {n_cells} instance x model optima are proven, by "
-                + ", ".join(evidence[f] for f in families if f in evidence)
-                + ", checked independently of every solver, and all exact solvers that ran agree on them.", ""]
-        if tables.unproven:
-            out += ["These have no proven optimum, and the report shows their bounds instead:", ""]
-            out += [f"- {md_text(line)}" for line in tables.unproven] + [""]
-    if tables.errors:
-        out += ["Input errors (these files or models were skipped; the rest ran):", ""]
-        out += [f"- {md_text(e)}" for e in tables.errors] + [""]
-    if tables.notes:
-        out += [f"- {md_text(n)}" for n in tables.notes] + [""]
-
-    out += anytime_report.ecdf_lines(tables, plot_files)
+def paper_study_lines(tables: Tables) -> list[str]:
+    """The forensics of the one paper this suite started from, after the general results: its figures
+    against proven optima, their attainability and rounding, its re-scored solutions, its DE's open
+    readings and its fast model's cost."""
+    out: list[str] = []
     if not tables.reference.empty:
         out += ["## The paper's experiments against proven optima", "",
                 "The paper's \"global optimal\" is the best of its 30 DE runs; ours is proven. "
@@ -389,6 +347,80 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "fast_optimum": ("fast optimum", ".4f"), "fast_inflation": ("fast inflation", "%"),
             "pairs_fast_over_exact": ("pairs over", "%1")}))
         out += _model_error_lines(tables.model_error)
+    if out:
+        out = ["# The paper study", "", "Everything below is about the seed paper's instances, figures and DE; the "
+               "general results are above.", ""] + out
+    return out
+
+
+def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
+                    plot_files: dict[str, list[str]], figure_failures: list[tuple[str, str]] | None = None) -> str:
+    """The whole report.md text from precomputed tables (no computing here beyond formatting);
+    ``figure_failures`` lists (file, why) for each figure that could not be drawn."""
+    out = ["# allocbench report", "",
+           f"Generated by `{command}`. Regenerate it with the same command; never edit it by hand.", "",
+           f"allocbench {prov['allocbench']}, commit {prov['commit'] or 'unknown'}"
+           f"{' (uncommitted changes)' if prov['dirty'] else ''}, Python {prov['python']}, {prov['machine']}, "
+           f"{prov['cpus']} CPUs, {prov['utc']}. Libraries: "
+           + ", ".join(f"{k} {v}" for k, v in prov["libraries"].items() if v) + ".", ""]
+    cfg = prov["config"]
+    milp = (f"; MILP cross-checks only up to {cfg['milp_max_pairs']} UAV x task pairs"
+            if cfg.get("milp_max_pairs") is not None
+            else "; MILP cross-checks at every size" if any("milp" in str(s) for s in cfg.get("solvers", [])) else "")
+    limit = (f"time limit {cfg['time_limit_s']:g} s per run" if cfg.get("time_limit_s") is not None
+             else "no time limit")
+    out += [f"Runs per heuristic: {cfg.get('runs')}, root seed {cfg.get('seed')}, budget {cfg.get('budget')} "
+            f"evaluations, counted by the harness{milp}; {limit}. A run succeeds when its cost is within "
+            f"{SUCCESS_RTOL:g} (relative) of the proven optimum. Per-run seeds come from "
+            "`SeedSequence(seed, spawn_key=(instance, model, solver, repetition))` and are in results.csv.", ""]
+
+    if figure_failures:
+        out += ["## Figures that could not be drawn", "",
+                f"{len(figure_failures)} figure{'s' * (len(figure_failures) != 1)} of this report could not be drawn; "
+                "the tables and the other figures are complete.", ""]
+        out += [f"- `{md_text(name)}`: {md_text(why)}" for name, why in figure_failures] + [""]
+    limited = tables.summary[tables.summary["time_limited"] > 0] if "time_limited" in tables.summary else []
+    if len(limited):
+        cells = ", ".join(f"{md_text(r.solver)} on {md_text(r.instance)} / {md_text(r.model)} ({int(r.time_limited)} of "
+                          f"{int(r.runs)})" for r in limited.itertuples())
+        out += [f"**{int(limited['time_limited'].sum())} runs were stopped by the time limit** (status `time_limit`; "
+                "their results depend on the machine's speed, not only on their seed): " + cells + ".", ""]
+    from .headline import headline_lines
+    out += headline_lines(tables)
+    out += ["## Failures", ""]
+    if tables.failures.empty:
+        out += ["No run failed.", ""]
+    else:
+        out += [f"**{tables.failed_runs} runs failed.** A failed run has no cost: it counts against its "
+                "solver's success rate and is left out of its gaps (`failed` in summary.csv).", ""]
+        out.append(markdown_table(tables.failures, {
+            "solver": ("solver", ""), "instance": ("instance", ""), "model": ("model", ""),
+            "runs": ("failed runs", ""), "of": ("of", ""), "status": ("status", ""),
+            "message": ("first message", "")}))
+
+    out += ["## Cross-checks", ""]
+    if tables.problems:
+        out += ["**FAILED**: these optima are not proven or the exact solvers disagree:", ""]
+        out += [f"- {p}" for p in tables.problems] + [""]
+    else:
+        n_cells = len(tables.proven)
+        families = sorted(set(tables.results["problem"])) if "problem" in tables.results else ["lap"]
+        evidence = {"lap": "a dual certificate (lap)", "bottleneck": "a threshold certificate (bottleneck)",
+                    "gap": "agreeing zero-gap engines checked independently, or the certified bound (gap)"}
+        proven = n_cells - len(tables.unproven)
+        out += [f"{'All' if not tables.unproven else f'{proven} of'} {n_cells} instance x model optima are proven, by "
+                + ", ".join(evidence[f] for f in families if f in evidence)
+                + ", checked independently of every solver, and all exact solvers that ran agree on them.", ""]
+        if tables.unproven:
+            out += ["These have no proven optimum, and the report shows their bounds instead:", ""]
+            out += [f"- {md_text(line)}" for line in tables.unproven] + [""]
+    if tables.errors:
+        out += ["Input errors (these files or models were skipped; the rest ran):", ""]
+        out += [f"- {md_text(e)}" for e in tables.errors] + [""]
+    if tables.notes:
+        out += [f"- {md_text(n)}" for n in tables.notes] + [""]
+
+    out += anytime_report.ecdf_lines(tables, plot_files)
     if not tables.suite.empty:
         out += ["## Random suite: heuristics by family and size", "",
                 "The instances that record a generator family (the generated `instances/random/`, and problems "
@@ -400,7 +432,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out.append(markdown_table(tables.suite, {
             "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
             "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
-            "gap_mean": ("mean gap", "%"), "instance_gap_min": ("instance mean gaps: min", "%"),
+            "feasible": ("feasible", ""), "gap_mean": ("mean gap (feasible runs)", "%"),
+            "gap_at_most_mean": ("mean gap at most (no optimum)", "%"), "instance_gap_min": ("instance mean gaps: min", "%"),
             "instance_gap_median": ("median", "%"), "instance_gap_max": ("max", "%"), "gap_max": ("max gap", "%"),
             "seconds_mean": ("mean s", ".4f")}))
     if not tables.equal_time.empty:
@@ -431,7 +464,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
                                           "reads": ("reads the matrix", ""), "accounting": ("accounting", "")}))
     from .family_report import family_lines
     out += family_lines(tables, plot_files)
-    out += ["## Which solvers proved each optimum", ""]
+    out += paper_study_lines(tables)
+    out += ["# Appendix", "", "## Which solvers proved each optimum", ""]
     out.append(markdown_table(tables.proven, {
         "instance": ("instance", ""), "model": ("model", ""), "optimum": ("optimum", ".6f"),
         "proven_by": ("proven by", ""), "not_proven": ("not proven (status)", "")}))
@@ -449,9 +483,10 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
     out.append(markdown_table(summary, {
         "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "runs": ("runs", ""),
         "success": ("success (gap <= 1e-9) [95% CI]", ""), "failed": ("failed", ""),
-        "time_limited": ("stopped by the time limit", ""),
+        "feasible": ("feasible", ""), "time_limited": ("stopped by the time limit", ""),
         "gap_mean_ci": ("mean gap [95% CI]", ""), "gap_median_ci": ("median gap [95% CI]", ""),
-        "gap_max": ("max gap", "%"), "ert_ci": ("ERT (evals) [95% CI]", ""), "seconds_mean": ("mean s", ".4f")}))
+        "gap_max": ("max gap", "%"), "gap_at_most_mean": ("mean gap at most (no optimum)", "%"),
+        "ert_ci": ("ERT (evals) [95% CI]", ""), "seconds_mean": ("mean s", ".4f")}))
     if plot_files.get("maps"):
         out += ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
                 "(exact model where the instance has it; the paper's instances under the model the paper used, "

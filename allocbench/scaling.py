@@ -42,6 +42,17 @@ def scaling_table(summary: pd.DataFrame, results: pd.DataFrame | None = None) ->
                     "seconds_mean", "lsa_solve_s", "lsa_certificate_s", "lsa_seconds", "time_vs_lsa"]]
 
 
+def _tried(rows: pd.DataFrame) -> str:
+    """How much a "none of its runs" rests on: instances and runs per size, and the Wilson 95% upper
+    bound on the success rate that no success in that many runs leaves."""
+    from .metrics import wilson_interval
+    runs = int(rows["runs"].sum())
+    per_size = ", ".join(f"n = {int(r.n_uavs)}: {int(r.instances)} instance{'s' * (int(r.instances) != 1)} x "
+                         f"{int(r.runs) // max(1, int(r.instances))} runs" for r in rows.itertuples(index=False))
+    return (f"({per_size}; 0 of {runs} runs, so its success rate there may still be up to "
+            f"{wilson_interval(0, runs)[1]:.0%})")
+
+
 def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
     """Plain statements of where each heuristic stops being useful."""
     heur = table[table["kind"] == "heuristic"]
@@ -54,7 +65,7 @@ def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
         lead = "**The crossover.** The paper's DE "
         lead += (f"reaches the proven optimum only up to n = {int(useful['n_uavs'].max())} "
                  f"({100 * useful['success_rate'].iloc[-1]:.0f}% of runs there)" if len(useful)
-                 else "never reaches the proven optimum at any size tried")
+                 else "reaches the proven optimum in none of its runs at any size tried " + _tried(paper))
         if beaten:
             lead += f"; from n = {beaten[0]} one greedy pass (a single evaluation) gives a better allocation than it"
         slower = paper[paper["time_vs_lsa"].fillna(0) > 1]
@@ -73,7 +84,8 @@ def crossover_sentences(table: pd.DataFrame, budget: int) -> list[str]:
         if first_zero is None:
             text += "reaches the proven optimum at every size tried"
         else:
-            text += f"never reaches the proven optimum from n = {first_zero} on"
+            text += (f"reaches the proven optimum in none of its runs from n = {first_zero} on "
+                     + _tried(rows[rows["n_uavs"] >= first_zero]))
         if worse:
             text += (f"; from n = {worse[0]} its mean gap is worse than the deterministic greedy rule's "
                      f"(one evaluation)")
@@ -127,7 +139,9 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
         # many zones get the benchmark scene's radii (15 to 45), which leave free space between them
         radius = (15.0, 45.0) if k > 20 else (40.0, 140.0)
         write_family("uniform", n, n, k, seed, per_size, instances, radius=radius)
-    heuristics = [s for s, spec in SOLVERS.items() if spec.kind == "heuristic"]
+    # the study is of lap: its heuristics, but not the other libraries' adapters (run them by naming them)
+    heuristics = [s for s, spec in SOLVERS.items() if spec.kind == "heuristic" and spec.supports("lap")
+                  and not spec.requires]
     chosen = tuple(solvers) if solvers else ("lsa", *heuristics)
     run_sweep(SweepConfig(instances=str(instances), out=str(folder), models=("exact",), solvers=chosen,
                           runs=runs, seed=seed, budget=budget, workers=workers, plots=False,

@@ -99,7 +99,7 @@ def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
     assert cli("run", *args, "--out", tmp_path / "b", extra_path=str(tmp_path)).returncode == 0
     proc = cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c", "--fail-on-worse")
     assert proc.returncode == 1, proc.stdout + proc.stderr
-    assert "mine:solver: worse" in proc.stdout and "lsa: no significant difference" in proc.stdout
+    assert "mine:solver: worse" in proc.stdout and "lsa: no change: the same mean gap in all" in proc.stdout
     assert "2 cells only in OUT_B" in proc.stdout
     text = (tmp_path / "c" / "compare.md").read_text()
     assert "- **mine:solver**: worse" in text and "extra / matrix / lsa" in text
@@ -157,13 +157,24 @@ def test_export_ioh_round_trips_through_iohinspector(sweep, tmp_path):
     overview = manager.overview.to_pandas()
     results = pd.read_csv(sweep / "results.csv")
     heuristic = results[results["kind"] == "heuristic"]
+    gaps = heuristic["gap"].where(heuristic["gap"] > 1e-9, 0.0)  # raw_y: the relative gap to the optimum
     assert len(overview) == len(heuristic) == 2 * (4 + 1)  # paper-de x 4 runs + greedy x 1, on 2 instances
-    assert sorted(overview["best_y"].round(9)) == sorted(heuristic["cost"].round(9))
+    assert sorted(overview["best_y"].round(9)) == sorted(gaps.round(9))
     assert set(overview["algorithm_name"]) == {"paper-de", "greedy"} and set(overview["dimension"]) == {7}
-    traces = manager.load(monotonic=True, include_meta_data=True).to_pandas()
-    final = traces.sort_values("evaluations").groupby("data_id")["raw_y"].last()
-    assert sorted(final.round(9)) == sorted(heuristic["cost"].round(9))
-    assert (traces.groupby("data_id")["evaluations"].min() == 1).all()
+    assert sorted(set(overview["optimum"].round(9))) == sorted(set(heuristic["optimum"].round(9)))
+    assert set(overview["raw_y_is"]) == {0}
+    traces = manager.load(monotonic=True, include_meta_data=True)
+    frame = traces.to_pandas()
+    final = frame.sort_values("evaluations").groupby("data_id")["raw_y"].last()
+    assert sorted(final.round(9)) == sorted(gaps.round(9))
+    last_cost = frame.sort_values("evaluations").groupby("data_id")["cost"].last()
+    assert sorted(last_cost.round(9)) == sorted(heuristic["cost"].round(9))
+    assert (frame.groupby("data_id")["evaluations"].min() == 1).all()
+    # iohinspector's own README recipe works on the export: load with meta data, then the ECDF
+    import matplotlib
+    matplotlib.use("Agg")
+    _, ecdf = iohinspector.plot_ecdf(traces)
+    assert set(ecdf["algorithm_name"]) == {"paper-de", "greedy"} and ecdf["eaf"].between(0, 1).all()
 
 
 def test_export_csv_is_the_long_trace_table(sweep, tmp_path):

@@ -23,10 +23,10 @@ def report(tmp_path_factory):
     return out
 
 
-def test_cross_checks_come_first_and_pass(report):
+def test_summary_then_failures_then_cross_checks(report):
     text = (report / "report.md").read_text()
     sections = [line for line in text.splitlines() if line.startswith("## ")]
-    assert sections[:2] == ["## Failures", "## Cross-checks"]  # failures first, then the proofs
+    assert sections[:3] == ["## Summary", "## Failures", "## Cross-checks"]  # the answer, then its footing
     assert "No run failed." in text
     assert "All 6 instance x model optima are proven" in text  # 2 instances x 3 models
 
