@@ -110,6 +110,8 @@ def leader_sentence(panel: EcdfPanel) -> str:
     runs = len(panel.per_run.get(leader, ()))
     shown = f"{leader} ({_pct(final[leader])}" + (f" [{_pct(low)}, {_pct(high)}] over {runs} runs)"
                                                  if math.isfinite(low) else f", {runs} run{'s' * (runs != 1)})")
+    if final[leader] == 0:
+        return f"- {panel.title}: no solver reached any (run, target) pair."
     if len(order) == 1:
         return f"- {panel.title}: only {shown} ran on every cell."
     second = order[1]
@@ -135,7 +137,7 @@ def ert_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     wide = frame.pivot_table(index=["family", "n_uavs", "solver"], columns="target", values="ert_text",
                              aggfunc="first").reset_index()
     labels = [target_label(t) for t in ERT_TARGETS if target_label(t) in wide.columns]
-    from .report import markdown_table
+    from .markdown import markdown_table
     out = ["## Expected running time against n", "",
            "ERT (COCO): all evaluations the runs spent, to the target or to the end of the budget, divided by "
            "the number of runs that reached it, pooled over the instances of a family and size; in brackets a "

@@ -620,7 +620,7 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        from .report import csv_safe
+        from .markdown import csv_safe
         csv_safe(comparison.cells).to_csv(out / "compare.csv", index=False)
         (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
                                                           "allocbench " + " ".join(shlex.quote(a) for a in argv)))

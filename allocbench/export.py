@@ -34,7 +34,7 @@ class ExportError(ValueError):
 
 
 def _slug(text: str) -> str:
-    from .report import file_stem
+    from .markdown import file_stem
     return file_stem(text)
 
 
@@ -74,7 +74,7 @@ def export_csv(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
                              else math.nan, seconds=float(point[2]) if len(point) > 2 else math.nan))
     to.mkdir(parents=True, exist_ok=True)
     path = to / "traces.csv"
-    from .report import csv_safe
+    from .markdown import csv_safe
     csv_safe(pd.DataFrame(rows, columns=["instance", "model", "solver", "run", "evaluations", "best_cost",
                                          "best_gap", "seconds"])).to_csv(path, index=False)
     return path

@@ -71,12 +71,17 @@ def _published_rows(published: pd.DataFrame, names: set[str]) -> list[str]:
     return lines + [""]
 
 
-def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
+def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame, tables: Tables) -> list[str]:
+    """Per solver, one row per source and size (never pooled across them silently), then the pooled
+    row beside its parts."""
+    from .headline import source_of
     heur = summary[summary["kind"] == "heuristic"]
-    lines = ["| solver | instance x models | runs | failed | no feasible found | success on proven optima | "
-             "mean gap (proven) | mean gap at most (unproven, vs bound) | mean s |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for solver, cell in heur.groupby("solver", sort=True):
+    heur = heur.assign(source=[source_of(tables, str(r.instance), r.n_uavs, r.n_tasks) for r in heur.itertuples()])
+    lines = ["| solver | source and size | instance x models | runs | failed | feasible | no feasible found | "
+             "success on proven optima (gap <= 1e-9) | mean gap (proven, feasible runs) | "
+             "mean gap at most (unproven, vs bound) | mean s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def row(solver: str, label: str, cell: pd.DataFrame) -> str:
         mine = results[(results["solver"] == solver) & results["instance"].isin(set(cell["instance"]))]
         nothing = int((mine["status"] == NO_FEASIBLE).sum())
         proven = cell[np.isfinite(cell["optimum"].astype(float))]
@@ -85,9 +90,14 @@ def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame) -> list[str]:
         rate = f"{wins / proven['runs'].sum():.1%} of {int(proven['runs'].sum())}" if len(proven) else "-"
         gap = _fmt(proven["gap_mean"].mean(), ".3%") if len(proven) else "-"
         at_most = _fmt(unproven["gap_at_most_mean"].mean(), ".3%") if len(unproven) else "-"
-        lines.append(f"| {solver} | {len(cell)} | {int(cell['runs'].sum())} | {int(cell['failed'].sum())} | "
-                     f"{nothing} | {rate} | "
-                     f"{gap} | {at_most} | {_fmt(cell['seconds_mean'].mean(), '.3f')} |")
+        return (f"| {solver} | {label} | {len(cell)} | {int(cell['runs'].sum())} | {int(cell['failed'].sum())} | "
+                f"{int(cell['feasible'].sum())} | {nothing} | {rate} | {gap} | {at_most} | "
+                f"{_fmt(cell['seconds_mean'].mean(), '.3f')} |")
+    for solver, cell in heur.groupby("solver", sort=True):
+        parts = list(cell.groupby("source", sort=True))
+        lines += [row(str(solver), str(source), part) for source, part in parts]
+        if len(parts) > 1:
+            lines.append(row(str(solver), "**all of the above (pooled)**", cell))
     return lines + [""]
 
 
@@ -111,10 +121,11 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
         out += _published_rows(tables.published, set(ran["instance"]))
         out += [f"Heuristics on {family} (cost `{'longest flight' if family == 'bottleneck' else 'total'}`; "
                 "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
-        out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family])
+        out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family], tables)
         if family == "gap":
             out += ["A run with *no feasible found* met the ranges nowhere in its budget: it counts as "
-                    "unsuccessful with an infinite gap, and as an outcome, not a failure of the run.", ""]
+                    "unsuccessful, has no gap (`feasible` is False in results.csv), and is an outcome, not a failure "
+                    "of the run.", ""]
         skipped = results[(results["problem"] == family) & (results["status"] == "skipped")]
         not_run = sorted(set(skipped.loc[skipped["message"].str.contains("does not solve"), "solver"]))
         if not_run:

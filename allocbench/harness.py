@@ -769,7 +769,7 @@ def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> li
 def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Path],
            progress: Callable[[int, int, Any], None] | None, say: Callable[[str], None]) -> SweepOutcome:
     from .identity import provenance
-    from .metrics import analyse
+    from .analysis import analyse
     from .outputs import write_outputs
     out = Path(config.out)
     store_path = out / "store.sqlite"

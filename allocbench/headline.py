@@ -94,7 +94,7 @@ def _pct(value: float, digits: int = 1) -> str:
 
 def headline_lines(tables: Tables) -> list[str]:
     """The summary section's Markdown."""
-    from .report import md_text
+    from .markdown import md_text
     frame = headline(tables)
     if frame.empty:
         return []
@@ -107,7 +107,7 @@ def headline_lines(tables: Tables) -> list[str]:
            "parts (source and size): read the parts before quoting the pool.", ""]
     for family, group in frame.groupby("problem", sort=True):
         out += [f"### {md_text(family)}", "",
-                "| solver | mean rank | rank verdict | success [95% CI] | median gap [95% CI] | feasible | "
+                "| solver | mean rank | rank verdict | success (gap <= 1e-9) [95% CI] | median gap [95% CI] | feasible | "
                 "gap at most (no optimum) | median s | success by source and size |",
                 "|---|---|---|---|---|---|---|---|---|"]
         for r in group.itertuples(index=False):

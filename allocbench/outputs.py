@@ -14,7 +14,8 @@ from . import anytime_report
 from .drawing import Drawn, Figure
 from .instance import Instance
 from .metrics import Tables
-from .report import csv_safe, file_stem, render_markdown
+from .markdown import csv_safe, file_stem
+from .report import render_markdown
 
 
 def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], prov: dict[str, Any],

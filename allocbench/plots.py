@@ -57,6 +57,27 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
     save_figure(fig, path, margins=(0.1, 0.98, 0.92, 0.1))
 
 
+#: one colour per solver name in every report: the built-in solvers fixed, any other name hashed
+#: into matplotlib's tab20 (so a solver keeps its colour from sweep to sweep)
+FIXED_COLORS = {
+    "paper-de": "#1f77b4", "memetic-de": "#2ca02c", "random-search": "#7f7f7f", "greedy": "#8c564b",
+    "regret-greedy": "#e377c2", "gap-tabu": "#d62728", "paper-de[constraints=repair]": "#17becf",
+    "paper-de[tie_break=random]": "#aec7e8", "paper-de[donors=include-target]": "#9edae5",
+    "paper-de[budget=20100]": "#393b79", "pymoo": "#ff7f0e", "nevergrad": "#9467bd",
+    "nevergrad[optimizer=NGOpt]": "#9467bd", "nevergrad[optimizer=DiscreteLenglerOnePlusOne]": "#c5b0d5",
+    "deap-ga": "#bcbd22",
+}
+_TAB20 = ("#1f77b4", "#aec7e8", "#ff7f0e", "#ffbb78", "#2ca02c", "#98df8a", "#d62728", "#ff9896", "#9467bd",
+          "#c5b0d5", "#8c564b", "#c49c94", "#e377c2", "#f7b6d2", "#7f7f7f", "#c7c7c7", "#bcbd22", "#dbdb8d",
+          "#17becf", "#9edae5")
+
+
+def solver_color(solver: str) -> str:
+    """The colour of a solver name, the same in every figure of every report."""
+    import zlib
+    return FIXED_COLORS.get(solver) or _TAB20[zlib.crc32(solver.encode("utf-8", "replace")) % len(_TAB20)]
+
+
 def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: str, xlabel: str, ylabel: str,
           logy: bool = False, logx: bool = False) -> None:
     """Simple labelled line plot (used by the scaling study)."""
@@ -68,8 +89,8 @@ def lines(series: dict[str, tuple[list[Any], list[float]]], path: Path, title: s
         floor = (min(positive) / 10) if positive else 1e-10
         series = {label: (xs, [floor if y is not None and np.isfinite(y) and y <= 0 else y for y in ys])
                   for label, (xs, ys) in series.items()}
-    for label, (xs, ys) in series.items():
-        ax.plot(xs, ys, marker="o", label=label)
+    for label, (xs, ys) in series.items():  # a series is a solver: its colour in every report
+        ax.plot(xs, ys, marker="o", label=label, color=solver_color(label))
     if logy:
         ax.set_yscale("log")
         ax.axhline(floor, color="black", ls="--", lw=0.8)

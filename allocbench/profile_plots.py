@@ -9,31 +9,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .plots import _pyplot, plain, save_figure
+from .plots import _pyplot, plain, save_figure, solver_color
 from .profiles import GAP_FLOOR, Band, EcdfPanel, RankTest
 
 DPI = 150
-
-
-#: one colour per solver name in every report: the built-in solvers fixed, any other name hashed
-#: into matplotlib's tab20 (so a solver keeps its colour from sweep to sweep)
-FIXED_COLORS = {
-    "paper-de": "#1f77b4", "memetic-de": "#2ca02c", "random-search": "#7f7f7f", "greedy": "#8c564b",
-    "regret-greedy": "#e377c2", "gap-tabu": "#d62728", "paper-de[constraints=repair]": "#17becf",
-    "paper-de[tie_break=random]": "#aec7e8", "paper-de[donors=include-target]": "#9edae5",
-    "paper-de[budget=20100]": "#393b79", "pymoo": "#ff7f0e", "nevergrad": "#9467bd",
-    "nevergrad[optimizer=NGOpt]": "#9467bd", "nevergrad[optimizer=DiscreteLenglerOnePlusOne]": "#c5b0d5",
-    "deap-ga": "#bcbd22",
-}
-_TAB20 = ("#1f77b4", "#aec7e8", "#ff7f0e", "#ffbb78", "#2ca02c", "#98df8a", "#d62728", "#ff9896", "#9467bd",
-          "#c5b0d5", "#8c564b", "#c49c94", "#e377c2", "#f7b6d2", "#7f7f7f", "#c7c7c7", "#bcbd22", "#dbdb8d",
-          "#17becf", "#9edae5")
-
-
-def solver_color(solver: str) -> str:
-    """The colour of a solver name, the same in every figure of every report."""
-    import zlib
-    return FIXED_COLORS.get(solver) or _TAB20[zlib.crc32(solver.encode("utf-8", "replace")) % len(_TAB20)]
 
 
 def palette(solvers: list[str]) -> dict[str, str]:
@@ -91,7 +70,7 @@ def ecdf_grid(panels: list[EcdfPanel], path: Path, colors: dict[str, str] | None
     plt = _pyplot()
     cols = min(3, len(panels))
     rows = math.ceil(len(panels) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.9 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 2.9 * rows), squeeze=False)
     colors = _colors(sorted({s for p in panels for s in p.curves}), colors)
     for k, panel in enumerate(panels):
         _ecdf_axes(axes[k // cols][k % cols], panel, colors, legend=True)

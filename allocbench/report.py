@@ -1,4 +1,4 @@
-"""Render a sweep's tables as report.md (the Markdown helpers, and CSV cells made safe); the output
+"""Render a sweep's tables as report.md (the text helpers are :mod:`allocbench.markdown`); the output
 folder is written by :mod:`allocbench.outputs`."""
 
 from __future__ import annotations
@@ -6,85 +6,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from . import anytime_report
 from .comparisons import GAP_TESTS
+from .markdown import csv_safe, file_stem, fmt as _fmt, markdown_table, md_text, safe_cell  # noqa: F401 - re-exported
 from .metrics import SUCCESS_RTOL, Tables
-
-
-_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
-
-
-# text allocbench renders from numbers itself, never from a file: "- 2 0" (UAV 1 idle) stays as it is
-_RENDERED_BY_US = ("assignment",)
-
-
-def safe_cell(text: Any) -> Any:
-    """Text from a file must not run as a spreadsheet formula: prefix such cells with an apostrophe."""
-    if isinstance(text, str) and text.startswith(_FORMULA_START):
-        return "'" + text
-    return text
-
-
-def csv_safe(frame: pd.DataFrame) -> pd.DataFrame:
-    """A copy of ``frame`` whose text cells cannot start a formula in a spreadsheet: every column
-    that holds text (object, or pandas' ``str`` dtype since pandas 3), not a fixed list."""
-    out = frame.copy()
-    for column in out.columns:
-        series = out[column]
-        if column in _RENDERED_BY_US:
-            continue
-        if series.dtype == object or pd.api.types.is_string_dtype(series.dtype):
-            out[column] = series.map(safe_cell).astype(object)
-    return out
-
-
-def md_text(text: Any) -> str:
-    """Text from a file, made inert in Markdown: no HTML, no table breaks, no code spans, no links
-    (``[x](javascript:...)`` in a name is text: the bracket that would close the link is escaped)."""
-    import re
-    text = (str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
-            .replace("`", "'").replace("\n", " ").replace("\r", " "))
-    # a "]" that would close a link's text ("](url)", "][ref]", "[ref]: url") is escaped; "[0, 11]" stays
-    return re.sub(r"\](?=[(\[:])", r"\\]", text)
-
-
-def file_stem(name: str) -> str:
-    """A file-name-safe stem for an instance name: a short slug plus a hash of the whole name."""
-    import hashlib
-    import re
-    slug = re.sub(r"[^A-Za-z0-9._-]+", "-", name.encode("utf-8", "replace").decode("ascii", "ignore"))
-    slug = slug.strip("-.")[:48] or "instance"
-    return f"{slug}-{hashlib.sha256(name.encode('utf-8', 'surrogatepass')).hexdigest()[:8]}"
-
-
-def _fmt(value: Any, spec: str) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, (bool, np.bool_)):
-        return "yes" if value else "no"
-    if isinstance(value, float) and math.isinf(value):
-        return "inf"
-    if spec == "%":
-        return f"{100 * value:.3f}%"
-    if spec == "%1":
-        return f"{100 * value:.1f}%"
-    if isinstance(value, str):
-        return md_text(value)
-    return format(value, spec) if spec else str(value)
-
-
-def markdown_table(frame: pd.DataFrame, columns: dict[str, tuple[str, str]]) -> str:
-    """``columns`` maps a frame column to (header, format spec); '%' renders a fraction as percent."""
-    if frame.empty:
-        return "_(none)_\n"
-    head = "| " + " | ".join(h for h, _ in columns.values()) + " |"
-    rule = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(_fmt(row[c], spec) for c, (_, spec) in columns.items()) + " |"
-            for _, row in frame.iterrows()]
-    return "\n".join([head, rule, *body]) + "\n"
 
 
 def _ci(row: pd.Series) -> str:

@@ -150,7 +150,7 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
     table = scaling_table(pd.read_csv(folder / "summary.csv"), pd.read_csv(folder / "results.csv"))
     table.to_csv(folder / "scaling.csv", index=False)
     heur = table[table["kind"] == "heuristic"]
-    series_gap = {s: (list(g["n_uavs"]), [max(v, 1e-6) for v in g["gap_mean"]]) for s, g in heur.groupby("solver")}
+    series_gap = {s: (list(g["n_uavs"]), list(g["gap_mean"])) for s, g in heur.groupby("solver")}  # 0: a labelled floor
     series_success = {s: (list(g["n_uavs"]), list(g["success_rate"])) for s, g in heur.groupby("solver")}
     (folder / "plots").mkdir(exist_ok=True)
     plots.lines(series_gap, folder / "plots" / "scaling-gap.png", f"mean gap to the proven optimum ({budget} evaluations)",

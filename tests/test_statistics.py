@@ -238,3 +238,12 @@ def test_a_leader_inside_the_noise_is_not_named():
     from allocbench.profiles import ecdf_final
     assert ecdf_final(apart)["a"] > ecdf_final(apart)["b"]
     assert "most pairs reached by a" in leader_sentence(apart)
+
+
+def test_wilson_interval_matches_statsmodels_and_negative_zero_is_zero():
+    from statsmodels.stats.proportion import proportion_confint
+    from allocbench.metrics import wilson_interval
+    from allocbench.report import _fmt
+    for wins, trials in ((0, 30), (7, 30), (30, 30), (1, 1), (46, 180)):
+        assert wilson_interval(wins, trials) == pytest.approx(proportion_confint(wins, trials, method="wilson"))
+    assert _fmt(-1e-12, "%") == "0.000%" and _fmt(-0.0, "%1") == "0.0%" and _fmt(-0.01, "%") == "-1.000%"
