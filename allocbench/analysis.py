@@ -14,8 +14,8 @@ from .comparisons import cell_tests
 from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
 from .instance import Instance
 from .metrics import (Tables, accounting_table, bounds_only, cross_check, equal_time_table, failure_table,
-                      model_error, proven_by, published_optima, reference_rows, rescored_solutions, results_frame,
-                      suite_by_size, summary_frame)
+                      proven_by, results_frame, suite_by_size, summary_frame)
+from .published import model_error, published_optima, reference_rows, rescored_solutions
 from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
 
 
