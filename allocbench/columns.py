@@ -115,9 +115,6 @@ def columns_markdown(fields: dict[str, tuple[str, str]]) -> str:
     return "\n".join(lines)
 
 
-INT_COLUMNS = {name for fields in (RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS)
-               for name, (kind, _) in fields.items() if kind == "int"}
-
 
 TABLES = {"results": RESULT_FIELDS, "summary": SUMMARY_FIELDS, "tests": TEST_FIELDS}
 
