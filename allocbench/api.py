@@ -229,20 +229,25 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
         evidence = certify_bottleneck(data.costs, assignment)
         proven, verdict = evidence.proven, evidence.message
     else:
-        from .bounds import gap_lower_bound
-        lower = gap_lower_bound(data.costs, data.weights, data.capacities)
-        bound = lower.value
-        at_bound = cost <= bound + GAP_BOUND_RTOL * max(1.0, abs(bound))
+        from .bounds import gap_lower_bound, knapsack_lagrangian_bound, proven_at_most
+        bound, which = gap_lower_bound(data.costs, data.weights, data.capacities).value, "LP"
+        offered = value.multipliers if isinstance(value, SolveResult) else ()
+        if len(offered) == data.n_tasks:
+            lagrangian = knapsack_lagrangian_bound(data.costs, data.weights, data.capacities,
+                                                   np.asarray(offered, dtype=float))
+            if lagrangian > bound:
+                bound, which = lagrangian, "Lagrangian (knapsack, recomputed from the solver's multipliers)"
+        limit = proven_at_most(data.costs, data.weights, data.capacities, bound)
+        at_bound = cost <= limit
         claimed = spec.kind == "exact" and status == "optimal"
         proven = bool(claimed or at_bound)
-        verdict = (f"feasible (checked independently); {'equals' if at_bound else 'above'} the certified LP "
-                   f"bound {bound:.10g}" + ("; the engine reports optimality at zero gap" if claimed else ""))
+        verdict = (f"feasible (checked independently); {'meets' if at_bound else 'above'} the certified {which} "
+                   f"bound {bound:.10g}" + (f" (integral costs: an optimum is at least {math.floor(limit):g})"
+                                         if math.isfinite(limit) and limit - bound > 1e-6 else "")
+                   + ("; the engine reports optimality at zero gap" if claimed else ""))
     certificate_s = time.perf_counter() - start
     return SolveResult(cost=cost, status=status, proven=proven, message="; ".join(messages + [verdict]),
                        certificate_s=certificate_s, total=checked.total, lower_bound=bound, **common)
-
-
-GAP_BOUND_RTOL = 1e-9  # a gap solution within this share of the certified bound is proven optimal
 
 
 def cheaper_assignment(costs: NDArray[np.float64], cost: float) -> float | None:

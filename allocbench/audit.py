@@ -79,8 +79,8 @@ def count_inconsistency(record: dict[str, Any]) -> str:
 def proof_holds(family: Any, record: dict[str, Any], verdicts: dict[tuple[Any, ...], bool]) -> bool:
     """Whether a run's claimed proof holds on the harness's own data, recomputed here and not taken
     from the worker (a solver may have patched the certificate inside its process): the dual
-    certificate (lap), the threshold certificate (bottleneck), or for gap the certified LP bound
-    (a zero-gap engine claim is held to agreement between engines by :func:`optima`)."""
+    certificate (lap), the threshold certificate (bottleneck), or for gap the certified LP bound,
+    rounded up for integral costs (a zero-gap engine claim is held to agreement between engines by :func:`optima`)."""
     if family.family == "gap" and record["kind"] == "exact" and record["status"] == "optimal":
         return True
     assignment = tuple(None if j is None else int(j) for j in record["assignment"])
@@ -93,8 +93,8 @@ def proof_holds(family: Any, record: dict[str, Any], verdicts: dict[tuple[Any, .
             from .bounds import certify_bottleneck
             verdicts[key] = bool(certify_bottleneck(family.costs, assignment).proven)
         else:
-            from .api import GAP_BOUND_RTOL
-            from .bounds import gap_lower_bound
+            from .bounds import gap_lower_bound, proven_at_most
             bound = gap_lower_bound(family.costs, family.weights, family.capacities).value
-            verdicts[key] = bool(record["cost"] <= bound + GAP_BOUND_RTOL * max(1.0, abs(bound)))
+            verdicts[key] = bool(record["cost"] <= proven_at_most(family.costs, family.weights, family.capacities,
+                                                                  bound))
     return verdicts[key]

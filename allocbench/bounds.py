@@ -59,6 +59,84 @@ def lagrangian_bound(costs: NDArray[np.float64], weights: NDArray[np.float64], c
     return value - margin
 
 
+KNAPSACK_MAX_CAPACITY = 10 ** 5  # larger integer capacities are bounded by the LP-relaxed knapsack
+
+
+def _knapsack_upper(profits: NDArray[np.float64], weights: NDArray[np.float64], capacity: float) -> float:
+    """An upper bound on a 0-1 knapsack's best profit: exact (dynamic programming over the capacity)
+    for integral weights and capacity, else the LP relaxation (Dantzig's bound)."""
+    keep = (profits > 0) & (weights <= capacity)
+    profits, weights = profits[keep], weights[keep]
+    if not profits.size:
+        return 0.0
+    if (np.all(weights == np.rint(weights)) and float(capacity) == math.floor(capacity)
+            and capacity <= KNAPSACK_MAX_CAPACITY):
+        size = int(capacity) + 1
+        value = np.zeros(size)
+        for profit, weight in zip(profits.tolist(), weights.astype(np.int64).tolist()):
+            if weight == 0:
+                value = value + profit
+                continue
+            shifted = np.full(size, -np.inf)
+            shifted[weight:] = value[:size - weight] + profit
+            value = np.maximum(value, shifted)
+        return float(value[-1])
+    ratio = profits / np.where(weights > 0, weights, 1.0)
+    ratio[weights == 0] = np.inf
+    total, room = 0.0, float(capacity)
+    for k in np.argsort(-ratio, kind="stable"):
+        if weights[k] <= room:
+            total, room = total + profits[k], room - weights[k]
+        else:
+            return total + profits[k] * room / weights[k]
+    return total
+
+
+def knapsack_lagrangian_bound(costs: NDArray[np.float64], weights: NDArray[np.float64],
+                              capacities: NDArray[np.float64], multipliers: NDArray[np.float64]) -> float:
+    """The Lagrangian bound of the assignment rows for multipliers u (any sign), less a rounding
+    margin: every feasible assignment costs at least
+
+        L(u) = sum_j u_j - sum_i max { sum_j (u_j - c_ij) x_ij : sum_j w_ij x_ij <= B_i, x in {0, 1} }
+
+    over the usable pairs (add u_j (1 - sum_i x_ij) = 0 and split by UAV). Each knapsack is solved
+    exactly for integral weights and capacity, else bounded by its LP relaxation; either way L(u)
+    is a bound. This function is the certificate of :mod:`allocbench.solvers.gap_lagrangian` and
+    shares no code with it (Ross and Soland, Math. Programming 8, 1975)."""
+    u = np.asarray(multipliers, dtype=float)
+    usable = usable_pairs(costs, weights, capacities)
+    if u.shape != (costs.shape[1],) or not np.isfinite(u).all():
+        return -math.inf
+    if not usable.any(axis=0).all():
+        return math.inf  # a task no UAV can take: no feasible assignment
+    n_uavs, n_tasks = costs.shape
+    total, scale = float(u.sum()), float(np.abs(u).sum())
+    for i in range(n_uavs):
+        profits = np.where(usable[i], u - np.where(usable[i], costs[i], 0.0), -np.inf)
+        total -= _knapsack_upper(profits, np.where(usable[i], weights[i], np.inf), float(capacities[i]))
+        scale += float(np.maximum(profits, 0.0).sum())
+    # each profit u_j - c_ij is rounded once (relative eps), and each of the n_uavs + 1 sums adds at
+    # most n_tasks terms: the computed L(u) is within (n_tasks + n_uavs + 2) eps times the sizes summed
+    return total - 2 * (n_tasks + n_uavs + 2) * np.finfo(float).eps * scale
+
+
+PROOF_RTOL = 1e-9  # a gap solution within this share of the certified bound is proven optimal
+
+
+def proven_at_most(costs: NDArray[np.float64], weights: NDArray[np.float64], capacities: NDArray[np.float64],
+                   bound: float) -> float:
+    """The largest cost at which a feasible gap solution is proven optimal by a certified ``bound``:
+    the bound (plus a rounding share), or with integral costs the bound rounded up, since every
+    assignment then costs an integer (sums exact below 2^52)."""
+    if not math.isfinite(bound):
+        return bound
+    usable = usable_pairs(costs, weights, capacities)
+    values = costs[usable]
+    integral = bool(values.size and np.all(values == np.rint(values)) and np.abs(values).max() * values.size < 2.0 ** 52)
+    floor = math.ceil(bound - PROOF_RTOL * max(1.0, abs(bound))) if integral else bound
+    return floor + PROOF_RTOL * max(1.0, abs(floor))
+
+
 _BOUNDS: dict[bytes, Bound] = {}  # a sweep checks every run of an instance against the same bound
 
 

@@ -202,15 +202,23 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                           "needed so a feasible assignment exists")
     gen.add_argument("--out", required=True, help="folder to write into")
 
-    conv = sub.add_parser("convert-gap", help="write OR-Library GAP files (gap1-12, gapa-d) as instance files",
+    conv = sub.add_parser("convert-gap", help="write OR-Library GAP files (gap1-12, gapa-d, types A-E) as instance files",
                           formatter_class=_Help,
-                          description="One matrix-only gap instance per problem of FILE, named STEM-K.json. A "
-                                      "maximisation file (gap1-12) is written as costs c_ij = offset - p_ij with "
-                                      "offset its largest profit, so the least cost is the greatest profit "
-                                      "(profit = n_jobs * offset - cost); the file says so.")
-    conv.add_argument("file", metavar="FILE", help="an OR-Library GAP data file")
-    conv.add_argument("--sense", required=True, choices=["max", "min"],
-                      help="max for gap1-gap12 (profits), min for gapa-gapd (costs)")
+                          description="One matrix-only gap instance per problem of FILE, named STEM-K.json, or "
+                                      "STEM.json for a file holding one problem without OR-Library's leading count "
+                                      "(the published types A-E); a FOLDER converts every file in it and its "
+                                      "subfolders, and a bad file is reported without stopping the others (exit "
+                                      "2). A maximisation file (gap1-12 as OR-Library states them) is written as "
+                                      "costs c_ij = offset - p_ij with offset its largest profit, so the least cost "
+                                      "is the greatest profit (profit = n_jobs * offset - cost); the file says so.")
+    conv.add_argument("file", metavar="FILE|FOLDER", help="an OR-Library GAP data file, or a folder of them")
+    conv.add_argument("--sense", choices=["max", "min"],
+                      help="max for profits (OR-Library's gap1-gap12), min for costs (gapa-gapd, types A-E); "
+                           "default: each file's sense in --values")
+    conv.add_argument("--values", metavar="CSV",
+                      help="published values by file stem (columns instance and any of lower_bound, optimum, "
+                           "best_known, status, type, set, sense), kept in each file; the optimum, or the best "
+                           "known value marked as not proven, becomes its reference")
     conv.add_argument("--optima", type=_numbers_list, metavar="V,V,...",
                       help="the published optimum of each problem, in the file's sense, written as a reference "
                            "(default: the optima stated in the file, if any)")
@@ -579,12 +587,22 @@ def _print_written(write: Callable[[], list[Path]], flag: str, folder: str) -> i
 
 
 def cmd_convert_gap(args: argparse.Namespace) -> int:
-    from .orlib import convert_gap_file
-    if not Path(args.file).is_file():
-        raise UsageError(f"{args.file}: " + ("a folder, not a file" if Path(args.file).is_dir() else "no such file"))
+    from .orlib import convert_gap_path
+    if not Path(args.file).exists():
+        raise UsageError(f"{args.file}: no such file or folder")
     if Path(args.to).exists() and not Path(args.to).is_dir():
         raise UsageError(f"--to: {args.to} is a file, not a folder")
-    return _print_written(lambda: convert_gap_file(args.file, args.to, args.sense, args.optima), "--to", args.to)
+    errors: list[str] = []
+
+    def convert() -> list[Path]:
+        written, failed = convert_gap_path(args.file, args.to, args.sense, args.optima, args.values)
+        errors.extend(failed)
+        return written
+
+    _print_written(convert, "--to", args.to)
+    for line in errors:
+        print(f"allocbench: error: {line}", file=sys.stderr)
+    return 2 if errors else 0
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:

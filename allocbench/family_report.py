@@ -14,11 +14,14 @@ from .metrics import NO_FEASIBLE, Tables, relative_gap
 MEANING = {
     "gap": ("Each task is flown by one UAV as a round trip from its base; a UAV may fly several within its "
             "range. An optimum is **proven** when an engine (HiGHS through cvxpy, SCIP through OR-Tools, CP-SAT on "
-            "integral data) reports optimality at a zero gap, the independent check (feasibility and cost "
+            "integral data, gap-lagrange's reduced MILP) reports optimality at a zero gap, the independent check (feasibility and cost "
             "recomputed by code that shares nothing with the solvers) accepts it, and every engine that claims "
             "an optimum there agrees; or when a solution's cost equals the certified lower bound. The lower bound "
             "is the LP relaxation (scipy's linprog) evaluated as a Lagrangian bound L(u) with the LP's capacity "
-            "duals, so it holds even if the LP solve were inaccurate. Where nothing is proven the instance shows "
+            "duals, so it holds even if the LP solve were inaccurate; where a solver (gap-lagrange) offers "
+            "multipliers of the assignment rows, their Lagrangian bound (one exact 0-1 knapsack per UAV) is "
+            "recomputed by code that shares nothing with it and replaces the LP bound when higher. With integral "
+            "costs a solution at the bound rounded up is proven too. Where nothing is proven the instance shows "
             "its best known cost and the bound, and heuristic gaps are *at most* figures: relative to the bound."),
     "bottleneck": ("The same one-to-one assignments as lap; the cost is the longest single flight (the time until "
                    "the last UAV arrives when all fly at once), ties broken by the least total. An optimum is "
@@ -101,6 +104,65 @@ def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame, tables: Tables
     return lines + [""]
 
 
+def _published_best(generator: dict) -> float:
+    value = generator.get("published_optimum", generator.get("published_best_known"))
+    return float(value) if value is not None else math.nan
+
+
+def _median(values: pd.Series, spec: str) -> str:
+    finite = values[np.isfinite(values.astype(float))]
+    return _fmt(float(finite.median()), spec) if len(finite) else "-"
+
+
+def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
+    """The published GAP collections (instances converted with their published values) per type and
+    size: what is proven here, the certified bound against the published best, and each heuristic's
+    median gap to both; a type is never pooled with another."""
+    labels = {name: inst.generator for name, inst in tables.instances.items()
+              if inst.problem == "gap" and "published_status" in inst.generator and "type" in inst.generator}
+    mine = ran[ran["instance"].isin(labels)]
+    if mine.empty:
+        return []
+    mine = mine.assign(type=[str(labels[i]["type"]).upper() for i in mine["instance"]],
+                       size=[f"{labels[i]['agents']} x {labels[i]['jobs']}" for i in mine["instance"]],
+                       published=[_published_best(labels[i]) for i in mine["instance"]])
+    mine = mine.assign(to_bound=[relative_gap(c, b) if math.isfinite(c) and b > 0 else math.nan
+                                 for c, b in zip(mine["cost"].astype(float), mine["lower_bound"].astype(float))],
+                       to_published=[relative_gap(c, p) if math.isfinite(c) and p > 0 else math.nan
+                                     for c, p in zip(mine["cost"].astype(float), mine["published"])])
+    lines = ["### The published GAP instances, per type and size", "",
+             "Instances converted by `allocbench convert-gap` with their published values (OR-Library types A-D, "
+             "Yagiura's types C-E; `data/gap-hard/`). *Proven here* counts instance x models with an optimum proven "
+             "in this sweep; the bound gap is (best known - certified bound) / certified bound, the certified bound "
+             "being the best of the LP bound and the Lagrangian bounds recomputed from gap-lagrange's multipliers.", "",
+             "| type | agents x jobs | instances | proven here | equal to the published optimum | median bound gap | "
+             "median best known vs published best | exact engines' median s |", "|---|---|---|---|---|---|---|---|"]
+    for (kind, size), cell in mine.groupby(["type", "size"], sort=True):
+        first = cell.drop_duplicates(["instance", "model"])
+        proven = first[np.isfinite(first["optimum"].astype(float))]
+        equal = int(sum(abs(o - p) <= 1e-9 * max(1.0, abs(p)) for o, p in zip(proven["optimum"].astype(float),
+                                                                              proven["published"])))
+        bound_gap = pd.Series([relative_gap(k, b) if math.isfinite(k) and b > 0 else math.nan
+                               for k, b in zip(first["best_known"].astype(float), first["lower_bound"].astype(float))])
+        known_gap = pd.Series([relative_gap(k, p) if math.isfinite(k) else math.nan
+                               for k, p in zip(first["best_known"].astype(float), first["published"])])
+        exact = cell[cell["kind"] == "exact"]
+        lines.append(f"| {kind} | {size} | {len(first)} | {len(proven)} of {len(first)} | {equal} of {len(proven)} | "
+                     f"{_median(bound_gap, '.3%')} | {_median(known_gap, '.3%')} | "
+                     f"{_median(exact['seconds'].astype(float), '.2f')} |")
+    lines += ["", "Heuristics on them: the median over feasible runs of the gap to the certified bound (an upper bound "
+              "on the gap to the optimum) and to the published optimum or best known.", "",
+              "| type | agents x jobs | solver | runs | feasible | median gap to the certified bound | "
+              "median gap to the published best | median s |", "|---|---|---|---|---|---|---|---|"]
+    heur = mine[mine["kind"] == "heuristic"]
+    for (kind, size, solver), cell in heur.groupby(["type", "size", "solver"], sort=True):
+        feasible = cell[np.isfinite(cell["to_published"].astype(float))]
+        lines.append(f"| {kind} | {size} | {solver} | {len(cell)} | {len(feasible)} | "
+                     f"{_median(feasible['to_bound'], '.3%')} | {_median(feasible['to_published'], '.3%')} | "
+                     f"{_median(cell['seconds'].astype(float), '.3f')} |")
+    return lines + [""]
+
+
 def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     """One section per problem family other than lap that the sweep ran."""
     results, summary = tables.results, tables.summary
@@ -119,6 +181,8 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
                    "certified lower bound, and are never called optimal."), ""]
         out += _evidence_rows(ran)
         out += _published_rows(tables.published, set(ran["instance"]))
+        if family == "gap":
+            out += frontier_lines(tables, ran)
         out += [f"Heuristics on {family} (cost `{'longest flight' if family == 'bottleneck' else 'total'}`; "
                 "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
         out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family], tables)

@@ -51,7 +51,8 @@ def family_of(inst: Instance | None) -> str:
         return "given"
     prefix = "" if inst.problem == "lap" else f"{inst.problem} "  # problem families are never pooled
     if inst.generator:
-        return prefix + str(inst.generator.get("family", "generated"))
+        kind = inst.generator.get("type")  # a published collection's type (A-E): types are never pooled
+        return prefix + str(inst.generator.get("family", "generated")) + (f" type {str(kind).upper()}" if kind else "")
     return prefix + ("paper" if inst.paper_references else "given")
 
 

@@ -52,7 +52,9 @@ def _small_problem(family: str) -> dict[str, Any]:
     rng = np.random.default_rng(20261217)
     if family == "gap":
         costs = rng.uniform(1.0, 10.0, (3, 8))
-        return dict(costs=costs, problem="gap", weights=rng.uniform(1.0, 3.0, (3, 8)), capacities=np.full(3, 12.0))
+        # integral weights and capacities: the exact knapsacks of gap-lagrange's relaxation run too
+        return dict(costs=costs, problem="gap", weights=rng.integers(1, 4, (3, 8)).astype(float),
+                    capacities=np.full(3, 12.0))
     return dict(costs=rng.uniform(1.0, 10.0, (6, 6)), problem=family)
 
 

@@ -88,7 +88,8 @@ def test_published_optima_are_judged_in_the_report(tmp_path):
 
 
 @pytest.mark.parametrize("content, pattern", [
-    ("2\n1 2\n1 2\n1 1\n3\n", r"bad\.txt: problem 2: agents and jobs: expected 2 numbers, the file ends after 0"),
+    # (8 numbers here would also be one problem of 2 agents x 1 job without the count: 9 are not)
+    ("2\n1 2\n1 2\n1 1\n3\n4\n", r"bad\.txt: problem 2: agents and jobs: expected 2 numbers, the file ends after 1"),
     ("1\n1 2\n1 x\n", r"bad\.txt: number 5: expected a number, got 'x'"),
     ("1\n2 2\n1 2 3 4\n1 1 1 1\n3 3\n9 9 9\n", r"bad\.txt: 3 numbers left after the 1 problems"),
     ("1\n0 2\n", r"bad\.txt: problem 1: agents and jobs: expected two integers >= 1, got 0 2"),
@@ -107,7 +108,12 @@ def test_bad_arguments_are_one_line_errors(tmp_path):
     assert_one_line_error(cli("convert-gap", tmp_path / "none.txt", "--sense", "max", "--to", tmp_path),
                           r"none\.txt: no such file")
     assert_one_line_error(cli("convert-gap", gap1, "--sense", "up", "--to", tmp_path), r"--sense")
-    assert_one_line_error(cli("convert-gap", DATA, "--sense", "max", "--to", tmp_path), r"orlib-gap: a folder, not a file")
+    assert_one_line_error(cli("convert-gap", DATA, "--sense", "max", "--to", tmp_path, "--optima", "1,2,3,4,5"),
+                          r"--optima: gives the optima of one file; for a folder use --values")
+    folder = cli("convert-gap", DATA, "--sense", "max", "--to", tmp_path / "all")  # a folder: every file in it
+    assert folder.returncode == 0, folder.stderr
+    assert sorted(p.name for p in (tmp_path / "all").glob("*.json")) == sorted(
+        f"{stem}-{k}.json" for stem in ("gap1", "gap2", "gap12") for k in range(1, 6))
     contradicted = cli("convert-gap", gap1, "--sense", "max", "--to", tmp_path, "--optima", "336,327,339,341,325")
     assert_one_line_error(contradicted, r"--optima: problem 5: 325 differs from the optimum gap1\.txt states \(326\)")
     assert_one_line_error(cli("convert-gap", gap1, "--sense", "max", "--to", tmp_path, "--optima", "1,a"),

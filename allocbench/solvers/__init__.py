@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import baselines, bottleneck, exact, gap_heuristics, memetic_de, paper_de  # noqa: F401 - registers the solvers
+from . import baselines, bottleneck, exact, gap_anneal, gap_heuristics, gap_lagrangian, memetic_de, paper_de  # noqa: F401 - registers the solvers
 from . import deap_adapter, nevergrad_adapter, pymoo_adapter  # noqa: F401 - the libraries' optimizers (an extra)
 from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
                    SolverSpec, did_you_mean, register)

@@ -41,6 +41,9 @@ class SolveResult:
     total: float = math.nan     # bottleneck: the total flight length beside the longest flight (cost)
     lower_bound: float = math.nan  # gap: the certified lower bound (LP relaxation), or an engine's proven bound
     family: str = "lap"
+    # gap: multipliers u_j of the assignment rows a solver offers as evidence; the harness recomputes
+    # their Lagrangian bound itself (allocbench.bounds.knapsack_lagrangian_bound) and trusts nothing else
+    multipliers: tuple[float, ...] = ()
 
 
 class Solver(Protocol):
