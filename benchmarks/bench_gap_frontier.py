@@ -2,7 +2,8 @@
 
     python benchmarks/bench_gap_frontier.py bounds               # LP and Lagrangian bounds, all 117
     python benchmarks/bench_gap_frontier.py proofs [--time-limit 60] [--baseline]
-    python benchmarks/bench_gap_frontier.py heuristics [--budget 20000] [--seeds 2] [--wall 3]
+    python benchmarks/bench_gap_frontier.py heuristics [--budget 20000] [--seeds 2] [--wall 2]
+    python benchmarks/bench_gap_frontier.py summary              # the tables of benchmarks/README.md
 
 Each part appends one CSV row per instance (and solver, seed) to benchmarks/results/gap_frontier_PART.csv
 (kept between runs: an instance already there is skipped, so a stopped run resumes) and prints a
@@ -67,6 +68,22 @@ def done(path: Path, key: str) -> set[tuple[str, ...]]:
         return {tuple(row[k] for k in key.split(",")) for row in csv.DictReader(handle)}
 
 
+def common(name: str, generator: dict, solver: str) -> dict:
+    return dict(instance=name, type=generator["type"], agents=generator["agents"], jobs=generator["jobs"],
+                solver=solver)
+
+
+def gap_to(cost: float, generator: dict) -> str:
+    best = published_best(generator)
+    return f"{(cost - best) / best:.6g}" if math.isfinite(cost) else ""
+
+
+def timed_solve(data: object, solver: str, **options: object) -> tuple[object, float]:
+    start = time.perf_counter()
+    result = allocbench.solve(data, solver=solver, **options)
+    return result, time.perf_counter() - start
+
+
 def append(path: Path, row: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     new = not path.exists()
@@ -75,6 +92,7 @@ def append(path: Path, row: dict) -> None:
         if new:
             writer.writeheader()
         writer.writerow(row)
+    print(",".join(str(v) for v in row.values()), flush=True)
 
 
 def bounds(args: argparse.Namespace) -> Path:
@@ -97,7 +115,6 @@ def bounds(args: argparse.Namespace) -> Path:
                    published_bound=generator.get("published_bound", ""), published_best=published_best(generator),
                    status=generator.get("published_status", ""), lp_s=f"{lp_s:.3f}", lagrangian_s=f"{lag_s:.3f}")
         append(path, row)
-        print(",".join(str(v) for v in row.values()), flush=True)
     return path
 
 
@@ -111,18 +128,13 @@ def proofs(args: argparse.Namespace) -> Path:
         for solver in solvers:
             if (name, solver) in seen:
                 continue
-            start = time.perf_counter()
-            result = allocbench.solve(data, solver=solver, time_limit_s=args.time_limit)
-            seconds = time.perf_counter() - start
-            best = published_best(generator)
-            row = dict(instance=name, type=generator["type"], agents=generator["agents"], jobs=generator["jobs"],
-                       solver=solver, status=result.status, proven=result.proven, cost=result.cost,
-                       certified_bound=f"{result.lower_bound:.6f}", published_best=best,
-                       published_status=generator.get("published_status", ""),
-                       gap_to_published=f"{(result.cost - best) / best:.6g}" if math.isfinite(result.cost) else "",
-                       seconds=f"{seconds:.2f}", time_limit_s=args.time_limit)
-            append(path, row)
-            print(",".join(str(v) for v in row.values()), flush=True)
+            result, seconds = timed_solve(data, solver, time_limit_s=args.time_limit)
+            append(path, dict(common(name, generator, solver), status=result.status, proven=result.proven,
+                              cost=result.cost, certified_bound=f"{result.lower_bound:.6f}",
+                              published_best=published_best(generator),
+                              published_status=generator.get("published_status", ""),
+                              gap_to_published=gap_to(result.cost, generator), seconds=f"{seconds:.2f}",
+                              time_limit_s=args.time_limit))
     return path
 
 
@@ -132,39 +144,86 @@ def heuristics(args: argparse.Namespace) -> Path:
     rng = np.random.SeedSequence(20261218)
     seeds = [int(s.generate_state(1)[0]) for s in rng.spawn(args.seeds)]
     for name, (generator, data) in instances().items():
-        best = published_best(generator)
         for solver in HEURISTICS:
             runs = [("budget", seed, dict(budget=args.budget)) for seed in seeds]
             runs.append(("wall", seeds[0], dict(budget=10 ** 9, time_limit_s=args.wall)))
             for limit, seed, options in runs:
                 if (name, solver, str(seed), limit) in seen:
                     continue
-                start = time.perf_counter()
-                result = allocbench.solve(data, solver=solver, seed=seed, **options)
-                seconds = time.perf_counter() - start
-                feasible = math.isfinite(result.cost)
-                row = dict(instance=name, type=generator["type"], agents=generator["agents"], jobs=generator["jobs"],
-                           solver=solver, seed=seed, limit=limit, budget=options["budget"],
-                           time_limit_s=options.get("time_limit_s", ""), status=result.status, cost=result.cost,
-                           nfe=result.nfe, published_best=best,
-                           gap_to_published=f"{(result.cost - best) / best:.6g}" if feasible else "",
-                           seconds=f"{seconds:.2f}")
-                append(path, row)
-                print(",".join(str(v) for v in row.values()), flush=True)
+                result, seconds = timed_solve(data, solver, seed=seed, **options)
+                append(path, dict(common(name, generator, solver), seed=seed, limit=limit, budget=options["budget"],
+                                  time_limit_s=options.get("time_limit_s", ""), status=result.status,
+                                  cost=result.cost, nfe=result.nfe, published_best=published_best(generator),
+                                  gap_to_published=gap_to(result.cost, generator), seconds=f"{seconds:.2f}"))
     return path
+
+
+def _table(frame, keys: list[str], columns: dict[str, object]) -> str:
+    """A Markdown table: one row per group of ``keys``, one column per (title, function of the group)."""
+    lines = ["| " + " | ".join(keys + list(columns)) + " |", "|" + "---|" * (len(keys) + len(columns))]
+    for key, group in frame.groupby(keys, sort=False):  # the frame comes sorted by type and size
+        key = key if isinstance(key, tuple) else (key,)
+        cells = [str(k).upper() if i == 0 else str(k) for i, k in enumerate(key)]
+        lines.append("| " + " | ".join(cells + [str(f(group)) for f in columns.values()]) + " |")
+    return "\n".join(lines)
+
+
+def summary(args: argparse.Namespace) -> str:
+    """The figures of benchmarks/README.md, per type and size, from the three CSV files."""
+    import pandas as pd
+    out = []
+    size = lambda f: f.assign(size=f["agents"].astype(str) + " x " + f["jobs"].astype(str),  # noqa: E731
+                              order=f["agents"] * f["jobs"])
+    pct = lambda v: f"{100 * v:.3f}%" if v == v else "-"  # noqa: E731
+    path = RESULTS / "gap_frontier_proofs.csv"
+    if path.exists():
+        proofs = size(pd.read_csv(path)).sort_values(["type", "order"])
+        proofs = proofs[proofs["solver"] == "gap-lagrange"]
+        proofs["left"] = (proofs["cost"] - proofs["certified_bound"]) / proofs["certified_bound"]
+        out.append(_table(proofs, ["type", "size"], {
+            "instances": len, "proven within the limit": lambda g: f"{int(g['proven'].sum())} of {len(g)}",
+            "equal to the published optimum": lambda g: int(((g["cost"] == g["published_best"]) & g["proven"]).sum()),
+            "median s": lambda g: f"{g['seconds'].median():.2f}",
+            "unproven: cost vs certified bound": lambda g: ", ".join(
+                f"{r.instance} {pct(r.left)}" for r in g[~g["proven"]].itertuples()) or "-"}))
+    path = RESULTS / "gap_frontier_bounds.csv"
+    if path.exists():
+        bounds = size(pd.read_csv(path)).sort_values(["type", "order"])
+        bounds["gain"] = bounds["lagrangian_bound"] - bounds["lp_bound"]
+        bounds["to_best"] = (bounds["published_best"] - bounds["lagrangian_bound"]) / bounds["published_best"]
+        out.append(_table(bounds, ["type", "size"], {
+            "instances": len, "median Lagrangian - LP": lambda g: f"{g['gain'].median():.3f}",
+            "least Lagrangian - LP": lambda g: f"{g['gain'].min():.2g}",
+            "median (published best - Lagrangian) / published best": lambda g: pct(g["to_best"].median()),
+            "Lagrangian above a published optimum or best": lambda g: int((g["lagrangian_bound"] > g["published_best"]).sum()),
+            "median s (LP, Lagrangian)": lambda g: f"{g['lp_s'].median():.2f}, {g['lagrangian_s'].median():.2f}"}))
+    path = RESULTS / "gap_frontier_heuristics.csv"
+    if path.exists():
+        runs = size(pd.read_csv(path)).sort_values(["type", "order"])
+        for limit, title in (("budget", "equal counted budget"), ("wall", "equal wall time")):
+            part = runs[runs["limit"] == limit]
+            if part.empty:
+                continue
+            out.append(f"{title}:")
+            out.append(_table(part, ["type", "size", "solver"], {
+                "runs": len, "feasible": lambda g: int(g["gap_to_published"].notna().sum()),
+                "median gap to the published best": lambda g: pct(g["gap_to_published"].median()),
+                "best gap": lambda g: pct(g["gap_to_published"].min()),
+                "median s": lambda g: f"{g['seconds'].median():.2f}"}))
+    return "\n\n".join(out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("part", choices=["bounds", "proofs", "heuristics"])
+    parser.add_argument("part", choices=["bounds", "proofs", "heuristics", "summary"])
     parser.add_argument("--iterations", type=int, default=300, help="bounds: subgradient iterations")
     parser.add_argument("--time-limit", type=float, default=60.0, help="proofs: seconds per instance and solver")
     parser.add_argument("--baseline", action="store_true", help="proofs: also the bare MILP (milp-cvxpy)")
     parser.add_argument("--budget", type=int, default=20_000, help="heuristics: counted evaluations per run")
     parser.add_argument("--seeds", type=int, default=2, help="heuristics: seeds per solver at the budget")
-    parser.add_argument("--wall", type=float, default=3.0, help="heuristics: seconds per run at equal wall time")
+    parser.add_argument("--wall", type=float, default=2.0, help="heuristics: seconds per run at equal wall time")
     args = parser.parse_args()
-    print({"bounds": bounds, "proofs": proofs, "heuristics": heuristics}[args.part](args))
+    print({"bounds": bounds, "proofs": proofs, "heuristics": heuristics, "summary": summary}[args.part](args))
 
 
 if __name__ == "__main__":

@@ -245,3 +245,14 @@ def test_gap_anneal_is_counted_reproducible_and_the_same_compiled_or_not():
         problem = Problem.from_data(data, budget=300)
         runs.append(tuple(gap_anneal(problem, np.random.default_rng(5), compiled=compiled)))
     assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize("solver, message", [
+    ("gap-anneal[penalty_low=2]", r"gap-anneal: need 0 < penalty_low <= 1 <= penalty_high, got 2\.0 and 10\.0"),
+    ("gap-anneal[end_temperature=1,start_temperature=0.5]", r"need 0 < end_temperature <= start_temperature"),
+    ("gap-anneal[candidates=0]", r"gap-anneal: candidates must be at least 1, got 0"),
+    ("gap-lagrange[iterations=0]", r"gap-lagrange: iterations must be at least 1, got 0"),
+    ("gap-lagrange[engine=glpk]", r"engine"),
+])
+def test_bad_parameters_of_the_frontier_solvers_are_one_line_errors(solver, message):
+    assert_one_line_error(cli("solve", ROOT / "instances" / "gap-frontier" / "c05100.json", "--solver", solver), message)

@@ -31,11 +31,25 @@ def _compiled_moves() -> Any:
     return kernel("allocbench.solvers.gap_anneal_kernel", "anneal_moves")
 
 
+def check_schedule(params: dict[str, Any]) -> None:
+    """ValueError unless 0 < end_temperature <= start_temperature, 0 < penalty_low <= 1 <= penalty_high,
+    and adapt and candidates are at least 1."""
+    hot, cold = float(params.get("start_temperature", 0.5)), float(params.get("end_temperature", 0.005))
+    if not 0 < cold <= hot < math.inf:
+        raise ValueError(f"gap-anneal: need 0 < end_temperature <= start_temperature, got {cold} and {hot}")
+    low, high = float(params.get("penalty_low", 0.1)), float(params.get("penalty_high", 10.0))
+    if not 0 < low <= 1 <= high < math.inf:
+        raise ValueError(f"gap-anneal: need 0 < penalty_low <= 1 <= penalty_high, got {low} and {high}")
+    for key in ("adapt", "candidates"):
+        if int(params.get(key, 1)) < 1:
+            raise ValueError(f"gap-anneal: {key} must be at least 1, got {params[key]}")
+
+
 @register("gap-anneal", "heuristic",
           "simulated annealing over shift and swap moves with per-UAV adaptive overload penalties (GAP)",
           params={"start_temperature": 0.5, "end_temperature": 0.005, "penalty_low": 0.1, "penalty_high": 10.0,
                   "adapt": 10, "candidates": 6}, reads_costs=True, families=("gap",),
-          compiled=True,
+          compiled=True, check=check_schedule,
           accounting="reads costs and weights to price moves; each move priced costs 1/n_tasks evaluation, "
                      "charged per chunk of moves; every new best is scored by the harness")
 def gap_anneal(problem: Problem, rng: np.random.Generator, compiled: bool | None = None) -> Any:

@@ -396,11 +396,17 @@ def _cpsat(costs: NDArray[np.float64], weights: NDArray[np.float64], capacities:
 ENGINES = {"highs": _highs, "cpsat": _cpsat}
 
 
+def check_iterations(params: dict[str, Any]) -> None:
+    """ValueError unless ``iterations`` is at least 1."""
+    if int(params.get("iterations", 300)) < 1:
+        raise ValueError(f"gap-lagrange: iterations must be at least 1, got {params['iterations']}")
+
+
 @register("gap-lagrange", "exact",
           "GAP: Lagrangian bound (knapsack subproblems, certified), reduced-cost fixing, then a zero-gap MILP "
           "(HiGHS or CP-SAT) from the best Lagrangian-heuristic solution",
           params={"iterations": 300, "engine": "highs"}, choices={"engine": tuple(ENGINES)}, families=("gap",),
-          compiled=True)
+          compiled=True, check=check_iterations)
 def gap_lagrange(problem: Problem, rng: np.random.Generator) -> SolveResult:
     """Prove a GAP optimum by its Lagrangian bound where it closes the gap, else by a reduced MILP."""
     start = time.perf_counter()
