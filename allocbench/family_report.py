@@ -14,8 +14,8 @@ from .metrics import NO_FEASIBLE, Tables, relative_gap
 MEANING = {
     "gap": ("Each task is flown by one UAV as a round trip from its base; a UAV may fly several within its "
             "range. An optimum is **proven** when an engine (HiGHS through cvxpy, SCIP through OR-Tools, CP-SAT on "
-            "integral data, gap-lagrange's reduced MILP) reports optimality at a zero gap, the independent check (feasibility and cost "
-            "recomputed by code that shares nothing with the solvers) accepts it, and every engine that claims "
+            "integral data, gap-lagrange's reduced MILP) reports optimality at a zero gap, the independent check "
+            "(feasibility and cost recomputed by code that shares nothing with the solvers) accepts it, and every engine that claims "
             "an optimum there agrees; or when a solution's cost equals the certified lower bound. The lower bound "
             "is the LP relaxation (scipy's linprog) evaluated as a Lagrangian bound L(u) with the LP's capacity "
             "duals, so it holds even if the LP solve were inaccurate; where a solver (gap-lagrange) offers "

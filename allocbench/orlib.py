@@ -173,22 +173,22 @@ def read_values(path: str | Path) -> dict[str, tuple[Published, str | None]]:
             raise OrlibError(f"--values: {path}: line {line}: instance: empty")
         if name in table:
             raise OrlibError(f"--values: {path}: line {line}: instance: {name!r} appears twice")
+        where = f"--values: {path}: line {line}"
         numbers: dict[str, float | None] = {}
         for column, key in VALUE_COLUMNS.items():
             text = (row.get(column) or "").strip()
             try:
-                numbers[key] = float(text) if text else None
+                value = float(text) if text else None
             except ValueError:
-                raise OrlibError(f"--values: {path}: line {line}: {column}: expected a number, got {text[:40]!r}") from None
-            if numbers[key] is not None and not math.isfinite(numbers[key]):
-                raise OrlibError(f"--values: {path}: line {line}: {column}: must be finite, got {text[:40]!r}")
+                raise OrlibError(f"{where}: {column}: expected a number, got {text[:40]!r}") from None
+            if value is not None and not math.isfinite(value):
+                raise OrlibError(f"{where}: {column}: must be finite, got {text[:40]!r}")
+            numbers[key] = int(value) if value is not None and value.is_integer() else value
         sense = (row.get("sense") or "").strip() or None
         if sense is not None and sense not in SENSES:
-            raise OrlibError(f"--values: {path}: line {line}: sense: expected one of {', '.join(SENSES)}, got {sense!r}")
+            raise OrlibError(f"{where}: sense: expected one of {', '.join(SENSES)}, got {sense!r}")
         labels = {key: row[key].strip() for key in LABEL_COLUMNS if (row.get(key) or "").strip()}
-        table[name] = (Published(status=labels.pop("status", ""), labels=labels,
-                                 **{k: (int(v) if v is not None and v.is_integer() else v) for k, v in numbers.items()}),
-                       sense)
+        table[name] = (Published(status=labels.pop("status", ""), labels=labels, **numbers), sense)
     return table
 
 

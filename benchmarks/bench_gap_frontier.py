@@ -177,14 +177,22 @@ def summary(args: argparse.Namespace) -> str:
     pct = lambda v: f"{100 * v:.3f}%" if v == v else "-"  # noqa: E731
     path = RESULTS / "gap_frontier_proofs.csv"
     if path.exists():
-        proofs = size(pd.read_csv(path)).sort_values(["type", "order"])
-        proofs = proofs[proofs["solver"] == "gap-lagrange"]
-        proofs["left"] = (proofs["cost"] - proofs["certified_bound"]) / proofs["certified_bound"]
+        every = size(pd.read_csv(path)).sort_values(["type", "order"])
+        every["left"] = (every["cost"] - every["certified_bound"]) / every["certified_bound"]
+        proofs = every[every["solver"] == "gap-lagrange"]
+        bare = every[every["solver"] == "milp-cvxpy"].set_index("instance")
+
+        def baseline(g) -> str:
+            mine = bare.reindex(g["instance"]).dropna(subset=["proven"])
+            if mine.empty:
+                return "-"
+            return f"{int(mine['proven'].astype(bool).sum())} of {len(mine)}, median {mine['seconds'].median():.2f} s"
         out.append(_table(proofs, ["type", "size"], {
-            "instances": len, "proven within the limit": lambda g: f"{int(g['proven'].sum())} of {len(g)}",
+            "instances": len, "gap-lagrange proven within the limit": lambda g: f"{int(g['proven'].sum())} of {len(g)}",
             "equal to the published optimum": lambda g: int(((g["cost"] == g["published_best"]) & g["proven"]).sum()),
-            "median s": lambda g: f"{g['seconds'].median():.2f}",
-            "unproven: cost vs certified bound": lambda g: ", ".join(
+            "gap-lagrange median s": lambda g: f"{g['seconds'].median():.2f}",
+            "bare MILP (milp-cvxpy, zero gap) proven": baseline,
+            "unproven by gap-lagrange: cost vs certified bound": lambda g: ", ".join(
                 f"{r.instance} {pct(r.left)}" for r in g[~g["proven"]].itertuples()) or "-"}))
     path = RESULTS / "gap_frontier_bounds.csv"
     if path.exists():
@@ -195,21 +203,26 @@ def summary(args: argparse.Namespace) -> str:
             "instances": len, "median Lagrangian - LP": lambda g: f"{g['gain'].median():.3f}",
             "least Lagrangian - LP": lambda g: f"{g['gain'].min():.2g}",
             "median (published best - Lagrangian) / published best": lambda g: pct(g["to_best"].median()),
-            "Lagrangian above a published optimum or best": lambda g: int((g["lagrangian_bound"] > g["published_best"]).sum()),
+            "Lagrangian above a published optimum or best":
+                lambda g: int((g["lagrangian_bound"] > g["published_best"]).sum()),
             "median s (LP, Lagrangian)": lambda g: f"{g['lp_s'].median():.2f}, {g['lagrangian_s'].median():.2f}"}))
     path = RESULTS / "gap_frontier_heuristics.csv"
     if path.exists():
         runs = size(pd.read_csv(path)).sort_values(["type", "order"])
-        for limit, title in (("budget", "equal counted budget"), ("wall", "equal wall time")):
+        for limit, title in (("budget", f"at an equal counted budget ({args.budget} evaluations)"),
+                             ("wall", f"at equal wall time ({args.wall:g} s a run)")):
             part = runs[runs["limit"] == limit]
             if part.empty:
                 continue
-            out.append(f"{title}:")
-            out.append(_table(part, ["type", "size", "solver"], {
-                "runs": len, "feasible": lambda g: int(g["gap_to_published"].notna().sum()),
-                "median gap to the published best": lambda g: pct(g["gap_to_published"].median()),
-                "best gap": lambda g: pct(g["gap_to_published"].min()),
-                "median s": lambda g: f"{g['seconds'].median():.2f}"}))
+
+            def cell(solver: str):
+                def figure(g) -> str:
+                    mine = g[g["solver"] == solver]
+                    feasible = mine["gap_to_published"].dropna()
+                    return f"{pct(feasible.median()) if len(feasible) else '-'} ({len(feasible)}/{len(mine)})"
+                return figure
+            out.append(f"Median gap to the published best {title}, feasible runs / runs in brackets:")
+            out.append(_table(part, ["type", "size"], {solver: cell(solver) for solver in HEURISTICS}))
     return "\n\n".join(out)
 
 

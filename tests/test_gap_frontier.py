@@ -255,4 +255,20 @@ def test_gap_anneal_is_counted_reproducible_and_the_same_compiled_or_not():
     ("gap-lagrange[engine=glpk]", r"engine"),
 ])
 def test_bad_parameters_of_the_frontier_solvers_are_one_line_errors(solver, message):
-    assert_one_line_error(cli("solve", ROOT / "instances" / "gap-frontier" / "c05100.json", "--solver", solver), message)
+    instance = ROOT / "instances" / "gap-frontier" / "c05100.json"
+    assert_one_line_error(cli("solve", instance, "--solver", solver), message)
+
+
+def test_a_published_type_is_its_own_source_and_the_committed_report_has_the_frontier_section():
+    from allocbench.profiles import family_of
+    labels = {family_of(load_instance(p)) for p in sorted((ROOT / "instances" / "gap-frontier").glob("*.json"))}
+    assert labels == {f"gap or-library type {t}" for t in "ABCDE"}
+    report = (ROOT / "reports" / "main" / "report.md").read_text()
+    section = report.split("### The published GAP instances, per type and size", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split(" | ") for line in section.splitlines() if line[:4] in {f"| {t} " for t in "ABCDE"}]
+    summary = [r for r in rows if r[3].count(" of ") == 1 and r[4].count(" of ") == 1]
+    assert sorted(r[0][2] for r in summary) == list("ABCDE")
+    for row in summary:
+        proven, instances = map(int, row[3].split(" of "))
+        equal, of = map(int, row[4].split(" of "))
+        assert proven <= instances and of == proven and equal == proven  # every proof is the published optimum
