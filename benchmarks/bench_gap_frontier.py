@@ -150,7 +150,9 @@ def heuristics(args: argparse.Namespace) -> Path:
             for limit, seed, options in runs:
                 if (name, solver, str(seed), limit) in seen:
                     continue
-                result, seconds = timed_solve(data, solver, seed=seed, **options)
+                # at equal wall time gap-anneal cools by the clock (its default cools by the budget)
+                spec = "gap-anneal[schedule=clock]" if limit == "wall" and solver == "gap-anneal" else solver
+                result, seconds = timed_solve(data, spec, seed=seed, **options)
                 append(path, dict(common(name, generator, solver), seed=seed, limit=limit, budget=options["budget"],
                                   time_limit_s=options.get("time_limit_s", ""), status=result.status,
                                   cost=result.cost, nfe=result.nfe, published_best=published_best(generator),

@@ -68,22 +68,18 @@ def test_a_converted_file_is_the_published_instance(tmp_path):
     assert data.shape == (5, 100)
 
 
-def test_the_whole_folder_converts_with_every_published_value():
-    out = ROOT / "build-test-gap-frontier"
-    shutil.rmtree(out, ignore_errors=True)
-    try:
-        proc = cli("convert-gap", GAP_HARD / "instances", "--values", GAP_HARD / "values.csv", "--to", out)
-        assert proc.returncode == 0, proc.stderr
-        files = sorted(out.glob("*.json"))
-        assert len(files) == 117
-        open_ones = [f.stem for f in files if json.loads(f.read_text())["generator"]["published_status"] != "optimal"]
-        assert len(open_ones) == 8  # 7 open and d401600, closed by its bound but without a stated optimum
-        e = json.loads((out / "e801600.json").read_text())
-        assert (len(e["costs"]), len(e["costs"][0]), e["generator"]["published_optimum"]) == (80, 1600, 176820)
-        d = json.loads((out / "d201600.json").read_text())
-        assert "not proven optimal" in d["reference"][0]["source"] and d["reference"][0]["best"] == 97825
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+def test_the_whole_folder_converts_with_every_published_value(tmp_path):
+    out = tmp_path / "frontier"
+    proc = cli("convert-gap", GAP_HARD / "instances", "--values", GAP_HARD / "values.csv", "--to", out)
+    assert proc.returncode == 0, proc.stderr
+    files = sorted(out.glob("*.json"))
+    assert len(files) == 117
+    open_ones = [f.stem for f in files if json.loads(f.read_text())["generator"]["published_status"] != "optimal"]
+    assert len(open_ones) == 8  # 7 open and d401600, closed by its bound but without a stated optimum
+    e = json.loads((out / "e801600.json").read_text())
+    assert (len(e["costs"]), len(e["costs"][0]), e["generator"]["published_optimum"]) == (80, 1600, 176820)
+    d = json.loads((out / "d201600.json").read_text())
+    assert "not proven optimal" in d["reference"][0]["source"] and d["reference"][0]["best"] == 97825
 
 
 def test_a_bad_file_in_a_folder_is_reported_and_the_others_are_converted(tmp_path):
@@ -171,8 +167,8 @@ def test_reduced_cost_fixing_removes_only_pairs_of_no_cheaper_solution(seed):
             assert not fixed[a, np.arange(len(a))].any()
 
 
-def test_compiled_and_numpy_knapsacks_agree_bit_for_bit():
-    data = problem_data(load_instance(_converted("d10200")), "matrix")
+def test_compiled_and_numpy_knapsacks_agree_bit_for_bit(converted):
+    data = problem_data(load_instance(converted("d10200")), "matrix")
     relaxation = _Relaxation(data.costs, data.weights, data.capacities)
     u = lp_assignment_duals(data.costs, data.weights, data.capacities)[0]
     u = u + np.random.default_rng(7).normal(0, 3, u.shape)
@@ -181,13 +177,18 @@ def test_compiled_and_numpy_knapsacks_agree_bit_for_bit():
     assert np.array_equal(numpy_path[1], compiled_path[1]) and np.array_equal(numpy_path[2], compiled_path[2])
 
 
-def _converted(name: str) -> Path:
-    folder = ROOT / "build-test-gap-frontier-one"
-    target = folder / f"{name}.json"
-    if not target.exists():
-        source = next((GAP_HARD / "instances").rglob(name))
-        convert_gap_path(source, folder, None, values=GAP_HARD / "values.csv")
-    return target
+@pytest.fixture(scope="module")
+def converted(tmp_path_factory):
+    """The instance file of a published problem, converted once per module with its values."""
+    folder = tmp_path_factory.mktemp("gap-frontier")
+
+    def path_of(name: str) -> Path:
+        target = folder / f"{name}.json"
+        if not target.exists():
+            source = next((GAP_HARD / "instances").rglob(name))
+            convert_gap_path(source, folder, None, values=GAP_HARD / "values.csv")
+        return target
+    return path_of
 
 
 @pytest.mark.parametrize("engine", ["highs", "cpsat"])
@@ -212,8 +213,8 @@ def test_gap_lagrange_says_infeasible_where_no_assignment_fits():
 
 
 @pytest.mark.parametrize("name, optimum", [("gap1-0", 261), ("gap12-4", 945), ("c05100", 1931), ("a10200", 2623)])
-def test_published_optima_are_proven_at_zero_gap(name, optimum):
-    data = problem_data(load_instance(_converted(name)), "matrix")
+def test_published_optima_are_proven_at_zero_gap(name, optimum, converted):
+    data = problem_data(load_instance(converted(name)), "matrix")
     result = allocbench.solve(data, solver="gap-lagrange", time_limit_s=120)
     assert (result.status, result.proven, result.cost) == ("optimal", True, optimum)
     assert result.lower_bound <= optimum
@@ -221,21 +222,17 @@ def test_published_optima_are_proven_at_zero_gap(name, optimum):
     assert result.lower_bound >= gap_lower_bound(data.costs, data.weights, data.capacities).value
 
 
-def test_a_heuristic_at_the_rounded_bound_is_proven_for_integral_costs():
-    data = problem_data(load_instance(_converted("a10200")), "matrix")  # LP bound 2623 = the optimum
+def test_a_heuristic_at_the_rounded_bound_is_proven_for_integral_costs(converted):
+    data = problem_data(load_instance(converted("a10200")), "matrix")  # LP bound 2623 = the optimum
     result = allocbench.solve(data, solver="gap-tabu", seed=1)
     assert result.cost >= 2623
     assert result.proven == (result.cost == 2623)
 
 
-def teardown_module(module):
-    shutil.rmtree(ROOT / "build-test-gap-frontier-one", ignore_errors=True)
-
-
-def test_gap_anneal_is_counted_reproducible_and_the_same_compiled_or_not():
+def test_gap_anneal_is_counted_reproducible_and_the_same_compiled_or_not(converted):
     from allocbench.problem import Problem
     from allocbench.solvers.gap_anneal import gap_anneal
-    data = problem_data(load_instance(_converted("c05100")), "matrix")
+    data = problem_data(load_instance(converted("c05100")), "matrix")
     first = allocbench.solve(data, solver="gap-anneal", seed=11, budget=3000)
     again = allocbench.solve(data, solver="gap-anneal", seed=11, budget=3000)
     assert first.assignment == again.assignment and first.nfe == again.nfe <= 3000
@@ -272,3 +269,10 @@ def test_a_published_type_is_its_own_source_and_the_committed_report_has_the_fro
         proven, instances = map(int, row[3].split(" of "))
         equal, of = map(int, row[4].split(" of "))
         assert proven <= instances and of == proven and equal == proven  # every proof is the published optimum
+
+
+def test_gap_anneal_under_a_time_limit_does_not_depend_on_the_clock(converted):
+    data = problem_data(load_instance(converted("d05100")), "matrix")
+    runs = {allocbench.solve(data, solver="gap-anneal", seed=3, budget=4000, time_limit_s=limit).assignment
+            for limit in (0.5, 30.0, None)}
+    assert len(runs) == 1

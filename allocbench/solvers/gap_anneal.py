@@ -5,7 +5,8 @@ strong GAP methods do (Osman, OR Spektrum 17, 1995, for annealing over shift and
 Yagiura, Ibaraki and Glover, INFORMS J. Computing 16(2), 2004, and Eur. J. Oper. Res. 169, 2006,
 for penalty weights adapted per agent). Each move is priced from O(1) entries of the data and is
 charged 1/n_tasks evaluation, as gap-tabu's moves are; the budget sets the cooling schedule (with
-a time limit, whichever of the budget and the clock is further along), and every new best
+``schedule=clock`` and a time limit, whichever of the budget and the clock is further along, for
+runs at equal wall time), and every new best
 feasible assignment is handed to the harness, which scores it itself.
 """
 
@@ -48,7 +49,8 @@ def check_schedule(params: dict[str, Any]) -> None:
 @register("gap-anneal", "heuristic",
           "simulated annealing over shift and swap moves with per-UAV adaptive overload penalties (GAP)",
           params={"start_temperature": 0.5, "end_temperature": 0.005, "penalty_low": 0.1, "penalty_high": 10.0,
-                  "adapt": 10, "candidates": 6}, reads_costs=True, families=("gap",),
+                  "adapt": 10, "candidates": 6, "schedule": "budget"},
+          choices={"schedule": ("budget", "clock")}, reads_costs=True, families=("gap",),
           compiled=True, check=check_schedule,
           accounting="reads costs and weights to price moves; each move priced costs 1/n_tasks evaluation, "
                      "charged per chunk of moves; every new best is scored by the harness")
@@ -85,6 +87,9 @@ def gap_anneal(problem: Problem, rng: np.random.Generator, compiled: bool | None
     moves = None if compiled is False else _compiled_moves()
     step = moves if moves is not None else anneal_moves
     budget, limit = float(problem.budget), problem.time_limit_s
+    # by default the counted budget alone sets the cooling, so a run never depends on the clock;
+    # schedule=clock cools by whichever of the budget and the time limit is further along
+    by_clock = problem.params.get("schedule", "budget") == "clock"
     used = 1.0 + n_uavs
     while True:
         evaluations = min(CHUNK, math.floor(problem.remaining * n_tasks) / n_tasks)
@@ -92,7 +97,7 @@ def gap_anneal(problem: Problem, rng: np.random.Generator, compiled: bool | None
         if count < 1:
             break
         progress = used / budget
-        if limit is not None:
+        if by_clock and limit is not None:
             progress = max(progress, (time.perf_counter() - start) / float(limit))
         ahead = progress + count / (n_tasks * budget)
         fractions = np.clip(np.linspace(progress, ahead, count, endpoint=False), 0.0, 1.0)
