@@ -45,6 +45,7 @@ class GapProblem:
     weights: tuple[tuple[float, ...], ...]
     capacities: tuple[float, ...]
     stated_optimum: float | None = None
+    counted: bool = True  # False: read from a one-problem file without OR-Library's leading count
 
     @property
     def n_agents(self) -> int:
@@ -115,7 +116,8 @@ def _single(path: Path, values: list[float]) -> GapProblem | None:
         return None
     costs, weights = values[2:2 + m * n], values[2 + m * n:2 + 2 * m * n]
     return GapProblem(tuple(tuple(costs[i * n:(i + 1) * n]) for i in range(m)),
-                      tuple(tuple(weights[i * n:(i + 1) * n]) for i in range(m)), tuple(values[2 + 2 * m * n:]))
+                      tuple(tuple(weights[i * n:(i + 1) * n]) for i in range(m)), tuple(values[2 + 2 * m * n:]),
+                      counted=False)
 
 
 def read_gap_file(path: str | Path) -> list[GapProblem]:
@@ -256,7 +258,7 @@ def convert_gap_file(path: str | Path, out: str | Path, sense: str,
     from .instance import InstanceError, load_instance
     path, folder = Path(path), Path(out)
     problems = read_gap_file(path)
-    single = len(problems) == 1 and _single(path, _numbers(path)) is not None
+    single = len(problems) == 1 and not problems[0].counted
     if values is not None and len(problems) != 1:
         raise OrlibError(f"--values: {path} holds {len(problems)} problems; published values name one-problem files")
     if optima is not None and len(optima) != len(problems):
