@@ -12,11 +12,22 @@ import pandas as pd
 from .audit import rescore
 from .comparisons import cell_tests
 from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
+from .family import DEFAULT_FAMILY
 from .instance import Instance
-from .metrics import (Tables, accounting_table, bounds_only, cross_check, equal_time_table, failure_table,
-                      proven_by, results_frame, suite_by_size, summary_frame)
-from .published import model_error, published_optima, reference_rows, rescored_solutions
+from .metrics import (
+    Tables,
+    accounting_table,
+    bounds_only,
+    cross_check,
+    equal_time_table,
+    failure_table,
+    proven_by,
+    results_frame,
+    suite_by_size,
+    summary_frame,
+)
 from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
+from .published import model_error, published_optima, reference_rows, rescored_solutions
 
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
@@ -31,13 +42,13 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
     histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
     hits = hitting_times(results, histories, instances)
-    lap_results, lap_hits = _of_family(results, hits, "lap")
+    lap_results, lap_hits = _of_family(results, hits, DEFAULT_FAMILY)
     keys = matrix_keys(matrices, data)
     rank_test = friedman(lap_results, lap_hits, keys)
     tests = cell_tests(results, reference)
     across_rows = rank_test_rows(rank_test) if rank_test is not None else []
     families: dict[str, dict[str, Any]] = {}
-    for family in sorted(set(results["problem"]) - {"lap"}):
+    for family in sorted(set(results["problem"]) - {DEFAULT_FAMILY}):
         sub_results, sub_hits = _of_family(results, hits, family)
         family_test = friedman(sub_results, sub_hits, keys)
         families[family] = dict(rank_test=family_test, ecdf=ecdf_panels(sub_hits)[0])

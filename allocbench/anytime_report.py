@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from .drawing import Figure
+from .family import DEFAULT_FAMILY
 from .metrics import Tables
 from .profiles import ERT_TARGETS, EcdfPanel, ecdf_final, profile_curves, target_label
 
@@ -172,16 +173,17 @@ def profile_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     return out + [""]
 
 
-def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05, family: str = "lap") -> list[str]:
+def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05, family: str = DEFAULT_FAMILY) -> list[str]:
     """Friedman, Nemenyi and the critical-difference diagram of one problem family."""
-    test = tables.rank_test if family == "lap" else tables.families.get(family, {}).get("rank_test")
+    primary = family == DEFAULT_FAMILY  # the default family's sections are the report's own
+    test = tables.rank_test if primary else tables.families.get(family, {}).get("rank_test")
     if test is None:
         return []
     ranks = sorted(test.mean_ranks.items(), key=lambda kv: kv[1])
     separated = [(a, b) for i, a in enumerate(test.solvers) for b in test.solvers[i + 1:]
                  if test.nemenyi_p.loc[a, b] < alpha]
-    heading = "##" if family == "lap" else "###"
-    scope = "" if family == "lap" else f" ({family})"
+    heading = "##" if primary else "###"
+    scope = "" if primary else f" ({family})"
     out = [f"{heading} Across instances{scope}: Friedman test and critical differences", "",
            f"Friedman's test over {test.blocks} distinct problems (blocks: {test.blocking}) of the mean final gap "
            f"of {len(test.solvers)} heuristics (a failed or infeasible run counts as an infinite gap, a gap within "
@@ -201,9 +203,9 @@ def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05,
                    f"{test.critical_difference:.2f}), although Friedman's test rejects equal ranks.")
     if test.left_out:
         out[-1] += " Left out because they did not run on every instance x model: " + ", ".join(test.left_out) + "."
-    key = "cd" if family == "lap" else f"cd_{family}"
+    key = "cd" if primary else f"cd_{family}"
     out += [""] + [f"![critical-difference diagram]({p})" for p in files.get(key, [])] + [""]
-    label = "(all)" if family == "lap" else f"(all {family})"
+    label = "(all)" if primary else f"(all {family})"
     out.append(f"The Friedman row and one Nemenyi row per pair are in `tests.csv` (`instance` = `{label}`; Nemenyi's "
                "p-values are already adjusted for all pairs, so they have no `p_holm`).")
     return out + [""]

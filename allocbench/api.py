@@ -11,29 +11,15 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from .certificate import certify
-from .problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment, as_task_array
+from .families import ProblemData, as_data, check_solution
+from .families.lap import cheaper_assignment  # noqa: F401 - its old home
+from .family import get_family
+from .problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment
 from .solvers import DEFAULT_BUDGET, SolveResult, SolverSpec, resolve_solver
 
 FAILED_STATUSES = ("error", "crashed", "timeout", "infeasible", "unavailable")
-
-
-def _complete(costs: NDArray[np.float64], assignment: tuple[int | None, ...]) -> str:
-    """Why ``assignment`` is not a complete assignment of ``costs`` ('' when it is)."""
-    try:
-        tasks = as_task_array(assignment, costs.shape[0])
-    except ValueError as exc:
-        return str(exc)
-    used = tasks[tasks >= 0]
-    if (used >= costs.shape[1]).any():
-        return f"task {int(used[used >= costs.shape[1]][0])} does not exist"
-    if len(np.unique(used)) != len(used):
-        return "a task is given to two UAVs"
-    if len(used) != min(costs.shape):
-        return f"it serves {len(used)} pairs, expected {min(costs.shape)}"
-    return ""
 
 
 def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator | None = None,
@@ -69,8 +55,10 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
         ``"paper-de[tie_break=random]"``; an unknown name or a bad value raises ValueError naming
         it. ``budget`` overrides ``budget`` for this solver.
-    problem : {"lap", "gap", "bottleneck"}, optional
-        The family (default lap); ``gap`` needs ``weights`` (n_uavs x n_tasks) and ``capacities``.
+    problem : str, optional
+        A registered family (default lap; built in: lap, gap, bottleneck, see
+        :func:`allocbench.register_family`); ``gap`` needs ``weights`` (n_uavs x n_tasks) and
+        ``capacities``.
 
     Returns
     -------
@@ -88,11 +76,10 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
     >>> sol.assignment, sol.cost, sol.proven
     ((1, 0), 3.0, True)
     """
-    from .families import DEFAULT_EXACT, as_data
     if int(budget) < 1:
         raise ValueError(f"budget must be at least 1 evaluation, got {budget}")
     data = as_data(costs, problem, weights, capacities)
-    spec = resolve_solver(DEFAULT_EXACT[data.family] if solver is None else solver, params)
+    spec = resolve_solver(get_family(data.family).default_exact if solver is None else solver, params)
     if not spec.supports(data.family):
         raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
                          f"{', '.join(spec.families)})")
@@ -140,31 +127,19 @@ def warnings_recorded() -> Iterator[list[str]]:
 
 def _failed(spec: SolverSpec, problem: Problem, status: str, message: str, elapsed: float,
             seed: int | None) -> SolveResult:
-    log = problem._log
+    log = problem.log
     return SolveResult(assignment=(None,) * problem.length, cost=math.inf, status=status, message=message,
                        nfe=log.nfe, wall_time_s=elapsed, solver=spec.name, seed=seed, read_costs=log.read_costs,
                        family=problem.family)
 
 
-def _structure(data: Any, assignment: tuple[int | None, ...]) -> str:
-    """Why ``assignment`` is not an assignment of the family's shape ('' when it is)."""
-    if data.family != "gap":
-        return _complete(data.costs, assignment)
-    if len(assignment) != data.n_tasks:
-        return f"it has {len(assignment)} entries, expected one per task ({data.n_tasks})"
-    for j, i in enumerate(assignment):
-        if i is None or not 0 <= i < data.n_uavs:
-            return f"task {j} has no UAV ({i!r})"
-    return ""
-
-
 def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: float,
            seed: int | None, stopped: str = "") -> SolveResult:
     """Turn what a solver returned into a checked result: re-scored, counted, certified."""
-    from .families import ProblemData, check_solution
     if not isinstance(data, ProblemData):
-        data = ProblemData("lap", np.asarray(data, dtype=float))
-    log = problem._log
+        data = ProblemData(problem.family, np.asarray(data, dtype=float))
+    family = get_family(data.family)
+    log = problem.log
     try:
         if isinstance(value, SolveResult):
             returned, claimed_status, claimed_message = tuple(value.assignment), value.status, value.message
@@ -174,7 +149,8 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
             returned, claimed_status, claimed_message = as_assignment(problem.as_tasks(value)), "", ""
     except ValueError as exc:
         return _failed(spec, problem, "error", f"the solver returned a malformed assignment: {exc}", elapsed, seed)
-    if returned is not None and (why := _structure(data, returned)):
+    if returned is not None and (shape := check_solution(data, returned)).malformed:
+        why = shape.why
         if spec.kind == "exact" and claimed_status in FAILED_STATUSES + ("time_limit",):
             return _failed(spec, problem, claimed_status, claimed_message or why, elapsed, seed)
         return _failed(spec, problem, "error", f"the solver returned an invalid assignment: {why}", elapsed, seed)
@@ -210,59 +186,15 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
     common = dict(assignment=assignment, nfe=nfe, nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history,
                   solver=spec.name, seed=seed, read_costs=log.read_costs, family=data.family)
     if not checked.feasible:
-        # on gap a heuristic that never met the capacities has found nothing: an outcome (unsuccessful,
-        # infinite gap), not a broken run; anywhere else an infeasible answer is a failure
-        outcome = "no_feasible" if data.family == "gap" and spec.kind == "heuristic" else "infeasible"
+        # where a heuristic may never meet the constraints (gap's capacities) it has found nothing: an
+        # outcome (unsuccessful, infinite gap), not a broken run; anywhere else an infeasible answer is a failure
+        outcome = "no_feasible" if family.may_find_nothing and spec.kind == "heuristic" else "infeasible"
         return SolveResult(cost=math.inf, status=outcome, message="; ".join(messages + [checked.why]), **common)
     cost = checked.cost
     start = time.perf_counter()
-    bound = math.nan
-    if data.family == "lap":
-        witness = cheaper_assignment(data.costs, cost) if spec.kind == "heuristic" else None
-        if witness is not None:
-            proven, verdict = False, f"not optimal: an assignment of cost {witness:.10g} exists"
-        else:
-            certificate = certify(data.costs, assignment)
-            proven, verdict = certificate.proven, certificate.message
-    elif data.family == "bottleneck":
-        from .bounds import certify_bottleneck
-        evidence = certify_bottleneck(data.costs, assignment)
-        proven, verdict = evidence.proven, evidence.message
-    else:
-        from .bounds import gap_lower_bound, knapsack_lagrangian_bound, proven_at_most
-        bound, which = gap_lower_bound(data.costs, data.weights, data.capacities).value, "LP"
-        offered = value.multipliers if isinstance(value, SolveResult) else ()
-        if len(offered) == data.n_tasks:
-            lagrangian = knapsack_lagrangian_bound(data.costs, data.weights, data.capacities,
-                                                   np.asarray(offered, dtype=float))
-            if lagrangian > bound:
-                bound, which = lagrangian, "Lagrangian (knapsack, recomputed from the solver's multipliers)"
-        limit = proven_at_most(data.costs, data.weights, data.capacities, bound)
-        at_bound = cost <= limit
-        claimed = spec.kind == "exact" and status == "optimal"
-        proven = bool(claimed or at_bound)
-        verdict = (f"feasible (checked independently); {'meets' if at_bound else 'above'} the certified {which} "
-                   f"bound {bound:.10g}" + (f" (integral costs: an optimum is at least {math.floor(limit):g})"
-                                         if math.isfinite(limit) and limit - bound > 1e-6 else "")
-                   + ("; the engine reports optimality at zero gap" if claimed else ""))
+    offered = value.multipliers if isinstance(value, SolveResult) else ()
+    verdict = family.certify(data, assignment, cost, spec.kind, status, offered)
+    proven, bound = verdict.proven, verdict.lower_bound
     certificate_s = time.perf_counter() - start
-    return SolveResult(cost=cost, status=status, proven=proven, message="; ".join(messages + [verdict]),
+    return SolveResult(cost=cost, status=status, proven=proven, message="; ".join(messages + [verdict.message]),
                        certificate_s=certificate_s, total=checked.total, lower_bound=bound, **common)
-
-
-def cheaper_assignment(costs: NDArray[np.float64], cost: float) -> float | None:
-    """The cost of a strictly cheaper assignment than ``cost`` (scipy's LSA, re-scored here), or None.
-
-    Settles "not optimal" for a heuristic's answer at the price of one LSA solve, where the
-    Bellman-Ford certificate would need up to n rounds to find the negative cycle. "Optimal" is
-    still only ever said by the independent certificate.
-    """
-    from scipy.optimize import linear_sum_assignment
-    try:
-        rows, cols = linear_sum_assignment(costs)
-    except ValueError:
-        return None
-    witness = float(costs[rows, cols].sum())
-    if math.isfinite(witness) and witness < cost - 1e-9 * max(1.0, abs(cost)):
-        return witness
-    return None

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from .family import DEFAULT_FAMILY, get_family
+
 
 def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.ndarray],
             data: dict[tuple[str, str], Any] | None = None) -> list[str]:
@@ -16,14 +18,14 @@ def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.nd
     objective, checked independently (:func:`allocbench.families.check_solution`); a stored cost
     that is not its assignment's cost is replaced, its proof dropped, and reported. Every claimed
     proof is recomputed too (:func:`proof_holds`); one that does not hold is dropped and reported."""
-    from .families import ProblemData, check_solution
+    from .families import ProblemData, check_solution  # the harness's data, not the worker's
     problems: list[str] = []
     verdicts: dict[tuple[Any, ...], bool] = {}
     for r in records:
         costs = matrices.get((r["instance"], r["model"]))
         if costs is None or not r.get("assignment"):
             continue
-        family = (data or {}).get((r["instance"], r["model"])) or ProblemData("lap", costs)
+        family = (data or {}).get((r["instance"], r["model"])) or ProblemData(DEFAULT_FAMILY, costs)
         try:
             assignment = tuple(None if j is None else int(j) for j in r["assignment"])
             value = check_solution(family, assignment).cost
@@ -81,20 +83,9 @@ def proof_holds(family: Any, record: dict[str, Any], verdicts: dict[tuple[Any, .
     from the worker (a solver may have patched the certificate inside its process): the dual
     certificate (lap), the threshold certificate (bottleneck), or for gap the certified LP bound,
     rounded up for integral costs (a zero-gap engine claim is held to agreement between engines by :func:`optima`)."""
-    if family.family == "gap" and record["kind"] == "exact" and record["status"] == "optimal":
-        return True
     assignment = tuple(None if j is None else int(j) for j in record["assignment"])
-    key = (record["instance"], record["model"], assignment)
+    key = (record["instance"], record["model"], assignment, record["kind"], record["status"])
     if key not in verdicts:
-        if family.family == "lap":
-            from .certificate import certify
-            verdicts[key] = bool(certify(family.costs, assignment).proven)
-        elif family.family == "bottleneck":
-            from .bounds import certify_bottleneck
-            verdicts[key] = bool(certify_bottleneck(family.costs, assignment).proven)
-        else:
-            from .bounds import gap_lower_bound, proven_at_most
-            bound = gap_lower_bound(family.costs, family.weights, family.capacities).value
-            verdicts[key] = bool(record["cost"] <= proven_at_most(family.costs, family.weights, family.capacities,
-                                                                  bound))
+        verdicts[key] = bool(get_family(family.family).proof_holds(family, assignment, record["cost"],
+                                                                   record["kind"], record["status"]))
     return verdicts[key]

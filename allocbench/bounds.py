@@ -31,9 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .certificate import certify
-from .families import usable_pairs
 
 ROUNDING = 16 * np.finfo(float).eps
+
+
+def usable_pairs(costs: NDArray[np.float64], weights: NDArray[np.float64],
+                 capacities: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """gap: the pairs any feasible solution may use (finite cost and weight, weight within the
+    UAV's capacity); every engine, bound and heuristic restricts itself to these."""
+    return np.isfinite(costs) & np.isfinite(weights) & (weights <= capacities[:, None])
 
 
 @dataclass(frozen=True)

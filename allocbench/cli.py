@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Callable, NoReturn
 
 from .failures import first_line
+from .family import DEFAULT_FAMILY, family_names
 
 EXIT_BAD_INPUT = 2
 EXIT_QUALITY = 1
@@ -29,6 +30,7 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         if "invalid choice" in message:
             import re
+
             from .solvers import did_you_mean
             found = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
             if found:
@@ -86,7 +88,8 @@ def _int_at_least(low: int) -> Callable[[str], int]:
 def _layout(text: str) -> str:
     if text in ("uniform", "corridor"):
         return text
-    if text in ("lap", "gap", "bottleneck"):
+    from .family import family_names
+    if text in family_names():
         raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--family is "
                                          "the layout: uniform or corridor)")
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from 'uniform', 'corridor')")
@@ -195,7 +198,7 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                      help="edge of the square field [0, FIELD]^2 (distance units)")
     gen.add_argument("--radius", type=_positive_float, nargs=2, metavar=("LOW", "HIGH"), default=[40.0, 140.0],
                      help="zone radii are drawn uniformly from [LOW, HIGH]")
-    gen.add_argument("--problem", choices=["lap", "gap", "bottleneck"], default="lap",
+    gen.add_argument("--problem", choices=list(family_names()), default=DEFAULT_FAMILY,
                      help="problem family written into the files")
     gen.add_argument("--tightness", type=_positive_float, default=0.8,
                      help="gap: each range is this share of the UAV's mean load (type C; 1 is loose), raised where "
@@ -376,10 +379,12 @@ def cmd_matrix(args: argparse.Namespace) -> int:
 
 def _optimum_beside(data: Any, result: Any) -> float | None:
     """The proven optimum to show beside a result: its own cost if proven, else the family's exact
-    solver's when small enough (not for gap, whose exact solve is NP-hard: its bound is shown)."""
+    solver's when small enough and polynomial (not for gap, whose exact solve is NP-hard: its bound
+    is shown)."""
+    from .family import get_family
     if result.proven:
         return float(result.cost)
-    if data.costs.size > PROVE_MAX_PAIRS or data.family == "gap":
+    if data.costs.size > PROVE_MAX_PAIRS or not get_family(data.family).polynomial:
         return None
     from .api import solve
     reference = solve(data)
@@ -388,8 +393,8 @@ def _optimum_beside(data: Any, result: Any) -> float | None:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     from .api import FAILED_STATUSES, solve
-    from .families import problem_data
-    from .harness import unreachable_problem
+    from .families import problem_data, unreachable_problem
+    from .family import get_family
     instance = _load(args.file)
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
@@ -415,12 +420,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     gap = None
     if optimum is not None:
         gap = (result.cost - optimum) / abs(optimum) if optimum else (0.0 if result.cost == 0 else math.inf)
+    family = get_family(data.family)
     if args.json:
-        extra: dict[str, Any] = {} if data.family == "lap" else {"problem": data.family}  # lap: as design.md
-        if data.family == "bottleneck":
-            extra["total"] = result.total if math.isfinite(result.total) else None
-        if data.family == "gap":
-            extra["lower_bound"] = result.lower_bound if math.isfinite(result.lower_bound) else None
+        # the default family (lap) is not named, as design.md's record; the others name theirs
+        extra: dict[str, Any] = {} if data.family == DEFAULT_FAMILY else {"problem": data.family}
+        for key, _ in family.shown:
+            value = getattr(result, key)
+            extra[key] = value if math.isfinite(value) else None
         json.dump({"instance": instance.name, "model": model, "solver": result.solver,
                    "cost": result.cost if math.isfinite(result.cost) else None,
                    "assignment": list(result.assignment), "proven": result.proven, "nfe": result.nfe,
@@ -434,14 +440,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
         beside = ""
         if optimum is not None and not result.proven:
             beside = f"; proven optimum {optimum:.6f}, gap {100 * gap:.4f}%"
-        what = {"lap": "cost", "gap": "total cost", "bottleneck": "longest flight"}[data.family]
         if math.isfinite(result.cost):
-            print(f"{instance.name} [{model}, {data.family}] {result.solver}: {what} {result.cost:.6f} "
+            print(f"{instance.name} [{model}, {data.family}] {result.solver}: {family.cost_words} {result.cost:.6f} "
                   f"({'proven optimal' if result.proven else 'not proven optimal'}{beside}), status {result.status}")
-            if data.family == "bottleneck":
-                print(f"total flight length {result.total:.6f}")
-            if data.family == "gap" and math.isfinite(result.lower_bound):
-                print(f"certified lower bound {result.lower_bound:.6f}")
+            for key, label in family.shown:
+                if math.isfinite(getattr(result, key)):
+                    print(f"{label} {getattr(result, key):.6f}")
             largest = instance.generator.get("offset") if instance.generator.get("sense") == "max" else None
             if isinstance(largest, (int, float)):  # a maximisation set written as costs offset - p (convert-gap)
                 print(f"profit {instance.n_tasks * largest - result.cost:.6f} (the file's transformation: profit = "
@@ -449,7 +453,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             print(f"{instance.name} [{model}, {data.family}] {result.solver}: no cost: the solver found no complete, "
                   f"feasible assignment, status {result.status}")
-        if data.family == "gap":
+        if family.per_task:
             print(f"assignment (1-based UAV of task 1..{instance.n_tasks}): [{shown}]")
         else:
             print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")
@@ -462,10 +466,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _solver_spec(name: str | None, family: str) -> Any:
-    from .families import DEFAULT_EXACT
+    from .family import get_family
     from .solvers import resolve_solver
     try:
-        return resolve_solver(DEFAULT_EXACT[family] if name is None else name)
+        return resolve_solver(get_family(family).default_exact if name is None else name)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -509,8 +513,14 @@ def _reference(name: str) -> str:
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from .harness import (NoInstancesError, SchedulerError, SweepConfig, SweepInterrupted, interrupts_stop_the_sweep,
-                          run_sweep)
+    from .harness import (
+        NoInstancesError,
+        SchedulerError,
+        SweepConfig,
+        SweepInterrupted,
+        interrupts_stop_the_sweep,
+        run_sweep,
+    )
     from .store import StoreError
     for model in args.models or []:
         _check_model(model, "--models")

@@ -108,7 +108,7 @@ def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _invalid(state, tasks, n_tasks, status, value):  # pragma: no cover - compiled
-    """Mark the batch refused, with problem._validate's message data (the batch's extreme task)."""
+    """Mark the batch refused, with the evaluator's message data (the batch's extreme task)."""
     state[STATUS] = status
     if status == INVALID_RANGE:
         low, high = tasks.min(), tasks.max()
@@ -117,42 +117,59 @@ def _invalid(state, tasks, n_tasks, status, value):  # pragma: no cover - compil
     return 0
 
 
-@njit(cache=True)
-def _score_row(lookup, state, marks, row, picked, bottleneck):  # pragma: no cover - compiled
-    """Validate one assignment (problem._validate) and score it (problem._score):
-    (RUNNING or the INVALID_* status, value, total, pairs served)."""
+@njit(cache=True, inline="always")
+def _scan(lookup, marks, row, picked, stamp, n_pairs):  # pragma: no cover - compiled
+    """Validate one assignment (the one-to-one evaluator's validate) into ``picked``, its flight of
+    each UAV: (RUNNING or the INVALID_* status, pairs served, longest flight). Inlined where it is
+    called: a call would cost as much again as the loop at n = 10."""
     n_tasks = lookup.shape[1] - 1
-    stamp = state[STAMP] + 1.0
-    state[STAMP] = stamp
     served = 0
     peak = -np.inf
     for i in range(row.shape[0]):
         j = row[i]
         if j < 0:
             if j < -1:
-                return INVALID_RANGE, 0.0, 0.0, served
+                return INVALID_RANGE, served, peak
             picked[i] = lookup[i, n_tasks]  # the idle column: it costs nothing
             continue
         if j >= n_tasks:
-            return INVALID_RANGE, 0.0, 0.0, served
+            return INVALID_RANGE, served, peak
         if marks[j] == stamp:
-            return INVALID_TWICE, 0.0, 0.0, served
+            return INVALID_TWICE, served, peak
         marks[j] = stamp
         served += 1
         cost = lookup[i, j]
         if cost > peak:
             peak = cost
         picked[i] = cost
-    if served != state[N_PAIRS]:
-        return INVALID_SERVED, 0.0, 0.0, served
-    n = row.shape[0]
-    total = 0.0 + (_block_sum(picked, 0, n) if n <= 128 else _pairwise_sum(picked, 0, n))
+    if served != n_pairs:
+        return INVALID_SERVED, served, peak
+    return RUNNING, served, peak
+
+
+@njit(cache=True, inline="always")
+def _total(picked):  # pragma: no cover - compiled
+    """The flights' total, summed as numpy sums them (pairwise above 128 entries)."""
+    n = picked.shape[0]
+    return 0.0 + (_block_sum(picked, 0, n) if n <= 128 else _pairwise_sum(picked, 0, n))
+
+
+@njit(cache=True)
+def _score_row(lookup, state, marks, row, picked, bottleneck):  # pragma: no cover - compiled
+    """Validate one assignment and score it (the evaluator's validate and score):
+    (RUNNING or the INVALID_* status, value, total, pairs served)."""
+    stamp = state[STAMP] + 1.0
+    state[STAMP] = stamp
+    status, served, peak = _scan(lookup, marks, row, picked, stamp, state[N_PAIRS])
+    if status != RUNNING:
+        return status, 0.0, 0.0, served
+    total = _total(picked)
     return RUNNING, (peak if bottleneck else total), total, served
 
 
 @njit(cache=True)
 def _record(state, best_tasks, history, row, value, total, at):  # pragma: no cover - compiled
-    """problem._record: the new best, and, when feasible, a history point at evaluation ``at``."""
+    """Problem._record: the new best, and, when feasible, a history point at evaluation ``at``."""
     state[BEST_VALUE], state[BEST_TOTAL], state[BEST_CHANGED] = value, total, 1.0
     best_tasks[:] = row
     if value <= state[FEASIBLE_LIMIT]:
@@ -166,7 +183,7 @@ def _record(state, best_tasks, history, row, value, total, at):  # pragma: no co
 
 @njit(cache=True)
 def _better(state, value, total, bottleneck):  # pragma: no cover - compiled
-    """problem._better: a lower value, or (bottleneck) the same longest flight with a lower total."""
+    """Problem._better: a lower value, or (bottleneck) the same longest flight with a lower total."""
     return _improves(value, state[BEST_VALUE]) or (
         bottleneck and not _improves(state[BEST_VALUE], value) and _improves(total, state[BEST_TOTAL]))
 
@@ -199,34 +216,14 @@ def count_batch(counter, tasks, values):  # pragma: no cover - compiled
     totals = np.empty(rows)
     picked = np.empty(n_uavs)
     stamp = state[STAMP]
-    # validate (problem._validate) and score every row before counting any; _score_row's loop,
-    # written out here because the call costs as much again at n = 10
+    # validate and score every row before counting any
     for r in range(rows):
         stamp += 1.0
-        served = 0
-        peak = -np.inf
-        for i in range(n_uavs):
-            j = batch[r, i]
-            if j < 0:
-                if j < -1:
-                    return _invalid(state, batch, n_tasks, INVALID_RANGE, 0)
-                picked[i] = lookup[i, n_tasks]  # the idle column: it costs nothing
-                continue
-            if j >= n_tasks:
-                return _invalid(state, batch, n_tasks, INVALID_RANGE, 0)
-            if marks[j] == stamp:
-                state[STAMP] = stamp
-                return _invalid(state, batch, n_tasks, INVALID_TWICE, 0)
-            marks[j] = stamp
-            served += 1
-            cost = lookup[i, j]
-            if cost > peak:
-                peak = cost
-            picked[i] = cost
-        if served != state[N_PAIRS]:
+        status, served, peak = _scan(lookup, marks, batch[r], picked, stamp, state[N_PAIRS])
+        if status != RUNNING:
             state[STAMP] = stamp
-            return _invalid(state, batch, n_tasks, INVALID_SERVED, served)
-        total = 0.0 + (_block_sum(picked, 0, n_uavs) if n_uavs <= 128 else _pairwise_sum(picked, 0, n_uavs))
+            return _invalid(state, batch, n_tasks, status, served if status == INVALID_SERVED else 0)
+        total = _total(picked)
         values[r] = peak if bottleneck else total
         totals[r] = total
     state[STAMP] = stamp

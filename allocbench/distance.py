@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .family import get_family
 from .instance import GEOMETRIC_MODELS, MATRIX_MODEL, Instance, point_inside
-
 
 # The tangent graph's cost grows about as k^2.3 in the zones: ~4 s at 100, ~20 s at 300 on 2 cores.
 MAX_EXACT_ZONES = 500
@@ -37,7 +37,7 @@ def cost_matrix(instance: Instance, model: str = "exact", clearance: float | Non
         instance each entry is the round trip (twice the one-way distance), the cost ``c_ij``
         of that family.
     """
-    if instance.problem == "gap" and not instance.is_matrix:
+    if get_family(instance.problem).round_trip and not instance.is_matrix:
         return 2.0 * one_way_matrix(instance, model, clearance)
     return one_way_matrix(instance, model, clearance)
 

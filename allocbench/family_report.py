@@ -9,27 +9,8 @@ import numpy as np
 import pandas as pd
 
 from . import anytime_report
+from .family import DEFAULT_FAMILY, family_names, get_family
 from .metrics import NO_FEASIBLE, Tables, relative_gap
-
-MEANING = {
-    "gap": ("Each task is flown by one UAV as a round trip from its base; a UAV may fly several within its "
-            "range. An optimum is **proven** when an engine (HiGHS through cvxpy, SCIP through OR-Tools, CP-SAT on "
-            "integral data, gap-lagrange's reduced MILP) reports optimality at a zero gap, the independent check "
-            "(feasibility and cost recomputed by code that shares nothing with the solvers) accepts it, and every engine that claims "
-            "an optimum there agrees; or when a solution's cost equals the certified lower bound. The lower bound "
-            "is the LP relaxation (scipy's linprog) evaluated as a Lagrangian bound L(u) with the LP's capacity "
-            "duals, so it holds even if the LP solve were inaccurate; where a solver (gap-lagrange) offers "
-            "multipliers of the assignment rows, their Lagrangian bound (one exact 0-1 knapsack per UAV) is "
-            "recomputed by code that shares nothing with it and replaces the LP bound when higher. With integral "
-            "costs a solution at the bound rounded up is proven too. Where nothing is proven the instance shows "
-            "its best known cost and the bound, and heuristic gaps are *at most* figures: relative to the bound."),
-    "bottleneck": ("The same one-to-one assignments as lap; the cost is the longest single flight (the time until "
-                   "the last UAV arrives when all fly at once), ties broken by the least total. An optimum is "
-                   "**proven** by the threshold certificate: a set of rows and columns covering every pair "
-                   "shorter than the longest flight with fewer lines than pairs to serve (Koenig: no complete "
-                   "assignment is shorter), and the dual certificate of the least total among the pairs no "
-                   "longer; both checked without any solver. The MILPs (min-max, then least total) cross-check it."),
-}
 
 
 def _fmt(value: float, spec: str = ".6g") -> str:
@@ -119,7 +100,7 @@ def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     size: what is proven here, the certified bound against the published best, and each heuristic's
     median gap to both; a type is never pooled with another."""
     labels = {name: inst.generator for name, inst in tables.instances.items()
-              if inst.problem == "gap" and "published_status" in inst.generator and "type" in inst.generator}
+              if get_family(inst.problem).bounded and "published_status" in inst.generator and "type" in inst.generator}
     mine = ran[ran["instance"].isin(labels)]
     if mine.empty:
         return []
@@ -164,10 +145,12 @@ def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
 
 
 def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
-    """One section per problem family other than lap that the sweep ran."""
+    """One section per problem family other than the default (lap) that the sweep ran, in the
+    registry's order; each opens with its family's summary."""
     results, summary = tables.results, tables.summary
     out: list[str] = []
-    for family in ("gap", "bottleneck"):
+    for family in [f for f in family_names() if f != DEFAULT_FAMILY]:
+        spec = get_family(family)
         ran = results[(results["problem"] == family) & (results["status"] != "skipped")]
         if ran.empty:
             continue
@@ -175,19 +158,19 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
         ran = ran.merge(sizes, on="instance", how="left")
         cells = ran[["instance", "model"]].drop_duplicates()
         proven = int(np.isfinite(ran.drop_duplicates(["instance", "model"])["optimum"].astype(float)).sum())
-        out += [f"## Problem family: {family}", "", MEANING[family], "",
+        out += [f"## Problem family: {family}", "", spec.summary, "",
                 f"{proven} of {len(cells)} instance x models have a proven optimum"
                 + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
                    "certified lower bound, and are never called optimal."), ""]
         out += _evidence_rows(ran)
         out += _published_rows(tables.published, set(ran["instance"]))
-        if family == "gap":
+        if spec.bounded:
             out += frontier_lines(tables, ran)
-        out += [f"Heuristics on {family} (cost `{'longest flight' if family == 'bottleneck' else 'total'}`; "
+        out += [f"Heuristics on {family} (cost: {spec.cost_words}; "
                 "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
         out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family], tables)
-        if family == "gap":
-            out += ["A run with *no feasible found* met the ranges nowhere in its budget: it counts as "
+        if spec.may_find_nothing:
+            out += ["A run with *no feasible found* met the constraints nowhere in its budget: it counts as "
                     "unsuccessful, has no gap (`feasible` is False in results.csv), and is an outcome, not a failure "
                     "of the run.", ""]
         skipped = results[(results["problem"] == family) & (results["status"] == "skipped")]

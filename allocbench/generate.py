@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from .family import DEFAULT_FAMILY, family_names, get_family
+
 SIDE = 1000.0           # the battlefield is [0, SIDE]^2
 RADIUS_RANGE = (40.0, 140.0)
 GENERATOR_VERSION = 1
@@ -61,20 +63,23 @@ TIGHTNESS = 0.8  # gap ranges: this share of a UAV's mean round trip load, as in
 
 
 def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int,
-                      side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE, problem: str = "lap",
+                      side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE, problem: str = DEFAULT_FAMILY,
                       tightness: float = TIGHTNESS) -> dict[str, Any]:
     """One instance document; instance ``index`` of a family is independent of how many are drawn.
 
     ``side`` is the field's edge (the field is [0, side]^2) and ``radius`` the (low, high) range the
     zone radii are drawn from uniformly; both are recorded in the document when not the defaults.
-    ``problem`` is the family written (lap, gap, bottleneck); for gap see :func:`gap_ranges`.
+    ``problem`` is the family written (lap, gap, bottleneck, or a registered one); a family with
+    fields of its own adds them (for gap see :func:`allocbench.families.gap_generate.gap_ranges`).
     """
-    if problem not in ("lap", "gap", "bottleneck"):
-        raise ValueError(f"--problem: unknown problem {problem!r} (expected one of lap, gap, bottleneck)")
-    if problem == "gap" and not (np.isfinite(tightness) and 0 < tightness <= 1):
-        raise ValueError(f"--tightness: must be in (0, 1], got {tightness:g}")
+    if problem not in family_names():
+        raise ValueError(f"--problem: unknown problem {problem!r} (expected one of {', '.join(family_names())})")
+    spec = get_family(problem)
+    options = {"tightness": tightness}
+    if spec.generate is not None:
+        spec.generate.check(options)
     from .distance import cost_matrix
-    from .harness import unreachable_problem
+    from .families import unreachable_problem
     from .instance import parse_instance
     if family not in FAMILIES:
         raise ValueError(f"--family: unknown family {family!r} (expected one of {', '.join(FAMILIES)})")
@@ -95,9 +100,7 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
     name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-s{seed}-{index:03d}"
     if custom:
         name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-f{side:g}-r{low:g}-{high:g}-s{seed}-{index:03d}"
-    if problem == "gap":
-        name = f"gap-{name.replace(f'-s{seed}-', f'-k{tightness:g}-s{seed}-')}"
-    elif problem != "lap":
+    if problem != DEFAULT_FAMILY:
         name = f"{problem}-{name}"
     for attempt in range(100):
         uavs, tasks, centers, radii = FAMILIES[family](rng, n_uavs, n_tasks, n_zones, side, (low, high))
@@ -112,19 +115,13 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
         if custom:
             doc["generator"].update(field=side, radius=[low, high])
             doc["description"] += f"; field {side:g} x {side:g}, radii {low:g} to {high:g}"
-        if problem != "lap":
+        if problem != DEFAULT_FAMILY:
             doc["problem"] = doc["generator"]["problem"] = problem
             doc["description"] = f"{problem}: " + doc["description"]
         instance = parse_instance({k: v for k, v in doc.items() if k != "problem"}, name)
         if not any(unreachable_problem(instance, m, cost_matrix(instance, m)) for m in ("exact",)):
-            if problem == "gap":
-                services = np.round(rng.uniform(0, 0.1 * side, n_tasks), 3)
-                doc["ranges"], raised = gap_ranges(instance, services, tightness)
-                doc["services"] = services.tolist()
-                doc["generator"].update(tightness=tightness, raised=raised)
-                doc["description"] += (f"; ranges {tightness:g} x each UAV's mean load (type C), capped so the "
-                                       f"nearest-UAV assignment overloads one, {raised} raised so that a feasible "
-                                       "assignment exists under every model")
+            if spec.generate is not None:
+                spec.generate.fields(doc, instance, rng, side, options)
                 parse_instance(doc, name)
             return doc
     raise ValueError(f"could not place {n_zones} zones leaving every task reachable after 100 attempts")
@@ -132,7 +129,7 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
 
 def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
                  out: str | Path, side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE,
-                 problem: str = "lap", tightness: float = TIGHTNESS) -> list[Path]:
+                 problem: str = DEFAULT_FAMILY, tightness: float = TIGHTNESS) -> list[Path]:
     """Write ``count`` instance files into ``out``; the same arguments write the same files."""
     if count < 1:
         raise ValueError(f"--count: must be at least 1, got {count}")
@@ -145,39 +142,3 @@ def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int
         path.write_text(json.dumps(doc, indent=1) + "\n")
         paths.append(path)
     return paths
-
-
-def gap_ranges(instance: Any, services: np.ndarray, tightness: float) -> tuple[list[float], int]:
-    """Ranges that bind and leave a feasible assignment under every distance model.
-
-    The weight of a pair is its largest round trip over the three models plus the service, so an
-    assignment feasible for these weights is feasible under every model. Each range starts at
-    ``tightness`` x the UAV's mean load over all tasks (sum_j w_ij / n_uavs, Martello and Toth's type
-    C), capped at ``tightness`` x the heaviest load of the nearest-UAV assignment under any model, so
-    that giving every task its cheapest UAV overloads one (in a uniform layout type C alone is often
-    that loose). Tasks are then placed cheapest pair first where they fit, and a task that fits
-    nowhere goes to the UAV it overloads least, whose range is raised to fit it (counted in
-    ``raised``).
-    """
-    from .distance import one_way_matrix
-    per_model = [2 * one_way_matrix(instance, m) + services[None, :] for m in ("euclidean", "fast", "exact")]
-    weights = np.max(per_model, axis=0)
-    n_uavs, n_tasks = weights.shape
-    nearest_peak = min(float(np.bincount(w.argmin(axis=0), weights=w.min(axis=0), minlength=n_uavs).max())
-                       for w in per_model)
-    ranges = np.minimum(tightness * weights.sum(axis=1) / n_uavs, tightness * nearest_peak)
-    loads = np.zeros(n_uavs)
-    placed = np.zeros(n_tasks, dtype=bool)
-    for flat in np.argsort(weights, axis=None, kind="stable"):
-        i, j = divmod(int(flat), n_tasks)
-        if not placed[j] and loads[i] + weights[i, j] <= ranges[i]:
-            loads[i] += weights[i, j]
-            placed[j] = True
-    raised = set()
-    for j in np.flatnonzero(~placed):
-        i = int(np.argmin(loads + weights[:, j] - ranges))
-        loads[i] += weights[i, j]
-        ranges[i] = max(ranges[i], loads[i])
-        raised.add(i)
-    # rounded up at 3 decimals: never below a load
-    return [float(np.ceil(r * 1000) / 1000) for r in ranges], len(raised)

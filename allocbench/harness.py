@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 
 from .api import FAILED_STATUSES
 from .failures import describe_failure
-from .families import problem_data
+from .families import problem_data, unreachable_problem  # noqa: F401 - unreachable_problem: its old home
+from .family import DEFAULT_FAMILY, get_family
 from .identity import code_identity, git_state
 from .instance import Instance, InstanceError, load_instance
+from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .solvers import DEFAULT_BUDGET, SOLVERS, registered, resolve_solver
 from .solvers.paper_de import CONSTRAINT_HANDLINGS, OPEN_READINGS
-from .solvers.base import InfeasibleError, check_cost_matrix
-from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .store import ResultStore, StoreError
 
 
@@ -52,7 +52,7 @@ class RunSpec:
     time_limit_s: float | None
     code_id: str
     params: dict[str, Any] = field(default_factory=dict, compare=False)
-    problem: str = "lap"
+    problem: str = DEFAULT_FAMILY
 
 
 @dataclass
@@ -95,9 +95,9 @@ def run_key(instance_hash: str, matrix_hash: str, model: str, solver: str, repet
 
 
 def data_hash(data: Any) -> str:
-    """Content hash of what a run solves: the matrix alone for lap (as before), else the family
-    and every array."""
-    if data.family == "lap":
+    """Content hash of what a run solves: the matrix alone for the default family, lap (as before
+    families), else the family and every array."""
+    if data.family == DEFAULT_FAMILY:
         return matrix_hash(data.costs)
     parts = [data.family, matrix_hash(data.costs)]
     parts += [matrix_hash(np.atleast_2d(a)) for a in (data.weights, data.capacities) if a is not None]
@@ -136,26 +136,6 @@ def find_instance_files(directory: str | Path) -> list[Path]:
     outputs = {p.parent for p in root.rglob("store.sqlite") if p.parent != root}
     return sorted(p for p in root.rglob("*.json") if p.is_file() and not is_output_file(p)
                   and not any(parent in outputs for parent in p.parents))
-
-
-def unreachable_problem(instance: Instance, model: str, costs: NDArray[np.float64]) -> str | None:
-    """A one-line ``FILE: FIELD[index]: problem`` if no complete assignment exists, else None.
-    (gap has no such test: a UAV may stay idle, and a task no UAV can fly within its range is
-    refused by :func:`allocbench.families.problem_data`.)"""
-    if instance.problem == "gap":
-        return None
-    try:
-        check_cost_matrix(costs)
-    except InfeasibleError as exc:
-        finite = np.isfinite(costs)
-        if costs.shape[0] >= costs.shape[1] and (~finite.any(axis=0)).any():
-            j = int(np.flatnonzero(~finite.any(axis=0))[0])
-            return f"{instance.path}: tasks[{j}]: no UAV can reach this task under model {model!r}"
-        if costs.shape[0] < costs.shape[1] and (~finite.any(axis=1)).any():
-            i = int(np.flatnonzero(~finite.any(axis=1))[0])
-            return f"{instance.path}: uavs[{i}]: this UAV can reach no task under model {model!r}"
-        return f"{instance.path}: costs: {exc} under model {model!r}"
-    return None
 
 
 def file_hash(path: str | Path) -> str:
@@ -213,7 +193,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             plan.matrices[(instance.name, model)] = costs
             plan.data[(instance.name, model)] = data
             key = data_hash(data)
-            plan.by_hash[key] = costs if data.family == "lap" else data
+            plan.by_hash[key] = data
             pairs = costs.shape[0] * costs.shape[1]
             chosen = (specs + (extra if instance.paper_references else [])
                       + (constrained if data.capacities is not None else []))
@@ -270,7 +250,7 @@ def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
     from .certificate import COMPILED_FROM
     seen: set[tuple[str, str, bool]] = set()
     for spec in specs:
-        large = spec.problem == "lap" and _n_tasks(data[spec.matrix_key]) >= COMPILED_FROM
+        large = get_family(spec.problem).warm_certificate and _n_tasks(data[spec.matrix_key]) >= COMPILED_FROM
         solver = registered(spec.solver)
         key = (spec.solver, spec.problem, large)
         if key in seen or not (large or (solver is not None and solver.compiled)):
@@ -768,8 +748,8 @@ def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> li
 
 def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Path],
            progress: Callable[[int, int, Any], None] | None, say: Callable[[str], None]) -> SweepOutcome:
-    from .identity import provenance
     from .analysis import analyse
+    from .identity import provenance
     from .outputs import write_outputs
     out = Path(config.out)
     store_path = out / "store.sqlite"

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from .bootstrap import cell_rng, median_interval
+from .family import DEFAULT_FAMILY
 from .metrics import Tables, flags, wilson_interval
 from .profiles import family_of
 
@@ -20,7 +21,7 @@ HEADLINE_COLUMNS = ["problem", "solver", "mean_rank", "rank_verdict", "runs", "p
 
 
 def _rank_test(tables: Tables, family: str) -> Any:
-    return tables.rank_test if family == "lap" else tables.families.get(family, {}).get("rank_test")
+    return tables.rank_test if family == DEFAULT_FAMILY else tables.families.get(family, {}).get("rank_test")
 
 
 def _verdict(test: Any, solver: str, alpha: float = 0.05) -> tuple[float, str]:

@@ -16,8 +16,8 @@ from typing import Any
 
 PACKAGE = Path(__file__).resolve().parent
 # The files whose code decides a run's result (distance code is covered by the matrix hash).
-_RUN_CODE = ("problem.py", "counted_kernel.py", "api.py", "certificate.py", "certificate_kernel.py", "families.py",
-             "bounds.py", "solvers")
+_RUN_CODE = ("family.py", "cost_arrays.py", "problem.py", "counted_kernel.py", "api.py", "certificate.py",
+             "certificate_kernel.py", "bounds.py", "families", "solvers")
 
 
 def _digest(*parts: bytes) -> str:

@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .family import DEFAULT_FAMILY, family_names, get_family
+
 GEOMETRIC_MODELS = ("euclidean", "fast", "exact")
 MATRIX_MODEL = "matrix"
 ALL_MODELS = GEOMETRIC_MODELS + (MATRIX_MODEL,)
@@ -23,8 +25,8 @@ MAX_COORDINATE = 1e100
 MAX_COST = 1e290
 
 _TOP_KEYS = {"name", "description", "uavs", "tasks", "zones", "models", "reference", "costs",
-             "generator", "clearance", "problem", "ranges", "services", "weights", "capacities"}
-PROBLEMS = ("lap", "gap", "bottleneck")  # one task per UAV (sum); several within range (sum); one each (max)
+             "generator", "clearance", "problem"}  # and every registered family's own keys
+_FAMILY_FIELDS = ("ranges", "services", "weights", "capacities")  # gap's, kept as Instance fields
 _ZONE_KEYS = {"center", "radius"}
 _REFERENCE_KEYS = {"source", "model", "best", "mean", "median", "worst", "variance", "runs",
                    "values", "solution", "decimals"}
@@ -68,11 +70,12 @@ class Instance:
     costs: NDArray[np.float64] | None = None  # matrix-only instance; inf = forbidden pair
     generator: dict[str, Any] = field(default_factory=dict)
     clearance: float = 0.0  # safety margin added to every zone's radius by every model
-    problem: str = "lap"    # the family: lap, gap or bottleneck
+    problem: str = DEFAULT_FAMILY  # the family: a registered name (lap, gap, bottleneck, or a user's)
     ranges: NDArray[np.float64] | None = None      # gap, coordinates: each UAV's flight range
     services: NDArray[np.float64] | None = None    # gap, coordinates: range a task uses on site
     weights: NDArray[np.float64] | None = None     # gap, matrix-only: range task j uses on UAV i
     capacities: NDArray[np.float64] | None = None  # gap, matrix-only: each UAV's capacity
+    extra: dict[str, Any] = field(default_factory=dict)  # a user family's own fields, as its parser gave them
 
     @property
     def n_uavs(self) -> int:
@@ -92,9 +95,9 @@ class Instance:
 
     @property
     def paper_references(self) -> tuple[Reference, ...]:
-        """The figures the paper's-experiments analysis reads (lap only). A gap or bottleneck
-        reference is a published optimum, shown in its family's section of the report."""
-        return self.reference if self.problem == "lap" else ()
+        """The figures the paper's-experiments analysis reads (the paper's own family, lap). A gap
+        or bottleneck reference is a published optimum, shown in its family's section of the report."""
+        return self.reference if get_family(self.problem).paper else ()
 
 
 def _shown(value: Any, limit: int = 60) -> str:
@@ -207,7 +210,8 @@ def load_instance(path: str | Path) -> Instance:
 def parse_instance(data: Any, path: str = "<instance>", default_name: str = "instance") -> Instance:
     """Validate an already-parsed JSON document as an instance (see :func:`load_instance`)."""
     check = _Checker(path)
-    check.keys(data, _TOP_KEYS, "")
+    families = [get_family(name) for name in family_names()]
+    check.keys(data, _TOP_KEYS.union(*(f.instance_keys for f in families)), "")
     name = check.text(data.get("name", default_name), "name", required=True)
     description = check.text(data.get("description", ""), "description")
     generator = data.get("generator", {})
@@ -218,15 +222,16 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
         raise check.fail("clearance", f"must be >= 0, got {data['clearance']}")
     if clearance and "costs" in data:
         raise check.fail("clearance", "has no meaning for a matrix-only instance (costs)")
-    problem = data.get("problem", "lap")
-    if problem not in PROBLEMS:
-        raise check.fail("problem", f"unknown problem {_shown(problem)} (expected one of {', '.join(PROBLEMS)})")
+    problem = data.get("problem", DEFAULT_FAMILY)
+    if not isinstance(problem, str) or problem not in family_names():
+        raise check.fail("problem", f"unknown problem {_shown(problem)} (expected one of {', '.join(family_names())})")
+    family = get_family(problem)
     matrix_only = "costs" in data
-    for key, needs in (("ranges", "coordinate"), ("services", "coordinate"), ("weights", "matrix-only"),
-                       ("capacities", "matrix-only")):
-        if key in data and (problem != "gap" or (needs == "matrix-only") != matrix_only):
-            raise check.fail(key, f"belongs only to a {needs} gap instance (problem \"gap\" with "
-                                  f"{'costs' if needs == 'matrix-only' else 'uavs and tasks'})")
+    for owner in families:
+        for key, needs in owner.instance_keys.items():
+            if key in data and (owner is not family or (needs == "matrix-only") != matrix_only):
+                raise check.fail(key, f"belongs only to a {needs} {owner.name} instance (problem \"{owner.name}\" "
+                                      f"with {'costs' if needs == 'matrix-only' else 'uavs and tasks'})")
 
     if "costs" in data:
         for key in ("uavs", "tasks", "zones"):
@@ -251,19 +256,15 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
         _check_not_at_contact(check, tasks, "tasks", centers, radii + clearance)
         allowed_models = GEOMETRIC_MODELS
 
-    gap_fields: dict[str, NDArray[np.float64]] = {}
-    if problem == "gap":
-        gap_fields = _parse_gap(check, data, costs, len(uavs), len(tasks))
-        if costs is None:
-            _check_ranges_straight(check, uavs, tasks, gap_fields["ranges"], gap_fields["services"])
+    own_fields = family.parse_instance(check, data, costs, uavs, tasks) if family.parse_instance else {}
     models = _parse_models(check, data.get("models"), allowed_models)
     reference = tuple(_parse_reference(check, entry, f"reference[{i}]", len(uavs) if costs is None
                                        else costs.shape[0], len(tasks) if costs is None else costs.shape[1])
                       for i, entry in enumerate(_as_list(check, data.get("reference", []), "reference")))
     for i, ref in enumerate(reference):
-        if ref.solution is not None and problem == "gap":
+        if ref.solution is not None and family.per_task:
             raise check.fail(f"reference[{i}].solution", "a reported solution is read as one task per UAV; it is "
-                                                        "not supported for a gap instance")
+                                                        f"not supported for a {problem} instance")
         if ref.model not in allowed_models:
             raise check.fail(f"reference[{i}].model",
                              f"unknown model {ref.model!r} for this instance (expected one of "
@@ -272,7 +273,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
                     tasks=_frozen(tasks), zone_centers=_frozen(centers), zone_radii=_frozen(radii),
                     models=models, reference=reference,
                     costs=None if costs is None else _frozen(costs), generator=generator, clearance=clearance,
-                    problem=problem, **{key: _frozen(value) for key, value in gap_fields.items()})
+                    problem=problem, **{key: _frozen(value) for key, value in own_fields.items() if key in _FAMILY_FIELDS},
+                    extra={key: value for key, value in own_fields.items() if key not in _FAMILY_FIELDS})
 
 
 def _numbers(check: _Checker, value: Any, where: str, count: int, what: str, low: float,
@@ -287,58 +289,6 @@ def _numbers(check: _Checker, value: Any, where: str, count: int, what: str, low
         i = int(np.flatnonzero(bad)[0])
         raise check.fail(f"{where}[{i}]", f"must be {'>' if strict else '>='} {low:g}, got {items[i]}")
     return out
-
-
-def _parse_gap(check: _Checker, data: dict[str, Any], costs: NDArray[np.float64] | None, n_uavs: int,
-               n_tasks: int) -> dict[str, NDArray[np.float64]]:
-    """The gap fields: ranges (+ services) for coordinates, weights + capacities for a matrix."""
-    if costs is None:
-        if "ranges" not in data:
-            raise check.fail("ranges", "missing required key (a coordinate gap instance gives each UAV's range)")
-        ranges = _numbers(check, data["ranges"], "ranges", n_uavs, "UAV", 0.0, strict=True)
-        services = (_numbers(check, data["services"], "services", n_tasks, "task", 0.0, strict=False)
-                    if "services" in data else np.zeros(n_tasks))
-        return dict(ranges=ranges, services=services)
-    n_uavs, n_tasks = costs.shape
-    for key in ("weights", "capacities"):
-        if key not in data:
-            raise check.fail(key, "missing required key (a matrix-only gap instance gives costs, weights and "
-                                  "capacities)")
-    rows = _as_list(check, data["weights"], "weights")
-    if len(rows) != n_uavs:
-        raise check.fail("weights", f"has {len(rows)} rows, expected one per UAV like costs ({n_uavs})")
-    weights = np.empty((n_uavs, n_tasks))
-    for i, row in enumerate(rows):
-        if not isinstance(row, list) or len(row) != n_tasks:
-            raise check.fail(f"weights[{i}]", f"expected a list of {n_tasks} numbers like costs[{i}]")
-        for j, entry in enumerate(row):
-            if entry is None and not math.isfinite(costs[i, j]):
-                weights[i, j] = math.inf
-                continue
-            if entry is None:
-                raise check.fail(f"weights[{i}][{j}]", "null is allowed only where costs is null too")
-            weights[i, j] = check.number(entry, f"weights[{i}][{j}]", MAX_COST)
-            if weights[i, j] < 0:
-                raise check.fail(f"weights[{i}][{j}]", f"must be >= 0, got {entry}")
-    capacities = _numbers(check, data["capacities"], "capacities", n_uavs, "UAV", 0.0, strict=False)
-    fits = np.isfinite(costs) & (weights <= capacities[:, None])
-    for j in np.flatnonzero(~fits.any(axis=0)):
-        raise check.fail(f"weights[*][{j}]", f"task {j} fits no UAV: its weight exceeds every allowed UAV's "
-                                             "capacity")
-    return dict(weights=weights, capacities=capacities)
-
-
-def _check_ranges_straight(check: _Checker, uavs: NDArray[np.float64], tasks: NDArray[np.float64],
-                           ranges: NDArray[np.float64], services: NDArray[np.float64]) -> None:
-    """A task no UAV can fly even in a straight line there and back within its range is rejected
-    here; every distance model is at least the straight line, so no model could serve it."""
-    straight = np.hypot(uavs[:, None, 0] - tasks[None, :, 0], uavs[:, None, 1] - tasks[None, :, 1])
-    fits = 2 * straight + services[None, :] <= ranges[:, None] * (1 + 1e-12)
-    for j in np.flatnonzero(~fits.any(axis=0)):
-        i = int(np.argmin(2 * straight[:, j] - ranges))
-        raise check.fail(f"tasks[{j}]", f"no UAV can fly this task within its range, even in a straight line "
-                                        f"(round trip {2 * straight[i, j] + services[j]:.6g} with service for the "
-                                        f"closest fit, UAV {i} with range {ranges[i]:g})")
 
 
 def _as_list(check: _Checker, value: Any, where: str) -> list[Any]:

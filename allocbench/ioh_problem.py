@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .family import get_family
 from .problem import Problem
 
 NO_BUDGET = 2**62  # IOH keeps its own budget; the counted problem never stops an IOH run on its own
@@ -64,7 +65,7 @@ def ioh_problem(costs: Any, problem: str | None = None, weights: Any = None, cap
     from .families import as_data
     data = as_data(costs, problem, weights, capacities)
     counted = Problem.from_data(data, budget=int(budget))
-    gap = data.family == "gap"
+    gap = get_family(data.family).per_task
     size = data.n_tasks if gap else max(data.n_uavs, data.n_tasks)
     best: tuple[list[int], float] | None = None
     note = "not computed (optimum=False)"

@@ -12,8 +12,9 @@ import numpy as np
 import pandas as pd
 
 from .bootstrap import cell_rng, ert_interval, mean_interval, median_interval
-from .instance import Instance
 from .columns import RESULT_FIELDS, SUMMARY_FIELDS
+from .family import DEFAULT_FAMILY, Family, get_family
+from .instance import Instance
 
 
 @dataclass
@@ -85,6 +86,11 @@ def relative_gap(cost: float, optimum: float) -> float:
     return (cost - optimum) / abs(optimum)
 
 
+def _of(record: dict[str, Any]) -> Family:
+    """The family of a record (lap when it names none, as records written before families did)."""
+    return get_family(record.get("problem") or DEFAULT_FAMILY)
+
+
 def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
     """Per (instance, model), the least proven cost (any solver): a verified certificate (lap,
     bottleneck), or for gap a cost at the certified bound, or an engine's zero-gap optimum, but
@@ -93,7 +99,7 @@ def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
     claims: dict[tuple[str, str], list[float]] = {}
     for r in records:
         key = (r["instance"], r["model"])
-        if r.get("problem", "lap") == "gap" and r["kind"] == "exact" and r["status"] == "optimal":
+        if _of(r).proof_by_agreement and r["kind"] == "exact" and r["status"] == "optimal":
             claims.setdefault(key, []).append(r["cost"])
         if r["proven"] and math.isfinite(r["cost"]):
             best[key] = min(best.get(key, math.inf), r["cost"])
@@ -105,10 +111,10 @@ def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
 
 
 def bound_figures(records: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[float, float]]:
-    """Per (instance, model) of gap: (best known feasible cost, certified lower bound)."""
+    """Per (instance, model) of a bounded family (gap): (best known feasible cost, certified lower bound)."""
     out: dict[tuple[str, str], tuple[float, float]] = {}
     for r in records:
-        if r.get("problem", "lap") != "gap":
+        if not _of(r).bounded:
             continue
         key = (r["instance"], r["model"])
         known, bound = out.get(key, (math.inf, -math.inf))
@@ -182,7 +188,7 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
             failed=failed, feasible=feasible if ran else None,
             read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
             run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id"),
-            certificate_s=r.get("certificate_s"), problem=r.get("problem", "lap"), total=r.get("total", math.nan),
+            certificate_s=r.get("certificate_s"), problem=r.get("problem") or DEFAULT_FAMILY, total=r.get("total", math.nan),
             best_known=known if math.isfinite(known) else math.nan,
             lower_bound=lower if math.isfinite(lower) else math.nan,
             gap_at_most=(_no_negative_zero(relative_gap(cost, lower)) if feasible and math.isfinite(lower) and lower > 0
@@ -283,7 +289,7 @@ def cross_check(results: pd.DataFrame) -> list[str]:
             if hi - lo > AGREE_RTOL * max(1.0, abs(lo)):
                 values = ", ".join(f"{s}={c:.12g}" for s, c in zip(finite["solver"], finite["cost"]))
                 problems.append(f"{name} / {model}: exact solvers disagree on the optimum ({values})")
-        if cell["problem"].iloc[0] == "gap":
+        if get_family(cell["problem"].iloc[0]).bounded:
             continue  # disagreeing claims are problems (above); no claim at all is bounds_only's
         if not cell["proven"].any():
             problems.append(f"{name} / {model}: no exact solver produced a proven optimum")
@@ -301,16 +307,17 @@ def below_optimum(results: pd.DataFrame) -> list[str]:
 
 
 def bounds_only(results: pd.DataFrame) -> list[str]:
-    """gap instance x models where no engine claimed an optimum (each stopped at the time limit or
+    """Instance x models of a bounded family (gap) where no engine claimed an optimum (each stopped at the time limit or
     failed): expected beyond the engines' reach, reported with best known cost and bound, never
     called optimal, and not a failed cross-check."""
     lines = []
-    exact = results[(results["kind"] == "exact") & (results["status"] != "skipped") & (results["problem"] == "gap")]
+    bounded = results["problem"].map(lambda name: get_family(name).bounded).astype(bool)
+    exact = results[(results["kind"] == "exact") & (results["status"] != "skipped") & bounded]
     for (name, model), cell in exact.groupby(["instance", "model"], sort=True):
         if np.isfinite(cell["optimum"].astype(float)).any() or (cell["status"] == "optimal").any():
             continue
         known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
-        lines.append(f"{name} / {model}: gap: no engine proved the optimum within the time limit "
+        lines.append(f"{name} / {model}: {cell['problem'].iloc[0]}: no engine proved the optimum within the time limit "
                      f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
                      f"{known:.10g}, certified lower bound {lower:.10g} (gap at most {relative_gap(known, lower):.3%}); "
                      "it is never called optimal")
@@ -374,9 +381,9 @@ def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
 
 
 def _family(inst: Instance) -> str:
-    """The generator family, prefixed by the problem family unless lap (they are never pooled)."""
+    """The generator layout, prefixed by the problem family unless lap (they are never pooled)."""
     layout = str(inst.generator.get("family", "?"))
-    return layout if inst.problem == "lap" else f"{inst.problem} {layout}"
+    return f"{get_family(inst.problem).prefix}{layout}"
 
 
 SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "feasible", "gap_mean",

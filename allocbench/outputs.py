@@ -12,9 +12,10 @@ import numpy as np
 
 from . import anytime_report
 from .drawing import Drawn, Figure
+from .family import get_family
 from .instance import Instance
-from .metrics import Tables
 from .markdown import csv_safe, file_stem
+from .metrics import Tables
 from .report import render_markdown
 
 
@@ -93,7 +94,7 @@ def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -
         claimed = [ref.model for ref in inst.reference if ref.model in models]
         if not inst.is_matrix and claimed:
             model = claimed[0]
-        if not inst.is_matrix and inst.problem != "gap":  # a map draws one flight per UAV
+        if not inst.is_matrix and not get_family(inst.problem).per_task:  # a map draws one flight per UAV
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
                 path = folder / f"map-{file_stem(name)}.png"

@@ -22,9 +22,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .family import CAPACITY_RTOL, DEFAULT_FAMILY, Evaluator, ProblemData, entries, get_family
+
+__all__ = ["CAPACITY_RTOL", "DEFAULT_BUDGET", "BudgetExhausted", "EvaluationLog", "Problem", "TimeLimitReached",
+           "as_assignment", "as_task_array", "private_copy"]
+
 DEFAULT_BUDGET = 20_000  # Np 100 x G 200, as in the paper
-FAMILIES = ("lap", "gap", "bottleneck")
-CAPACITY_RTOL = 1e-9  # a load may exceed its capacity by this share (at least 1e-9 absolute): rounding
 _RTOL = 1e-9  # fractional charges are summed in floating point: compare within this share of the budget
 _PLAIN_PAGES_BYTES = 1 << 24  # from 16 MiB (n = 1449 square) the private copy is mapped
 
@@ -72,7 +75,6 @@ class EvaluationLog:
     history: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best, seconds)
     started: float = field(default_factory=time.perf_counter)
     read_costs: bool = False
-    offsets: dict[int, NDArray[np.int64]] = field(default_factory=dict)  # per batch size, for _validate
 
     @property
     def tolerance(self) -> float:
@@ -83,11 +85,11 @@ class EvaluationLog:
         return int(math.ceil(self.used - self.tolerance)) if self.used > 0 else 0
 
 
-@dataclass(frozen=True)
 class Problem:
-    """One instance of an assignment family as a solver sees it.
+    """One instance of a problem family as a solver sees it.
 
-    ``family`` is one of
+    The family (:class:`allocbench.Family`, by its registered name) says what an assignment is and
+    how it scores; the built-in ones are
 
     * ``"lap"``: each UAV at most one task, each task at most one UAV, and ``min(n_uavs, n_tasks)``
       pairs served; minimise the total cost. An assignment is a sequence of length ``n_uavs``
@@ -109,81 +111,71 @@ class Problem:
         Evaluations the solver may spend.
     time_limit_s : float, optional
         Wall time the run may take; past it the next evaluation stops the solver.
+    family : str
+        A registered family's name (default ``"lap"``).
     params : dict, optional
         The solver's parameters for this run.
-    _weights, _capacities : array_like, optional
-        ``gap`` only: ``n_uavs x n_tasks`` weights (``inf`` where forbidden) and ``n_uavs``
-        capacities. :meth:`from_data` builds a problem from a :class:`allocbench.families.ProblemData`.
+    weights, capacities : array_like, optional
+        ``gap``: ``n_uavs x n_tasks`` weights (``inf`` where forbidden) and ``n_uavs`` capacities.
+        :meth:`from_data` builds a problem from a :class:`allocbench.ProblemData`.
     """
 
-    _costs: ArrayLike = field(repr=False)
-    budget: int = DEFAULT_BUDGET
-    time_limit_s: float | None = None
-    family: str = "lap"
-    params: dict[str, Any] = field(default_factory=dict)
-    _log: EvaluationLog = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
-    _lookup: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
-    _penalty: float = field(default=1.0, repr=False, compare=False)
-    _rows: NDArray[np.int64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
-    _weights: ArrayLike | None = field(default=None, repr=False)
-    _capacities: ArrayLike | None = field(default=None, repr=False)
-    _load_table: NDArray[np.float64] = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
-
-    @classmethod
-    def from_data(cls, data: Any, budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
-                  params: dict[str, Any] | None = None) -> Problem:
-        """The counted problem of a :class:`allocbench.families.ProblemData`."""
-        return cls(data.costs, budget=budget, time_limit_s=time_limit_s, family=data.family,
-                   params=dict(params or {}), _weights=data.weights, _capacities=data.capacities)
-
-    def __post_init__(self) -> None:
-        matrix = private_copy(self._costs)  # nothing a solver does reaches the caller
+    def __init__(self, costs: ArrayLike, budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
+                 family: str = DEFAULT_FAMILY, params: dict[str, Any] | None = None, weights: ArrayLike | None = None,
+                 capacities: ArrayLike | None = None) -> None:
+        matrix = private_copy(costs)  # nothing a solver does reaches the caller
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
         matrix.setflags(write=False)
-        if self.family not in FAMILIES:
-            raise ValueError(f"unknown problem family {self.family!r} (expected one of {', '.join(FAMILIES)})")
-        if self.family == "gap":
-            if self._weights is None or self._capacities is None:
-                raise ValueError("a gap problem needs weights and capacities")
-            weights = np.array(self._weights, dtype=float)
-            capacities = np.array(self._capacities, dtype=float).ravel()
+        spec = get_family(family)
+        if (weights is None) != (capacities is None):
+            raise ValueError("give both weights and capacities, or neither")
+        if weights is not None:
+            weights = np.array(weights, dtype=float)
+            capacities = np.array(capacities, dtype=float).ravel()
             if weights.shape != matrix.shape or capacities.shape != (matrix.shape[0],):
-                raise ValueError(f"gap: weights must be {matrix.shape} and capacities ({matrix.shape[0]},), got "
+                raise ValueError(f"{family}: weights must be {matrix.shape} and capacities ({matrix.shape[0]},), got "
                                  f"{weights.shape} and {capacities.shape}")
             weights.setflags(write=False)
             capacities.setflags(write=False)
-            object.__setattr__(self, "_weights", weights)
-            object.__setattr__(self, "_capacities", capacities)
-        deadline = None if self.time_limit_s is None else time.perf_counter() + float(self.time_limit_s)
-        for name, value in (("_costs", matrix), ("budget", int(self.budget)), ("params", dict(self.params)),
-                            ("_log", EvaluationLog(budget=float(self.budget), deadline=deadline)),
-                            ("_rows", np.arange(matrix.shape[0]))):
-            object.__setattr__(self, name, value)
+        if spec.arrays and weights is None:
+            raise ValueError(f"a {family} problem needs {' and '.join(spec.arrays)}")
+        self._family = spec
+        self._costs = matrix
+        self._data = ProblemData(family, matrix, weights if spec.arrays else None,
+                                 capacities if spec.arrays else None)
+        self._evaluator: Evaluator | None = None  # built on the first evaluation
+        self.family = family
+        self.budget = int(budget)
+        self.time_limit_s = time_limit_s
+        self.params = dict(params or {})
+        deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
+        self._log = EvaluationLog(budget=float(self.budget), deadline=deadline)
 
-    def _tables(self) -> None:
-        """The evaluation tables, built on the first evaluation: an exact solver that only reads
-        ``costs`` never pays for them (three passes over the matrix)."""
-        matrix = self._costs
-        n_uavs, n_tasks = matrix.shape
-        finite = np.isfinite(matrix)
-        largest = float(np.abs(matrix[finite]).max()) if finite.any() else 1.0
-        served = n_tasks if self.family == "gap" else min(n_uavs, n_tasks)
-        penalty = 1.0 + 2.0 * served * max(largest, 1.0)
-        if self.family == "gap":
-            weights = self._weights
-            usable = finite & np.isfinite(weights)
-            lookup = np.where(usable, matrix, penalty)
-            for name, value in (("_lookup", lookup), ("_penalty", penalty),
-                                ("_load_table", np.where(usable, weights, 0.0))):
-                object.__setattr__(self, name, value)
-            return
-        lookup = np.zeros((n_uavs, n_tasks + 1))  # column n_tasks (index -1) is "idle": it costs nothing
-        lookup[:, :n_tasks] = np.where(finite, matrix, penalty)
-        for name, value in (("_lookup", lookup), ("_penalty", penalty)):
-            object.__setattr__(self, name, value)
+    @classmethod
+    def from_data(cls, data: ProblemData, budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
+                  params: dict[str, Any] | None = None) -> Problem:
+        """The counted problem of a :class:`allocbench.ProblemData`."""
+        return cls(data.costs, budget=budget, time_limit_s=time_limit_s, family=data.family,
+                   params=dict(params or {}), weights=data.weights, capacities=data.capacities)
+
+    def __repr__(self) -> str:
+        return (f"Problem(family={self.family!r}, shape={self._costs.shape}, budget={self.budget}, "
+                f"time_limit_s={self.time_limit_s})")
+
+    def _scorer(self) -> Evaluator:
+        """The family's evaluation tables, built on the first evaluation: an exact solver that only
+        reads ``costs`` never pays for them (three passes over the matrix)."""
+        if self._evaluator is None:
+            self._evaluator = self._family.evaluator(self._data, self._costs)
+        return self._evaluator
 
     # -- data --------------------------------------------------------------------------------
+    @property
+    def log(self) -> EvaluationLog:
+        """What the harness records of this run (read it; the harness, not the solver, writes it)."""
+        return self._log
+
     @property
     def costs(self) -> NDArray[np.float64]:
         """The cost matrix (read-only). Reading it is recorded: direct reads are not counted work."""
@@ -202,35 +194,34 @@ class Problem:
 
     @property
     def n_pairs(self) -> int:
-        """Pairs a complete assignment serves: min(n_uavs, n_tasks), or n_tasks for gap."""
-        return self.n_tasks if self.family == "gap" else min(self.n_uavs, self.n_tasks)
+        """Pairs a complete assignment serves: n_tasks for a family with an entry per task (gap),
+        else min(n_uavs, n_tasks)."""
+        return self.n_tasks if self._family.per_task else min(self.n_uavs, self.n_tasks)
 
     @property
     def length(self) -> int:
-        """Entries of an assignment: one per UAV (lap, bottleneck) or one per task (gap)."""
-        return self.n_tasks if self.family == "gap" else self.n_uavs
+        """Entries of an assignment: one per task (gap) or one per UAV (lap, bottleneck)."""
+        return entries(self._family, self.n_uavs, self.n_tasks)
 
     @property
     def weights(self) -> NDArray[np.float64]:
         """gap: the range task j uses on UAV i (read-only; reading is recorded like ``costs``)."""
-        if self.family != "gap":
+        if self._data.weights is None:
             raise AttributeError(f"a {self.family} problem has no weights")
         self._log.read_costs = True
-        return self._weights  # type: ignore[return-value]
+        return self._data.weights
 
     @property
     def capacities(self) -> NDArray[np.float64]:
         """gap: each UAV's capacity (its range), read-only."""
-        if self.family != "gap":
+        if self._data.capacities is None:
             raise AttributeError(f"a {self.family} problem has no capacities")
-        return self._capacities  # type: ignore[return-value]
+        return self._data.capacities
 
     @property
     def penalty(self) -> float:
         """What :meth:`evaluate` charges for each forbidden pair: more than any feasible total."""
-        if self._lookup is None:
-            self._tables()
-        return self._penalty
+        return self._scorer().penalty
 
     # -- counting ----------------------------------------------------------------------------
     @property
@@ -251,65 +242,12 @@ class Problem:
     def _exhausted(self) -> BudgetExhausted:
         return BudgetExhausted(f"stopped at the budget of {self.budget} evaluations")
 
-    def _validate(self, tasks: NDArray[np.int64]) -> None:
-        """Every row a valid assignment: lap and bottleneck, tasks in range, none twice, and
-        min(n_uavs, n_tasks) served; gap, a UAV in range for every task."""
-        if self.family == "gap":
-            low, high = int(tasks.min()), int(tasks.max())
-            if low < 0 or high >= self.n_uavs:
-                bad = low if low < 0 else high
-                raise ValueError(f"a gap assignment holds UAV {bad}, outside 0..{self.n_uavs - 1} (every task "
-                                 "is flown by one UAV)")
-            return
-        n_tasks = self.n_tasks
-        low, high = int(tasks.min()), int(tasks.max())
-        if low < -1 or high >= n_tasks:
-            bad = low if low < -1 else high
-            raise ValueError(f"assignment holds task {bad}, outside 0..{n_tasks - 1} (or -1 for idle)")
-        width = n_tasks + 1  # column n_tasks counts the idle UAVs (-1 wraps to it)
-        offsets = self._log.offsets.get(len(tasks))
-        if offsets is None:
-            offsets = self._log.offsets[len(tasks)] = np.arange(len(tasks))[:, None] * width
-        flat = ((tasks + width) % width + offsets).ravel() if low < 0 else (tasks + offsets).ravel()
-        counts = np.bincount(flat, minlength=len(tasks) * width).reshape(len(tasks), width)
-        if counts[:, :n_tasks].max() > 1:
-            raise ValueError("an assignment gives one task to two UAVs")
-        served = self.n_uavs - counts[:, n_tasks]
-        if (served != self.n_pairs).any():
-            raise ValueError(f"an assignment serves {int(served[served != self.n_pairs][0])} pairs, "
-                             f"expected {self.n_pairs}")
-
     def _feasible(self, value: float) -> bool:
         """Whether a value is that of a feasible assignment. A feasible total is at most
         served x max(|cost|, 1) = (penalty - 1) / 2; a forbidden pair or an overload adds at least
         ``penalty`` while the other entries take away at most that much less one, so every
         infeasible value lies above it."""
-        return value <= (self._penalty - 1.0) / 2.0
-
-    def _score(self, batch: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(value, total) of each row of a validated batch."""
-        if self._lookup is None:
-            self._tables()
-        if self.family == "gap":
-            columns = np.arange(self.n_tasks)
-            values = self._lookup[batch, columns].sum(axis=1)
-            k, m = len(batch), self.n_uavs
-            flat = (batch + np.arange(k)[:, None] * m).ravel()
-            loads = np.bincount(flat, weights=self._load_table[batch, columns].ravel(), minlength=k * m).reshape(k, m)
-            capacities = self._capacities
-            overload = np.maximum(loads - capacities - CAPACITY_RTOL * np.maximum(1.0, capacities), 0.0).sum(axis=1)
-            over = overload > 0
-            if over.any():
-                scale = max(1.0, float(capacities.sum()))
-                values = values + np.where(over, self._penalty * (1.0 + overload / scale), 0.0)
-            return values, values
-        picked = self._lookup[self._rows, batch]
-        totals = picked.sum(axis=1)
-        if self.family == "bottleneck":
-            idle = batch < 0
-            peaks = np.where(idle, -np.inf, picked).max(axis=1) if idle.any() else picked.max(axis=1)
-            return peaks, totals
-        return totals, totals
+        return value <= (self._scorer().penalty - 1.0) / 2.0
 
     def evaluate_many(self, assignments: ArrayLike) -> NDArray[np.float64]:
         """Values of a batch of assignments (rows); each row is one counted evaluation.
@@ -331,14 +269,15 @@ class Problem:
         if room <= 0:
             raise self._exhausted()
         batch = tasks[:room]
-        self._validate(batch)
-        values, totals = self._score(batch)
+        scorer = self._scorer()
+        scorer.validate(batch)
+        values, totals = scorer.score(batch)
         start = log.used
         log.used += len(batch)
         # every best-so-far improvement within the batch, in evaluation order (an IOHprofiler trace):
         # only entries at or below the running minimum of what came before them can improve
         before = np.minimum.accumulate(np.concatenate(([log.best_value], values[:-1])))
-        candidates = values <= before if self.family == "bottleneck" else values < before
+        candidates = values <= before if self._family.ties_by_total else values < before
         for k in np.flatnonzero(candidates):
             if self._better(float(values[k]), float(totals[k])):
                 self._record(batch[k], float(values[k]), start + k + 1, float(totals[k]))
@@ -361,25 +300,25 @@ class Problem:
         :class:`TimeLimitReached`, or ValueError for a row that is not an assignment). At most
         ``max_evaluations`` rows may be evaluated, and ``max_charged`` assignments logged by
         :func:`allocbench.counted_kernel.charge`, through one counter (they size the history)."""
-        if self.family == "gap":
+        scorer = self._scorer()
+        if scorer.kernel_tables is None:
             raise ValueError("the compiled counter serves lap and bottleneck problems")
+        lookup, peak = scorer.kernel_tables
         from . import counted_kernel as ck
-        if self._lookup is None:
-            self._tables()
         log = self._log
         capacity = max(0, min(int(max_evaluations), int(math.floor(log.budget - log.used + log.tolerance))))
         state = np.zeros(ck.STATE_SIZE)
         slots = {ck.USED: log.used, ck.BUDGET: log.budget, ck.TOLERANCE: log.tolerance, ck.BEST_VALUE: log.best_value,
                  ck.BEST_TOTAL: log.best_total, ck.BEST_COST: log.best_cost, ck.NFE_TO_BEST: log.nfe_to_best,
-                 ck.FEASIBLE_LIMIT: (self._penalty - 1.0) / 2.0,
+                 ck.FEASIBLE_LIMIT: (scorer.penalty - 1.0) / 2.0,
                  ck.DEADLINE: math.inf if log.deadline is None else log.deadline, ck.STARTED: log.started,
-                 ck.BOTTLENECK: float(self.family == "bottleneck"), ck.N_PAIRS: self.n_pairs,
+                 ck.BOTTLENECK: float(peak), ck.N_PAIRS: self.n_pairs,
                  ck.CAPACITY: int(max_evaluations), ck.LOG_CAPACITY: int(max_charged)}
         for slot, value in slots.items():
             state[slot] = value
         best_tasks = np.full(self.n_uavs, -1, dtype=np.int64)
         history = np.empty((capacity + max(0, int(max_charged)), 3))
-        counter = (self._lookup, state, np.zeros(self.n_tasks), best_tasks, history)
+        counter = (lookup, state, np.zeros(self.n_tasks), best_tasks, history)
         try:
             yield counter
         finally:
@@ -407,7 +346,7 @@ class Problem:
 
     def as_tasks(self, assignment: ArrayLike) -> NDArray[np.int64]:
         """An assignment of this family as an int64 array (ValueError if malformed)."""
-        return as_task_array(assignment, self.length, allow_idle=self.family != "gap")
+        return as_task_array(assignment, self.length, allow_idle=not self._family.per_task)
 
     def charge(self, evaluations: float, assignment: ArrayLike | None = None) -> None:
         """Declared accounting: charge ``evaluations`` (may be fractional) for work a solver did by
@@ -422,17 +361,18 @@ class Problem:
         log.used += evaluations
         if assignment is not None:
             tasks = self.as_tasks(assignment)
-            self._validate(tasks[None, :])
-            values, totals = self._score(tasks[None, :])
+            scorer = self._scorer()
+            scorer.validate(tasks[None, :])
+            values, totals = scorer.score(tasks[None, :])
             if self._better(float(values[0]), float(totals[0])):
                 self._record(tasks, float(values[0]), log.used, float(totals[0]))
 
     def _better(self, value: float, total: float) -> bool:
-        """A new best: a lower value, or (bottleneck) the same longest flight with a lower total."""
+        """A new best: a lower value, or (bottleneck) the same cost with a lower total."""
         log = self._log
         if _improves(value, log.best_value):
             return True
-        return (self.family == "bottleneck" and not _improves(log.best_value, value)
+        return (self._family.ties_by_total and not _improves(log.best_value, value)
                 and _improves(total, log.best_total))
 
     def _record(self, tasks: NDArray[np.int64], value: float, at: float, total: float) -> None:

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .bootstrap import cell_rng, ert_interval
+from .family import entries, get_family
 from .instance import Instance
 from .metrics import SUCCESS_RTOL
 
@@ -49,7 +50,7 @@ def family_of(inst: Instance | None) -> str:
     """The generator family of a generated instance; "paper" for one with published figures; else "given"."""
     if inst is None:
         return "given"
-    prefix = "" if inst.problem == "lap" else f"{inst.problem} "  # problem families are never pooled
+    prefix = get_family(inst.problem).prefix  # problem families are never pooled
     if inst.generator:
         kind = inst.generator.get("type")  # a published collection's type (A-E): types are never pooled
         return prefix + str(inst.generator.get("family", "generated")) + (f" type {str(kind).upper()}" if kind else "")
@@ -99,7 +100,7 @@ def _dimension(inst: Instance | None) -> int:
     """Entries of an assignment (gap: one per task; otherwise one per UAV): cocopp's dimension."""
     if inst is None:
         return 1
-    return max(1, inst.n_tasks if inst.problem == "gap" else inst.n_uavs)
+    return max(1, entries(get_family(inst.problem), inst.n_uavs, inst.n_tasks))
 
 
 def _points(history: list[list[float]] | None) -> np.ndarray:
@@ -340,6 +341,7 @@ def friedman(results: pd.DataFrame, hits: pd.DataFrame,
     critical difference at alpha = 0.05. None when fewer than three solvers or two blocks are
     comparable."""
     from scipy.stats import friedmanchisquare
+
     from .metrics import flags
     if hits.empty:
         return None

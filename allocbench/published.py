@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .family import get_family
 from .instance import Instance
 from .metrics import SUCCESS_RTOL, optimal_assignment, relative_gap
 from .solvers.base import assignment_cost
@@ -57,7 +58,7 @@ def published_optima(instances: dict[str, Instance], results: pd.DataFrame) -> p
     optimum, where it lies between the certified lower bound and our best known cost."""
     rows = []
     for name, inst in sorted(instances.items()):
-        if inst.problem == "lap":
+        if get_family(inst.problem).paper:
             continue
         for ref in inst.reference:
             cell = results[(results["instance"] == name) & (results["model"] == ref.model)
@@ -129,7 +130,7 @@ def model_error(instances: dict[str, Instance], results: pd.DataFrame,
     """How much the paper's fast model misleads the allocation, measured in exact flight length."""
     rows = []
     for name, inst in sorted(instances.items()):
-        if inst.is_matrix or inst.n_zones == 0 or inst.problem != "lap":
+        if inst.is_matrix or inst.n_zones == 0 or not get_family(inst.problem).paper:
             continue
         fast, exact = matrices.get((name, "fast")), matrices.get((name, "exact"))
         fast_assign = optimal_assignment(results, name, "fast")

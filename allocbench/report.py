@@ -10,7 +10,9 @@ import pandas as pd
 
 from . import anytime_report
 from .comparisons import GAP_TESTS
-from .markdown import csv_safe, file_stem, fmt as _fmt, markdown_table, md_text, safe_cell  # noqa: F401 - re-exported
+from .family import DEFAULT_FAMILY, family_names, get_family
+from .markdown import csv_safe, file_stem, markdown_table, md_text, safe_cell  # noqa: F401 - re-exported
+from .markdown import fmt as _fmt
 from .metrics import SUCCESS_RTOL, Tables
 
 
@@ -331,12 +333,11 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out += [f"- {p}" for p in tables.problems] + [""]
     else:
         n_cells = len(tables.proven)
-        families = sorted(set(tables.results["problem"])) if "problem" in tables.results else ["lap"]
-        evidence = {"lap": "a dual certificate (lap)", "bottleneck": "a threshold certificate (bottleneck)",
-                    "gap": "agreeing zero-gap engines checked independently, or the certified bound (gap)"}
+        ran = set(tables.results["problem"]) if "problem" in tables.results else {DEFAULT_FAMILY}
+        families = [f for f in family_names() if f in ran]
         proven = n_cells - len(tables.unproven)
         out += [f"{'All' if not tables.unproven else f'{proven} of'} {n_cells} instance x model optima are proven, by "
-                + ", ".join(evidence[f] for f in families if f in evidence)
+                + ", ".join(get_family(f).evidence for f in families)
                 + ", checked independently of every solver, and all exact solvers that ran agree on them.", ""]
         if tables.unproven:
             out += ["These have no proven optimum, and the report shows their bounds instead:", ""]

@@ -10,6 +10,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from .family import DEFAULT_FAMILY
+
 COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
            "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
            "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
@@ -145,7 +147,7 @@ class ResultStore:
                         record[column] = float(record[column])
                 record["proven"] = bool(record["proven"])
                 record["read_costs"] = bool(record["read_costs"])
-                record["problem"] = record["problem"] or "lap"
+                record["problem"] = record["problem"] or DEFAULT_FAMILY
                 out.append(record)
         except sqlite3.DatabaseError as exc:
             raise self.damaged(exc) from None

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .compiled import switch_off, switched_off
+from .family import get_family
 
 _READY: set[tuple[str, str]] = set()  # (solver label, family) pairs prepared in this process
 _CERTIFICATE_READY: list[bool] = []
@@ -50,11 +51,9 @@ def _cache_misses() -> int:
 def _small_problem(family: str) -> dict[str, Any]:
     """A small feasible problem of ``family``, large enough that every compiled loop runs."""
     rng = np.random.default_rng(20261217)
-    if family == "gap":
-        costs = rng.uniform(1.0, 10.0, (3, 8))
-        # integral weights and capacities: the exact knapsacks of gap-lagrange's relaxation run too
-        return dict(costs=costs, problem="gap", weights=rng.integers(1, 4, (3, 8)).astype(float),
-                    capacities=np.full(3, 12.0))
+    spec = get_family(family)
+    if spec.sample is not None:
+        return spec.sample(rng)
     return dict(costs=rng.uniform(1.0, 10.0, (6, 6)), problem=family)
 
 
@@ -101,7 +100,7 @@ def prepare(solver: Any, family: str, solve: Callable[..., Any], n_tasks: int = 
         _timed(f"{solver.name} for {family}", lambda: _warm_solve(solver, family, say, solve), say,
                f"importing {', '.join(requires)}" if requires else _COMPILING)
     from .certificate import COMPILED_FROM
-    if family == "lap" and n_tasks >= COMPILED_FROM and not _CERTIFICATE_READY:
+    if get_family(family).warm_certificate and n_tasks >= COMPILED_FROM and not _CERTIFICATE_READY:
         _CERTIFICATE_READY.append(True)
         _timed("the certificate", lambda: _warm_certificate(say), say)
 

@@ -103,7 +103,7 @@ def resets_count(problem, rng):
     for _ in range(3):
         for _ in range(problem.budget - 1):
             problem.evaluate(rng.permutation(problem.n_uavs))
-        problem._log.used = 0.0
+        problem.log.used = 0.0
 
 
 def broken_figure(*args, **kwargs):

@@ -22,7 +22,7 @@ def _batches(rng, n_uavs, n_tasks, count):
 
 
 def _log_of(problem):
-    log = problem._log
+    log = problem.log
     return (log.used, log.best_value, log.best_cost, log.best_total, log.nfe_to_best,
             None if log.best_tasks is None else tuple(log.best_tasks), [tuple(h[:2]) for h in log.history])
 
@@ -60,7 +60,7 @@ def test_the_compiled_counter_counts_and_records_what_evaluate_many_does(family,
             stopped.append(problem.evaluations)
     assert stopped == [budget, budget]  # both stopped at the budget, after the rows it allowed
     _same_log(_log_of(python), _log_of(compiled))
-    assert len(python._log.history) > 1
+    assert len(python.log.history) > 1
 
 
 @pytest.mark.parametrize("batch, message", [
@@ -90,7 +90,7 @@ def test_the_compiled_counter_keeps_the_clock_and_its_declared_size():
         with Problem(np.ones((3, 3))).compiled_counter(1) as counter:
             count_batch(counter, np.array([[0, 1, 2], [1, 2, 0]]), np.empty(2))
     with pytest.raises(ValueError, match="lap and bottleneck"):
-        gap = Problem(np.ones((2, 3)), family="gap", _weights=np.ones((2, 3)), _capacities=[3, 3])
+        gap = Problem(np.ones((2, 3)), family="gap", weights=np.ones((2, 3)), capacities=[3, 3])
         with gap.compiled_counter(1):
             pass
 
@@ -168,7 +168,7 @@ def test_the_compiled_charge_counts_and_logs_what_problem_charge_does():
             refused.append(problem.evaluations)
     assert len(refused) == 2 and refused[0] == refused[1]
     _same_log(_log_of(python), _log_of(compiled))
-    assert python._log.history
+    assert python.log.history
     with pytest.raises(ValueError, match="gives one task to two UAVs"):
         with Problem(costs).compiled_counter(0, 1) as counter:
             charge(counter, 1.0, np.array([0, 0, 1, 2, 3, 4]))

@@ -124,7 +124,7 @@ def test_gap_tabu_reaches_the_optimum_on_small_cases():
 
 def test_gap_penalty_orders_infeasible_after_feasible():
     costs, weights, capacities = gap_case(1, tight=1.0)
-    problem = Problem(costs, family="gap", _weights=weights, _capacities=capacities)
+    problem = Problem(costs, family="gap", weights=weights, capacities=capacities)
     rng = np.random.default_rng(0)
     vectors = rng.integers(0, 3, (500, 7))
     values = problem.evaluate_many(vectors)
@@ -132,7 +132,7 @@ def test_gap_penalty_orders_infeasible_after_feasible():
     feasible = np.array([check_solution(data, tuple(v)).feasible for v in vectors])
     assert feasible.any() and (~feasible).any()
     assert values[feasible].max() < values[~feasible].min()
-    assert problem._log.best_cost == pytest.approx(values[feasible].min())
+    assert problem.log.best_cost == pytest.approx(values[feasible].min())
 
 
 @pytest.mark.parametrize("shape", [(5, 5), (4, 6), (6, 4)])
@@ -205,7 +205,7 @@ def test_bottleneck_heuristic_counts_and_ties_by_total():
     costs = np.array([[4.0, 4.0], [4.0, 1.0]])
     problem = Problem(costs, family="bottleneck")
     assert problem.evaluate([1, 0]) == 4.0 and problem.evaluate([0, 1]) == 4.0
-    assert tuple(problem._log.best_tasks) == (0, 1) and problem._log.best_total == 5.0
+    assert tuple(problem.log.best_tasks) == (0, 1) and problem.log.best_total == 5.0
 
 
 def gap_doc(**changes):

@@ -150,7 +150,8 @@ def test_lsa_solves_its_own_copy_and_leaves_the_problem_alone():
 def test_solvers_list_shows_every_accounting():
     out = cli("solvers")
     assert out.returncode == 0
-    assert out.stdout.count("accounting:") == len(allocbench.SOLVERS)
+    # the built-in ones: a test module may have registered solvers of its own in this process
+    assert out.stdout.count("accounting:") == sum(spec.builtin for spec in allocbench.SOLVERS.values())
     assert "charged 4/n of an evaluation" in out.stdout and "reads the matrix directly" in out.stdout
 
 

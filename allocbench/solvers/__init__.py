@@ -5,10 +5,33 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from . import baselines, bottleneck, exact, gap_anneal, gap_heuristics, gap_lagrangian, memetic_de, paper_de  # noqa: F401 - registers the solvers
-from . import deap_adapter, nevergrad_adapter, pymoo_adapter  # noqa: F401 - the libraries' optimizers (an extra)
-from .base import (DEFAULT_BUDGET, SOLVERS, AssignmentProblem, InfeasibleError, SolveResult, Solver,
-                   SolverSpec, did_you_mean, register)
+# isort: off (registration order is the registry's, and so the order of every listing and sweep)
+from . import (  # noqa: F401 - registers the solvers  # noqa: F401 - the libraries' optimizers (an extra)
+    baselines,
+    bottleneck,
+    deap_adapter,
+    exact,
+    gap_anneal,
+    gap_heuristics,
+    gap_lagrangian,
+    memetic_de,
+    nevergrad_adapter,
+    paper_de,
+    pymoo_adapter,
+)
+
+# isort: on
+from .base import (
+    DEFAULT_BUDGET,
+    SOLVERS,
+    AssignmentProblem,
+    InfeasibleError,
+    Solver,
+    SolveResult,
+    SolverSpec,
+    did_you_mean,
+    register,
+)
 
 USER_ACCOUNTING = ("user callable: every evaluate() is counted by the harness; reads of problem.costs are "
                    "detected and marked, not counted")
@@ -88,7 +111,8 @@ def _resolve_plain(solver: str | Any) -> SolverSpec:
 
 def declared_families(function: Any) -> tuple[str, ...]:
     """The families a user callable declares in its ``families`` attribute (default: lap only)."""
-    from ..problem import FAMILIES
+    from ..family import family_names
+    known = family_names()
     declared = getattr(function, "families", ("lap",))
     if isinstance(declared, str):
         declared = (declared,)
@@ -96,9 +120,9 @@ def declared_families(function: Any) -> tuple[str, ...]:
         declared = tuple(str(f) for f in declared)
     except TypeError:
         raise ValueError(f"solver {getattr(function, '__name__', function)!r}: families must be a list of "
-                         f"{', '.join(FAMILIES)}") from None
-    unknown = [f for f in declared if f not in FAMILIES]
+                         f"{', '.join(known)}") from None
+    unknown = [f for f in declared if f not in known]
     if unknown or not declared:
         raise ValueError(f"solver {getattr(function, '__name__', function)!r}: unknown family "
-                         f"{unknown[0] if unknown else '(none)'!r} in its families (expected {', '.join(FAMILIES)})")
+                         f"{unknown[0] if unknown else '(none)'!r} in its families (expected {', '.join(known)})")
     return declared

@@ -91,8 +91,8 @@ def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveRes
 def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     """Phase 1, min t subject to every served flight <= t (a MILP); phase 2, the least total among
     the pairs no longer than t (the assignment MILP on those pairs), both on the same engine."""
-    from .exact import (_native_stdout_silenced, highs_options, members_of, milp_cvxpy, milp_ortools, rows_of,
-                        scip_zero_gap, time_limit_ms)
+    from .lap_milp import lap_cvxpy, lap_ortools
+    from .milp_tools import _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap, time_limit_ms
     start = time.perf_counter()
     costs = problem.costs
     rows, cols = np.nonzero(np.isfinite(costs))
@@ -140,7 +140,7 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     value = float(weights[chosen].max())
     left = None if limit is None else max(1.0, limit - (time.perf_counter() - start))
     second = Problem(restricted(costs, value), time_limit_s=left)
-    phase2 = (milp_cvxpy if engine == "cvxpy" else milp_ortools)(second, np.random.default_rng(0))
+    phase2 = (lap_cvxpy if engine == "cvxpy" else lap_ortools)(second)
     status = "optimal" if optimal and phase2.status == "optimal" else ("time_limit" if phase2.status in
                                                                        ("optimal", "time_limit") else phase2.status)
     return SolveResult(assignment=phase2.assignment, cost=value, status=status, family="bottleneck",

@@ -22,8 +22,15 @@ from numpy.typing import NDArray
 from .. import families
 from ..problem import Problem
 from .base import SolveResult
-from .exact import (MILP_INFINITY, _native_stdout_silenced, highs_options, members_of, rows_of, scip_zero_gap,
-                    time_limit_ms)
+from .milp_tools import (
+    MILP_INFINITY,
+    _native_stdout_silenced,
+    highs_options,
+    members_of,
+    rows_of,
+    scip_zero_gap,
+    time_limit_ms,
+)
 
 ZERO_GAP = 1e-12  # a relative MIP gap this small is rounding of a zero gap, not a gap
 CPSAT_WORKERS = 2  # this machine's cores; CP-SAT is a portfolio and is weak on one worker

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from ..families import usable_pairs
 from ..problem import Problem
 from .base import register
+from .donors import any_distinct_donors, distinct_donors
 
 
 def random_vectors(rng: np.random.Generator, count: int, problem: Problem) -> NDArray[np.int64]:
@@ -81,7 +82,6 @@ def run_gap_de(problem: Problem, rng: np.random.Generator, population: int, scal
     whole-vector crossover with probability CR; greedy strict selection. Constraints by
     ``handling``: ``penalty`` scores every vector with the counted, penalised evaluate;
     ``repair`` also moves tasks off overloaded UAVs (:func:`repair`) before evaluating."""
-    from .paper_de import any_distinct_donors, distinct_donors
     n_uavs = problem.n_uavs
     fix = None
     if handling == "repair":

@@ -22,8 +22,7 @@ import numpy as np
 
 from ..problem import BudgetExhausted, Problem
 from .base import register
-from .libraries import (accounting, encoded_length, encoding_for, evaluate_encoded, library_failed,
-                        seed_from)
+from .libraries import accounting, encoded_length, encoding_for, evaluate_encoded, library_failed, seed_from
 
 # pymoo 0.6's single-objective algorithms (pymoo.algorithms.soo.nonconvex), by class name
 ALGORITHMS = {"GA": "ga", "DE": "de", "BRKGA": "brkga", "PSO": "pso", "EPPSO": "pso_ep", "CMAES": "cmaes",
