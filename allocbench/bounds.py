@@ -138,7 +138,8 @@ def proven_at_most(costs: NDArray[np.float64], weights: NDArray[np.float64], cap
         return bound
     usable = usable_pairs(costs, weights, capacities)
     values = costs[usable]
-    integral = bool(values.size and np.all(values == np.rint(values)) and np.abs(values).max() * values.size < 2.0 ** 52)
+    integral = bool(values.size and np.all(values == np.rint(values))
+                    and np.abs(values).max() * values.size < 2.0 ** 52)
     floor = math.ceil(bound - PROOF_RTOL * max(1.0, abs(bound))) if integral else bound
     return floor + PROOF_RTOL * max(1.0, abs(floor))
 
@@ -181,6 +182,8 @@ def _lp_bound(costs: NDArray[np.float64], weights: NDArray[np.float64], capaciti
 
 @dataclass(frozen=True)
 class BottleneckCertificate:
+    """The threshold certificate's outcome: proven or not, why, and the Koenig cover it checked."""
+
     proven: bool
     message: str
     cover_rows: tuple[int, ...] = ()

@@ -23,7 +23,7 @@ def as_cost_array(costs: Any, what: str = "cost matrix") -> NDArray[np.float64]:
     try:
         if not isinstance(costs, np.ndarray):
             costs = np.array(costs, dtype=object)
-            costs[np.equal(costs, None)] = np.inf
+            costs[np.equal(costs, None)] = np.inf  # type: ignore[call-overload]  # numpy's stubs miss object arrays
         array = np.asarray(costs, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{what} must be a rectangular 2-D array of numbers") from None

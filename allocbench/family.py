@@ -77,8 +77,11 @@ class Evaluator(Protocol):
     ``(lookup, peak)`` pair the compiled counter of :mod:`allocbench.counted_kernel` reads, or None
     where the family has no compiled counter."""
 
-    penalty: float
-    kernel_tables: tuple[NDArray[np.float64], bool] | None
+    @property
+    def penalty(self) -> float: ...
+
+    @property
+    def kernel_tables(self) -> tuple[NDArray[np.float64], bool] | None: ...
 
     def validate(self, batch: NDArray[np.int64]) -> None: ...
 

@@ -130,20 +130,21 @@ class Problem:
         spec = get_family(family)
         if (weights is None) != (capacities is None):
             raise ValueError("give both weights and capacities, or neither")
+        load: NDArray[np.float64] | None = None
+        budgets: NDArray[np.float64] | None = None
         if weights is not None:
-            weights = np.array(weights, dtype=float)
-            capacities = np.array(capacities, dtype=float).ravel()
-            if weights.shape != matrix.shape or capacities.shape != (matrix.shape[0],):
+            load = np.array(weights, dtype=float)
+            budgets = np.array(capacities, dtype=float).ravel()
+            if load.shape != matrix.shape or budgets.shape != (matrix.shape[0],):
                 raise ValueError(f"{family}: weights must be {matrix.shape} and capacities ({matrix.shape[0]},), got "
-                                 f"{weights.shape} and {capacities.shape}")
-            weights.setflags(write=False)
-            capacities.setflags(write=False)
-        if spec.arrays and weights is None:
+                                 f"{load.shape} and {budgets.shape}")
+            load.setflags(write=False)
+            budgets.setflags(write=False)
+        if spec.arrays and load is None:
             raise ValueError(f"a {family} problem needs {' and '.join(spec.arrays)}")
         self._family = spec
         self._costs = matrix
-        self._data = ProblemData(family, matrix, weights if spec.arrays else None,
-                                 capacities if spec.arrays else None)
+        self._data = ProblemData(family, matrix, load if spec.arrays else None, budgets if spec.arrays else None)
         self._evaluator: Evaluator | None = None  # built on the first evaluation
         self.family = family
         self.budget = int(budget)

@@ -8,7 +8,13 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..family import Checked, Family, ProblemData, Verdict
-from .lap import OneToOneEvaluator, check_one_to_one, from_arrays, unreachable
+from .lap import OneToOneEvaluator, check_one_to_one, unreachable
+from .lap import from_arrays as one_to_one_data
+
+
+def from_arrays(costs: Any, weights: Any = None, capacities: Any = None) -> ProblemData:
+    """bottleneck's data: a validated cost matrix with a complete assignment, as lap's."""
+    return one_to_one_data(costs, weights, capacities, "bottleneck")
 
 
 def check(data: ProblemData, entries: Sequence[Any]) -> Checked:
@@ -41,7 +47,7 @@ FAMILY = Family(
              "shorter than the longest flight with fewer lines than pairs to serve (Koenig: no complete "
              "assignment is shorter), and the dual certificate of the least total among the pairs no "
              "longer; both checked without any solver. The MILPs (min-max, then least total) cross-check it."),
-    from_arrays=lambda costs, weights=None, capacities=None: from_arrays(costs, weights, capacities, "bottleneck"),
+    from_arrays=from_arrays,
     from_instance=lambda instance, costs, model: ProblemData("bottleneck", costs),
     check=check, evaluator=lambda data, costs: OneToOneEvaluator(costs, peak=True),
     certify=certify, proof_holds=proof_holds, unreachable=unreachable)

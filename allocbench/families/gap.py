@@ -89,7 +89,7 @@ class CapacityEvaluator:
     and for an overloaded UAV ``penalty * (1 + overload / sum(capacities))`` on top, so every
     infeasible assignment is worse than every feasible one, and less overload is better."""
 
-    kernel_tables = None  # no compiled counter
+    kernel_tables: tuple[NDArray[np.float64], bool] | None = None  # no compiled counter
 
     def __init__(self, data: ProblemData, costs: NDArray[np.float64]) -> None:
         assert data.weights is not None and data.capacities is not None
@@ -174,7 +174,9 @@ def sample(rng: np.random.Generator) -> dict[str, Any]:
 
 FAMILY = Family(
     name="gap", per_task=True, default_exact="milp-cvxpy", cost_words="total cost", may_find_nothing=True,
-    round_trip=True, polynomial=False, bounded=True, proof_by_agreement=True, shown=(("lower_bound", "certified lower bound"),), arrays=("weights", "capacities"), instance_keys=gap_instance.KEYS,
+    round_trip=True, polynomial=False, bounded=True, proof_by_agreement=True,
+    shown=(("lower_bound", "certified lower bound"),), arrays=("weights", "capacities"),
+    instance_keys=gap_instance.KEYS,
     parse_instance=gap_instance.parse_instance,
     generate=FieldGenerator(gap_generate.check, gap_generate.fields), sample=sample,
     evidence="agreeing zero-gap engines checked independently, or the certified bound (gap)",

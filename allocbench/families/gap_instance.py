@@ -55,8 +55,8 @@ def _parse_gap(check: _Checker, data: dict[str, Any], costs: NDArray[np.float64]
                 raise check.fail(f"weights[{i}][{j}]", f"must be >= 0, got {entry}")
     capacities = _numbers(check, data["capacities"], "capacities", n_uavs, "UAV", 0.0, strict=False)
     fits = np.isfinite(costs) & (weights <= capacities[:, None])
-    for j in np.flatnonzero(~fits.any(axis=0)):
-        raise check.fail(f"weights[*][{j}]", f"task {j} fits no UAV: its weight exceeds every allowed UAV's "
+    for dead in np.flatnonzero(~fits.any(axis=0)):
+        raise check.fail(f"weights[*][{dead}]", f"task {dead} fits no UAV: its weight exceeds every allowed UAV's "
                                              "capacity")
     return dict(weights=weights, capacities=capacities)
 

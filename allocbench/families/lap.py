@@ -54,10 +54,11 @@ class OneToOneEvaluator:
         largest = float(np.abs(costs[finite]).max()) if finite.any() else 1.0
         self.n_pairs = min(n_uavs, n_tasks)
         self.penalty = 1.0 + 2.0 * self.n_pairs * max(largest, 1.0)
-        self.lookup = np.zeros((n_uavs, n_tasks + 1))  # column n_tasks (index -1) is "idle": it costs nothing
+        # column n_tasks (index -1) is "idle": it costs nothing
+        self.lookup: NDArray[np.float64] = np.zeros((n_uavs, n_tasks + 1))
         self.lookup[:, :n_tasks] = np.where(finite, costs, self.penalty)
         self.peak = peak
-        self.kernel_tables = (self.lookup, peak)
+        self.kernel_tables: tuple[NDArray[np.float64], bool] | None = (self.lookup, peak)
         self._shape = (n_uavs, n_tasks)
         self._rows = np.arange(n_uavs)
         self._offsets: dict[int, NDArray[np.int64]] = {}

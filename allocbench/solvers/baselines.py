@@ -60,7 +60,8 @@ def greedy(problem: Problem, rng: np.random.Generator) -> Any:
     left = problem.n_pairs
     finite = int(np.isfinite(costs).sum())  # sorted: the inf entries come last
     for start in range(0, finite, _CHUNK * 4):
-        chunk_rows, chunk_cols = rows[start:min(finite, start + _CHUNK * 4)], cols[start:min(finite, start + _CHUNK * 4)]
+        end = min(finite, start + _CHUNK * 4)
+        chunk_rows, chunk_cols = rows[start:end], cols[start:end]
         open_pairs = ~used_row[chunk_rows] & ~used_col[chunk_cols]  # a pair already blocked stays blocked
         for i, j in zip(chunk_rows[open_pairs].tolist(), chunk_cols[open_pairs].tolist()):
             if not (used_row[i] or used_col[j]):

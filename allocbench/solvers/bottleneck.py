@@ -136,7 +136,8 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         label = f"SCIP {'OPTIMAL' if optimal else status}"
     if chosen is None or not chosen.any():
         return SolveResult(assignment=(None,) * problem.n_uavs, cost=math.inf, family="bottleneck",
-                           status="time_limit" if limit is not None else "error", message=f"{label}, phase 1 found none")
+                           status="time_limit" if limit is not None else "error",
+                           message=f"{label}, phase 1 found none")
     value = float(weights[chosen].max())
     left = None if limit is None else max(1.0, limit - (time.perf_counter() - start))
     second = Problem(restricted(costs, value), time_limit_s=left)

@@ -103,8 +103,8 @@ def gap_anneal(problem: Problem, rng: np.random.Generator, compiled: bool | None
         fractions = np.clip(np.linspace(progress, ahead, count, endpoint=False), 0.0, 1.0)
         temperatures = hot * (cold / hot) ** fractions if hot > 0 and cold > 0 else np.full(count, cold)
         draws = rng.random((count, 4))
-        found = step(costs, weights, capacities, usable, candidates, owner, loads, penalties, draws, temperatures, best_owner,
-                     best_cost, int(problem.params.get("adapt", 10)) * n_tasks, bounds)
+        found = step(costs, weights, capacities, usable, candidates, owner, loads, penalties, draws, temperatures,
+                     best_owner, best_cost, int(problem.params.get("adapt", 10)) * n_tasks, bounds)
         improved = found < best_cost
         best_cost = min(best_cost, found)
         used += count / n_tasks

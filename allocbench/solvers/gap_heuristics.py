@@ -209,7 +209,8 @@ def gap_tabu(problem: Problem, rng: np.random.Generator) -> NDArray[np.int64] | 
     problem.charge(1.0, current)
     loads = _loads(problem, load_of, current)
     finite = price[np.isfinite(price)]
-    alpha = max(1.0, float(finite.max() - finite.min()) if finite.size else 1.0) / max(1e-12, float(np.median(load_of[usable])))
+    spread = max(1.0, float(finite.max() - finite.min()) if finite.size else 1.0)
+    alpha = spread / max(1e-12, float(np.median(load_of[usable])))
     tenure = int(problem.params.get("tenure", 0))
     use_swaps = bool(problem.params.get("swaps", True))
     tabu_until = np.zeros((n_uavs, n_tasks), dtype=np.int64)
