@@ -159,7 +159,8 @@ def profile_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
            f"Dolan-More profiles over the {cells} instance x models with a proven optimum: for a solver, the share "
            "of instance x models on which its measure is within a factor tau of the best solver's there. "
            "`final cost` is the mean final cost of its runs (so tau - 1 is a relative excess over the best "
-           "mean; within 1e-9 of the best is a tie); `time to optimum` is its expected wall time to the optimum (seconds spent, to the optimum or "
+           "mean; within 1e-9 of the best is a tie); `time to optimum` is its expected wall time to the optimum "
+           "(seconds spent, to the optimum or "
            "to the end, per run that reached it; infinite without one, so that curve never reaches 1).", ""]
     out += [f"![performance profiles]({p})" for p in files.get("profiles", [])] + [""]
     for measure in MEASURES:
@@ -173,7 +174,8 @@ def profile_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     return out + [""]
 
 
-def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05, family: str = DEFAULT_FAMILY) -> list[str]:
+def rank_lines(tables: Tables, files: dict[str, list[str]], alpha: float = 0.05,
+               family: str = DEFAULT_FAMILY) -> list[str]:
     """Friedman, Nemenyi and the critical-difference diagram of one problem family."""
     primary = family == DEFAULT_FAMILY  # the default family's sections are the report's own
     test = tables.rank_test if primary else tables.families.get(family, {}).get("rank_test")

@@ -111,7 +111,8 @@ TEST_FIELDS: dict[str, tuple[str, str]] = {
 def columns_markdown(fields: dict[str, tuple[str, str]]) -> str:
     """A Markdown table of ``fields``: the README's column documentation is this text."""
     lines = ["| column | type | meaning |", "|---|---|---|"]
-    lines += [f"| `{name}` | {kind} | {meaning.replace('|', chr(92) + '|')} |" for name, (kind, meaning) in fields.items()]
+    lines += [f"| `{name}` | {kind} | {meaning.replace('|', chr(92) + '|')} |" for name, (kind,
+                                                                                          meaning) in fields.items()]
     return "\n".join(lines)
 
 

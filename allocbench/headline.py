@@ -108,7 +108,8 @@ def headline_lines(tables: Tables) -> list[str]:
            "parts (source and size): read the parts before quoting the pool.", ""]
     for family, group in frame.groupby("problem", sort=True):
         out += [f"### {md_text(family)}", "",
-                "| solver | mean rank | rank verdict | success (gap <= 1e-9) [95% CI] | median gap [95% CI] | feasible | "
+                "| solver | mean rank | rank verdict | success (gap <= 1e-9) [95% CI] | median gap [95% CI] | "
+                "feasible | "
                 "gap at most (no optimum) | median s | success by source and size |",
                 "|---|---|---|---|---|---|---|---|---|"]
         for r in group.itertuples(index=False):

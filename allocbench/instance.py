@@ -273,7 +273,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
                     tasks=_frozen(tasks), zone_centers=_frozen(centers), zone_radii=_frozen(radii),
                     models=models, reference=reference,
                     costs=None if costs is None else _frozen(costs), generator=generator, clearance=clearance,
-                    problem=problem, **{key: _frozen(value) for key, value in own_fields.items() if key in _FAMILY_FIELDS},
+                    problem=problem, **{key: _frozen(value) for key,
+                                        value in own_fields.items() if key in _FAMILY_FIELDS},
                     extra={key: value for key, value in own_fields.items() if key not in _FAMILY_FIELDS})
 
 
@@ -380,7 +381,8 @@ def point_inside(points: NDArray[np.float64], centers: NDArray[np.float64], radi
     if not inside.any():
         return None
     i, k = np.argwhere(inside)[0]
-    within = f" or within its clearance {clearance:g}" if clearance and dist[i, k] >= radii[k] * (1 - INSIDE_RTOL) else ""
+    within = f" or within its clearance {clearance:g}" if clearance and dist[i,
+                                                                             k] >= radii[k] * (1 - INSIDE_RTOL) else ""
     return int(i), (f"point {points[i].tolist()} lies strictly inside zones[{k}]{within} (centre "
                     f"{centers[k].tolist()}, radius {radii[k]:g})")
 
@@ -411,7 +413,8 @@ def _parse_reference(check: _Checker, entry: Any, where: str, n_uavs: int, n_tas
     if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
         raise check.fail(f"{where}.runs", "expected a positive integer")
     decimals = entry.get("decimals")
-    if decimals is not None and (isinstance(decimals, bool) or not isinstance(decimals, int) or not 0 <= decimals <= 15):
+    if decimals is not None and (isinstance(decimals, bool) or not isinstance(decimals,
+                                                                              int) or not 0 <= decimals <= 15):
         raise check.fail(f"{where}.decimals", "expected a whole number of decimals from 0 to 15")
     values = None
     if "values" in entry:

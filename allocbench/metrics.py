@@ -15,6 +15,7 @@ from .bootstrap import cell_rng, ert_interval, mean_interval, median_interval
 from .columns import RESULT_FIELDS, SUMMARY_FIELDS
 from .family import DEFAULT_FAMILY, Family, get_family
 from .instance import Instance
+from .measures import AGREE_RTOL, NO_FEASIBLE, SUCCESS_RTOL, WILSON_Z, relative_gap, wilson_interval  # noqa: F401
 
 
 @dataclass
@@ -62,11 +63,6 @@ class Tables:
                 f"({r['status']}): {r['message']}" for _, r in self.failures.iterrows()]
 
 
-SUCCESS_RTOL = 1e-9
-NO_FEASIBLE = "no_feasible"  # gap: a heuristic run that met the capacities nowhere (infinite gap, unsuccessful)
-AGREE_RTOL = 1e-9
-WILSON_Z = 1.959963984540054
-
 RESULT_COLUMNS = list(RESULT_FIELDS)
 SUMMARY_COLUMNS = list(SUMMARY_FIELDS)
 
@@ -75,15 +71,6 @@ def is_failed(status: str, cost: float) -> bool:
     """A run failed when it produced no usable assignment: an error status or no finite cost."""
     from .api import FAILED_STATUSES
     return status in FAILED_STATUSES or (not math.isfinite(cost) and status != NO_FEASIBLE)
-
-
-def relative_gap(cost: float, optimum: float) -> float:
-    """(cost - optimum) / |optimum|; 0 or inf when the optimum is 0, NaN without an optimum."""
-    if not (math.isfinite(cost) and math.isfinite(optimum)):
-        return math.nan if not math.isfinite(optimum) else math.inf
-    if optimum == 0:
-        return 0.0 if cost == 0 else math.inf
-    return (cost - optimum) / abs(optimum)
 
 
 def _of(record: dict[str, Any]) -> Family:
@@ -188,7 +175,8 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
             failed=failed, feasible=feasible if ran else None,
             read_costs=bool(r.get("read_costs", False)), budget=r.get("budget"),
             run_key=r.get("run_key"), instance_hash=r.get("instance_hash"), code_id=r.get("code_id"),
-            certificate_s=r.get("certificate_s"), problem=r.get("problem") or DEFAULT_FAMILY, total=r.get("total", math.nan),
+            certificate_s=r.get("certificate_s"), problem=r.get("problem") or DEFAULT_FAMILY, total=r.get("total",
+                                                                                                          math.nan),
             best_known=known if math.isfinite(known) else math.nan,
             lower_bound=lower if math.isfinite(lower) else math.nan,
             gap_at_most=(_no_negative_zero(relative_gap(cost, lower)) if feasible and math.isfinite(lower) and lower > 0
@@ -201,19 +189,6 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
 def flags(column: pd.Series) -> np.ndarray:
     """A nullable flag column as a plain bool array (an empty flag reads False)."""
     return column.astype("boolean").fillna(False).to_numpy(bool)
-
-
-def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (Wilson 1927, doi:10.1080/01621459.1927.10502953)."""
-    if trials == 0:
-        return math.nan, math.nan
-    p = successes / trials
-    denom = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    low = 0.0 if successes == 0 else max(0.0, centre - half)  # exact ends: no rounding residue
-    high = 1.0 if successes == trials else min(1.0, centre + half)
-    return low, high
 
 
 def expected_running_time(success: np.ndarray, nfe: np.ndarray, nfe_to_optimum: np.ndarray) -> float:
@@ -319,7 +294,8 @@ def bounds_only(results: pd.DataFrame) -> list[str]:
         known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
         lines.append(f"{name} / {model}: {cell['problem'].iloc[0]}: no engine proved the optimum within the time limit "
                      f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
-                     f"{known:.10g}, certified lower bound {lower:.10g} (gap at most {relative_gap(known, lower):.3%}); "
+                     f"{known:.10g}, certified lower bound {lower:.10g} (gap at most "
+                     f"{relative_gap(known, lower):.3%}); "
                      "it is never called optimal")
     return lines
 

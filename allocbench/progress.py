@@ -89,3 +89,50 @@ def stderr_progress(prefix: str = "allocbench", interval_s: float = 10.0
             print(f"{prefix}: {done}/{total} runs ({100 * done / total:.0f}%), {rate:.1f} runs/s, "
                   f"{elapsed:.0f} s{left}", file=sys.stderr, flush=True)
     return report
+
+
+def progress_for(quiet: bool, label: str = "allocbench") -> Callable[..., None] | None:
+    """A bar with percentage, rate and the time left on a terminal (tqdm); one line at intervals
+    otherwise. The time left is the harness's estimate per kind of run (solver x size), not tqdm's
+    mean rate; the callback's ``close()`` ends the bar (an interrupted sweep closes it first)."""
+    if quiet:
+        return None
+
+    if not sys.stderr.isatty():
+        return stderr_progress(label)
+    from tqdm import tqdm
+    state: dict[str, Any] = {}
+
+    def report(done: int, total: int, seconds_left: Any = None) -> None:
+        bar = state.get("bar")
+        if bar is None or bar.total != total:
+            if bar is not None:
+                bar.close()
+            bar = state["bar"] = tqdm(total=total, unit="run", desc=label, file=sys.stderr, dynamic_ncols=True,
+                                      bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} "
+                                                 "[{elapsed}, {rate_fmt}{postfix}]")
+        bar.set_postfix_str(time_left_text(seconds_left) if done < total else "", refresh=False)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    def close() -> None:
+        if state.get("bar") is not None:
+            state["bar"].close()
+    report.close = close  # type: ignore[attr-defined]
+    report.bar = lambda: state.get("bar")  # type: ignore[attr-defined]
+    return report
+
+
+def say_for(quiet: bool, progress: Any = None) -> Callable[[str], None]:
+    """Lines for the user on stderr; above the progress bar when one is drawn."""
+    if quiet:
+        return lambda text: None
+
+    def say(text: str) -> None:
+        bar = progress.bar() if hasattr(progress, "bar") else None
+        if bar is not None and not bar.disable:
+            bar.write(f"allocbench: {text}", file=sys.stderr)
+        else:
+            print(f"allocbench: {text}", file=sys.stderr, flush=True)
+    return say

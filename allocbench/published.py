@@ -140,10 +140,11 @@ def model_error(instances: dict[str, Instance], results: pd.DataFrame,
         exact_of_fast = assignment_cost(exact, fast_assign)
         exact_opt = assignment_cost(exact, exact_assign)
         fast_opt = assignment_cost(fast, fast_assign)
+        reached = np.isfinite(exact)
         rows.append(dict(instance=name, n_zones=inst.n_zones, exact_optimum=exact_opt, fast_optimum=fast_opt,
                          exact_cost_of_fast_choice=exact_of_fast,
                          allocation_loss=relative_gap(exact_of_fast, exact_opt),
                          different_assignment=fast_assign != exact_assign,
                          fast_inflation=relative_gap(fast_opt, exact_opt),
-                         pairs_fast_over_exact=float(np.mean(fast[np.isfinite(exact)] > exact[np.isfinite(exact)] + 1e-9))))
+                         pairs_fast_over_exact=float(np.mean(fast[reached] > exact[reached] + 1e-9))))
     return pd.DataFrame(rows)

@@ -76,7 +76,8 @@ def compare(baseline: list[dict], current: pd.DataFrame) -> list[str]:
             problems.append(f"{label}: the exact solver no longer reaches the proven optimum")
         if cell["kind"] == "heuristic":
             if row["success_rate"] < cell["success_rate"] - SUCCESS_DROP:
-                problems.append(f"{label}: success rate {row['success_rate']:.3f} < baseline {cell['success_rate']:.3f}")
+                problems.append(f"{label}: success rate {row['success_rate']:.3f} < baseline "
+                                f"{cell['success_rate']:.3f}")
             if row["gap_mean"] > cell["gap_mean"] * GAP_GROWTH + GAP_SLACK:
                 problems.append(f"{label}: mean gap {row['gap_mean']:.6g} > baseline {cell['gap_mean']:.6g}")
     return problems

@@ -249,7 +249,8 @@ def paper_study_lines(tables: Tables) -> list[str]:
                 if found != int(implied):
                     line += (f" So the figure cannot come from Eq. (9) with the crossing test d < R on these "
                              f"coordinates: it equals the straight-line length plus m x (pi - 2) R with m = "
-                             f"{int(implied)}, where that test finds {found} zone {'entry' if found == 1 else 'entries'} "
+                             f"{int(implied)}, where that test finds {found} zone "
+                             f"{'entry' if found == 1 else 'entries'} "
                              f"({row['flights_entering_zones']}).")
                 else:
                     line += (f" It equals the straight-line length plus m x (pi - 2) R with m = {int(implied)}, "
@@ -310,8 +311,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
         out += [f"- `{md_text(name)}`: {md_text(why)}" for name, why in figure_failures] + [""]
     limited = tables.summary[tables.summary["time_limited"] > 0] if "time_limited" in tables.summary else []
     if len(limited):
-        cells = ", ".join(f"{md_text(r.solver)} on {md_text(r.instance)} / {md_text(r.model)} ({int(r.time_limited)} of "
-                          f"{int(r.runs)})" for r in limited.itertuples())
+        cells = ", ".join(f"{md_text(r.solver)} on {md_text(r.instance)} / {md_text(r.model)} "
+                          f"({int(r.time_limited)} of {int(r.runs)})" for r in limited.itertuples())
         out += [f"**{int(limited['time_limited'].sum())} runs were stopped by the time limit** (status `time_limit`; "
                 "their results depend on the machine's speed, not only on their seed): " + cells + ".", ""]
     from .headline import headline_lines
@@ -361,7 +362,8 @@ def render_markdown(tables: Tables, prov: dict[str, Any], command: str,
             "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
             "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
             "feasible": ("feasible", ""), "gap_mean": ("mean gap (feasible runs)", "%"),
-            "gap_at_most_mean": ("mean gap at most (no optimum)", "%"), "instance_gap_min": ("instance mean gaps: min", "%"),
+            "gap_at_most_mean": ("mean gap at most (no optimum)", "%"),
+            "instance_gap_min": ("instance mean gaps: min", "%"),
             "instance_gap_median": ("median", "%"), "instance_gap_max": ("max", "%"), "gap_max": ("max gap", "%"),
             "seconds_mean": ("mean s", ".4f")}))
     if not tables.equal_time.empty:

@@ -37,8 +37,9 @@ def read_results_csv(path: Path, required: set[str]) -> pd.DataFrame:
             except (ValueError, TypeError):
                 raise ResultsFileError(f"{path}: column {column} holds a value that is not a number") from None
         elif column in FLAGS:
-            values = frame[column].map(lambda v: {"True": True, "False": False, True: True, False: False,
-                                                  1: True, 0: False}.get(v, None) if not pd.isna(v) else False)
+            # True == 1 and False == 0 as keys: the booleans also read the integers 1 and 0
+            values = frame[column].map(lambda v: {"True": True, "False": False, True: True, False: False}.get(v, None)
+                                       if not pd.isna(v) else False)
             if values.isna().any():
                 raise ResultsFileError(f"{path}: column {column} holds a value that is not True or False")
             frame[column] = values.astype(bool)

@@ -153,7 +153,8 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
     series_gap = {s: (list(g["n_uavs"]), list(g["gap_mean"])) for s, g in heur.groupby("solver")}  # 0: a labelled floor
     series_success = {s: (list(g["n_uavs"]), list(g["success_rate"])) for s, g in heur.groupby("solver")}
     (folder / "plots").mkdir(exist_ok=True)
-    plots.lines(series_gap, folder / "plots" / "scaling-gap.png", f"mean gap to the proven optimum ({budget} evaluations)",
+    plots.lines(series_gap, folder / "plots" / "scaling-gap.png",
+                f"mean gap to the proven optimum ({budget} evaluations)",
                 "n (UAVs = tasks)", "mean relative gap", logy=True, logx=True)
     plots.lines(series_success, folder / "plots" / "scaling-success.png", "success rate (reached the proven optimum)",
                 "n (UAVs = tasks)", "success rate", logx=True)

@@ -11,13 +11,11 @@ from pathlib import Path
 from typing import Any
 
 from .family import DEFAULT_FAMILY
+from .record import JSON_FIELDS, NUMBER_FIELDS, RUN_FIELDS
 
-COLUMNS = ("run_key", "instance", "instance_hash", "matrix_hash", "path", "model", "solver", "kind",
-           "repetition", "seed", "budget", "time_limit_s", "cost", "assignment", "status", "proven", "nfe",
-           "nfe_to_best", "seconds", "message", "history", "finished_utc", "code_id", "params", "version",
-           "commit_id", "dirty", "read_costs", "certificate_s", "problem", "total", "lower_bound", "digest")
-_JSON = ("assignment", "history", "params")
-_NUMBERS = ("cost", "seconds", "time_limit_s", "certificate_s", "total", "lower_bound")
+COLUMNS = (*RUN_FIELDS, "digest")  # the run record's fields, then the row's checksum
+_JSON = JSON_FIELDS
+_NUMBERS = NUMBER_FIELDS
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS runs (

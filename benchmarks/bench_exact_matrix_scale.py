@@ -20,17 +20,17 @@ CASE = """
 import json, resource, sys, time
 sys.path[:0] = [{here!r}, {root!r}]
 from common import scene
-from allocbench.geometry.exact import ZoneGraph
+from allocbench.geometry.exact import ZoneGraph, distance_matrix
 uavs, tasks, centers, radii = scene({n}, {n}, 100, 0)
 start = time.perf_counter()
 graph = ZoneGraph(centers, radii)
-out = graph.distance_matrix_reference(uavs, tasks) if {reference} else graph.distance_matrix(uavs, tasks)
+out = graph.distance_matrix_reference(uavs, tasks) if {reference} else distance_matrix(graph, uavs, tasks)
 wall = time.perf_counter() - start
 usage = resource.getrusage(resource.RUSAGE_SELF)
 warm = wall
 if {warm}:  # again in the same process: numba's kernels are loaded by now
     start = time.perf_counter()
-    ZoneGraph(centers, radii).distance_matrix(uavs, tasks)
+    distance_matrix(ZoneGraph(centers, radii), uavs, tasks)
     warm = time.perf_counter() - start
 print(json.dumps(dict(wall_s=wall, warm_s=warm, cpu_s=usage.ru_utime + usage.ru_stime, peak_mb=usage.ru_maxrss / 1024,
                       output_mb=out.nbytes / 2**20, checksum=float(out[out < float("inf")].sum()))))

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import shortest_path
 
 from allocbench import cost_matrix, load_instance
-from allocbench.geometry.exact import Arc, ZoneGraph, exact_matrix
+from allocbench.geometry.exact import Arc, ZoneGraph, distance_matrix, exact_matrix
 from allocbench.geometry.straight import euclidean_matrix, fast_matrix
 from helpers import PAPER
 
@@ -182,7 +182,7 @@ def test_properties_bound_symmetry_triangle(scene):
     centers, radii, (a, b, c) = scene
     graph = ZoneGraph(centers, radii)
     pts = np.array([a, b, c])
-    dist = graph.distance_matrix(pts, pts)
+    dist = distance_matrix(graph, pts, pts)
     straight = euclidean_matrix(pts, pts)
     finite = np.isfinite(dist)
     assert (dist[finite] >= straight[finite] * (1 - 1e-12) - 1e-9).all()            # never below the line
@@ -214,7 +214,7 @@ def test_does_not_decrease_as_a_radius_grows(scene, factor):
 def test_path_pieces_add_up_and_avoid_zones(scene):
     centers, radii, (a, b, _) = scene
     graph = ZoneGraph(centers, radii)
-    value = graph.distance_matrix(a[None], b[None])[0, 0]
+    value = distance_matrix(graph, a[None], b[None])[0, 0]
     pieces = graph.path(a, b)
     if not np.isfinite(value):
         assert pieces is None
@@ -339,7 +339,7 @@ def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
         blocked = blocked_distance_matrix(graph, uavs, tasks, workers=workers, row_block=rows, col_block=cols,
                                           compiled=compiled)
         np.testing.assert_array_equal(blocked, reference)
-    np.testing.assert_array_equal(graph.distance_matrix(uavs, tasks), reference)
+    np.testing.assert_array_equal(distance_matrix(graph, uavs, tasks), reference)
 
 
 def test_blocked_matrix_without_zones_and_with_empty_sides():

@@ -241,7 +241,7 @@ def test_an_interrupt_while_the_report_is_written_counts_the_stored_runs(poison_
 
 
 def test_the_time_left_is_weighed_by_solver_and_size():
-    from allocbench.harness import RunSpec
+    from allocbench.planning import RunSpec
     from allocbench.progress import TimeLeft
 
     def spec(solver, key):

@@ -9,7 +9,9 @@ import pandas as pd
 import pytest
 
 from allocbench import cli
-from allocbench.harness import SweepConfig, derive_seed, execute, find_instance_files, plan_runs, run_sweep
+from allocbench.execution import execute
+from allocbench.harness import SweepConfig, run_sweep
+from allocbench.planning import derive_seed, find_instance_files, plan_runs
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import SolveResult, register
 from allocbench.store import ResultStore

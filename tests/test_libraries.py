@@ -82,7 +82,8 @@ def test_a_library_that_raises_is_a_failed_run_naming_it(monkeypatch):
     monkeypatch.setattr(tools, "cxOrdered", broken)
     with pytest.raises(LibraryError, match="deap raised ArithmeticError: operator broke"):
         allocbench.solve(**PROBLEMS["lap"], solver="deap-ga[cxpb=1.0]", seed=0, budget=500)
-    from allocbench.harness import RunSpec, execute
+    from allocbench.execution import execute
+    from allocbench.planning import RunSpec
     spec = RunSpec(run_key="k", instance="x", instance_hash="h", matrix_key="m", path="p", model="matrix",
                    solver="deap-ga[cxpb=1.0]", kind="heuristic", repetition=0, seed=0, budget=500,
                    time_limit_s=None, code_id="c", params={}, problem="lap")

@@ -304,8 +304,8 @@ def test_tls_without_a_configuration_is_one_line(folder, tmp_path):
 
 def test_a_scheduler_with_no_workers_says_so(folder, tmp_path, monkeypatch, capsys):
     distributed = pytest.importorskip("distributed")
-    from allocbench import harness
-    monkeypatch.setattr(harness, "DASK_NO_WORKER_NOTICE_S", 1.0)
+    from allocbench import execution, harness
+    monkeypatch.setattr(execution, "DASK_NO_WORKER_NOTICE_S", 1.0)
     with distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster:
         timer = threading.Timer(3.0, lambda: cluster.scale(1))
         timer.start()

@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import shortest_path
 
-from .exact import _DIST_BLOCK, ANGLE_TOL, ZoneGraph, _Slots, _wrap
 from .segments import SAFE_RTOL, segment_crosses_link, segment_free
+from .zone_graph import _DIST_BLOCK, ANGLE_TOL, ZoneGraph, _Slots, _wrap, compiled_kernel
 
 ROW_BLOCK = 128
 COL_BLOCK = 512
@@ -169,15 +169,6 @@ def _reach_rows(su: _Slots, rows, entry_pos, between) -> NDArray[np.float64]:
             cand = su.node_cost[s, ri, None] + between[entry_pos[s, ri]]
             reach[r_local] = np.minimum(reach[r_local], cand)
     return reach
-
-
-def compiled_kernel():
-    """numba's compiled pair-against-zones test, or None where numba cannot be imported."""
-    try:
-        from .kernels import free_pairs
-    except ImportError:  # numba missing or broken on this platform: the numpy path gives the same answers
-        return None
-    return free_pairs
 
 
 def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: NDArray[np.float64],

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .exact import TWO_PI
+TWO_PI = 2.0 * np.pi  # as zone_graph.TWO_PI (2.0 * math.pi: the same double)
 
 
 @njit(cache=True, nogil=True, inline="always")
