@@ -80,3 +80,18 @@ def markdown_table(frame: pd.DataFrame, columns: dict[str, tuple[str, str]]) -> 
     body = ["| " + " | ".join(fmt(row[c], spec) for c, (_, spec) in columns.items()) + " |"
             for _, row in frame.iterrows()]
     return "\n".join([head, rule, *body]) + "\n"
+
+
+def success_cell(row: Any) -> str:
+    """A summary row's success rate with its Wilson interval, as a table cell."""
+    if not isinstance(row["success_rate"], (int, float)) or not math.isfinite(row["success_rate"]):
+        return "- (no proven optimum)"
+    return f"{100 * row['success_rate']:.1f}% [{100 * row['success_ci_low']:.0f}, {100 * row['success_ci_high']:.0f}]"
+
+
+def interval_cell(value: Any, low: Any, high: Any, spec: str) -> str:
+    """A value with its bootstrap interval, or the value alone when there is none."""
+    text = fmt(value, spec)
+    if low is None or (isinstance(low, float) and math.isnan(low)):
+        return text
+    return f"{text} [{fmt(low, spec)}, {fmt(high, spec)}]"

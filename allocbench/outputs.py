@@ -10,13 +10,17 @@ from typing import Any
 
 import numpy as np
 
-from . import anytime_report
+from . import anytime_report, report_sections
 from .drawing import Drawn, Figure
 from .family import get_family
 from .instance import Instance
 from .markdown import csv_safe, file_stem
 from .metrics import Tables
 from .report import render_markdown
+from .studies import paper_report
+
+# the report's sections in order: the generic ones, the paper study's, then the appendix
+REPORT = (*report_sections.BEFORE_STUDIES, paper_report.section, *report_sections.APPENDIX)
 
 
 def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], prov: dict[str, Any],
@@ -38,7 +42,7 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     if plots:
         drawn = _draw(out_dir, tables, instances, say)
     _remove_stale_figures(out_dir / "plots", drawn)
-    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed))
+    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed, REPORT))
     return out_dir / "report.md"
 
 

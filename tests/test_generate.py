@@ -48,9 +48,9 @@ def test_bad_field_and_radius(args, kwargs, match):
 
 
 def test_field_and_radius_range_are_honoured_and_recorded():
-    doc = generate_instance("uniform", 30, 30, 100, 4, 0, side=10_000.0, radius=(15.0, 45.0))
+    doc = generate_instance("uniform", 12, 12, 40, 4, 0, side=10_000.0, radius=(15.0, 45.0))
     inst = parse_instance(doc, "x")
-    assert inst.n_zones == 100 and (inst.zone_radii >= 15).all() and (inst.zone_radii <= 45).all()
+    assert inst.n_zones == 40 and (inst.zone_radii >= 15).all() and (inst.zone_radii <= 45).all()
     points = np.concatenate([inst.uavs, inst.tasks])
     assert (points >= 0).all() and (points <= 10_000).all() and points.max() > 1000  # the whole field is used
     assert doc["generator"]["field"] == 10_000 and doc["generator"]["radius"] == [15, 45]
