@@ -1,5 +1,5 @@
 """A sweep's analysis: every table of its report computed from the run records, by the measures of
-:mod:`allocbench.metrics` and the tests of :mod:`allocbench.comparisons`, :mod:`allocbench.profiles`
+:mod:`allocbench.metrics` and the tests of :mod:`allocbench.significance`, :mod:`allocbench.profiles`
 and :mod:`allocbench.evidence` (computing only; rendering is :mod:`allocbench.report`)."""
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ import numpy as np
 import pandas as pd
 
 from .audit import rescore
-from .comparisons import cell_tests
 from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
 from .family import DEFAULT_FAMILY
 from .instance import Instance
@@ -28,6 +27,7 @@ from .metrics import (
 )
 from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
 from .published import model_error, published_optima, reference_rows, rescored_solutions
+from .significance import cell_tests
 
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],

@@ -326,7 +326,7 @@ def cmd_solvers(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
-    from .compare import CompareError, compare_sweeps, render_comparison
+    from .sweep_compare import CompareError, compare_sweeps, render_comparison
     if args.alpha >= 1:
         raise UsageError(f"--alpha: must be below 1, got {args.alpha}")
     try:

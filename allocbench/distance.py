@@ -72,7 +72,7 @@ def one_way_matrix(instance: Instance, model: str = "exact", clearance: float | 
             raise ValueError(f"{instance.path}: zones: the exact model handles at most {MAX_EXACT_ZONES} zones "
                              f"(this instance has {instance.n_zones}; at 300 it already takes about 20 s); use "
                              "model fast, or fewer zones")
-        from .geometry.exact import exact_matrix
+        from .geometry.shortest_paths import exact_matrix
         return exact_matrix(uavs, tasks, centers, radii / scale) * scale
     raise ValueError(f"{instance.path}: model: unknown model {model!r} "
                      f"(expected one of {', '.join(GEOMETRIC_MODELS)})")

@@ -20,7 +20,7 @@ def _pyplot():
 def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model: str, path: Path,
                    title: str = "") -> None:
     """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones)."""
-    from .geometry.exact import Arc, ZoneGraph
+    from .geometry.shortest_paths import Arc, ZoneGraph
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
     graph = ZoneGraph(instance.zone_centers, instance.zone_radii) if model == "exact" else None

@@ -9,11 +9,11 @@ import math
 import pandas as pd
 
 from . import anytime_report
-from .comparisons import GAP_TESTS
 from .family import DEFAULT_FAMILY, family_names, get_family
 from .markdown import interval_cell, markdown_table, md_text, success_cell
 from .metrics import SUCCESS_RTOL
 from .report import ReportContext
+from .significance import GAP_TESTS
 
 
 def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame, alpha: float = 0.05) -> list[str]:

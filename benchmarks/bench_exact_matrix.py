@@ -20,7 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import best_of, scene  # noqa: E402
 
-from allocbench.geometry.exact import ZoneGraph, exact_matrix  # noqa: E402
+from allocbench.geometry.shortest_paths import ZoneGraph, exact_matrix  # noqa: E402
 
 
 def per_pair(uavs, tasks, centers, radii, pairs):

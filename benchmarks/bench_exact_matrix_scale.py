@@ -20,7 +20,7 @@ CASE = """
 import json, resource, sys, time
 sys.path[:0] = [{here!r}, {root!r}]
 from common import scene
-from allocbench.geometry.exact import ZoneGraph, distance_matrix
+from allocbench.geometry.shortest_paths import ZoneGraph, distance_matrix
 uavs, tasks, centers, radii = scene({n}, {n}, 100, 0)
 start = time.perf_counter()
 graph = ZoneGraph(centers, radii)

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 from scipy.stats import fisher_exact, mannwhitneyu
 
-from allocbench.comparisons import a12, compare_samples, holm, cell_stream
+from allocbench.significance import a12, compare_samples, holm, cell_stream
 from helpers import ROOT, simple_doc
 
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import shortest_path
 
 from allocbench import cost_matrix, load_instance
-from allocbench.geometry.exact import Arc, ZoneGraph, distance_matrix, exact_matrix
+from allocbench.geometry.shortest_paths import Arc, ZoneGraph, distance_matrix, exact_matrix
 from allocbench.geometry.straight import euclidean_matrix, fast_matrix
 from helpers import PAPER
 

@@ -197,7 +197,7 @@ def test_a_baseline_cannot_ask_for_more_than_the_command_line_allows(tmp_path):
 
 
 def test_nearly_identical_concentric_zones_are_one_obstacle():
-    from allocbench.geometry.exact import exact_matrix
+    from allocbench.geometry.shortest_paths import exact_matrix
     uavs, tasks = np.array([[-3.0, 0.2], [0.0, -5.0]]), np.array([[3.0, -0.1], [0.5, 4.0]])
     one = exact_matrix(uavs, tasks, np.array([[0.0, 0.0]]), np.array([1.0]))
     for radii in ([1.0, 1.0 + 1e-12], [1.0 + 1e-12, 1.0], [1.0, 1.0]):

@@ -455,7 +455,7 @@ def _single_circle_closed_form(u, t, r):
 
 
 def test_boundary_points_match_the_closed_form_to_1e_12():
-    from allocbench.geometry.exact import exact_matrix
+    from allocbench.geometry.shortest_paths import exact_matrix
     rng = np.random.default_rng(0)
     worst = 0.0
     for _ in range(200):

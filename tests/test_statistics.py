@@ -14,7 +14,7 @@ import pytest
 from scipy.stats import fisher_exact, mannwhitneyu, permutation_test
 
 from allocbench.columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS, readme_with_columns
-from allocbench.comparisons import compare_samples, holm, least_p, null_wording, power_large
+from allocbench.significance import compare_samples, holm, least_p, null_wording, power_large
 from allocbench.metrics import results_frame, summary_frame
 from allocbench.profiles import distinct_blocks
 
@@ -89,7 +89,7 @@ def test_an_unproven_cell_has_no_success_rate_or_gap_but_feasibility_and_at_most
     assert summary["success_rate"].isna().all() and summary["ert_nfe"].isna().all()
     assert summary.loc["de", "feasible"] == 1 and summary.loc["tabu", "feasible"] == 2
     assert summary.loc["tabu", "gap_at_most_mean"] == pytest.approx(0.15)
-    from allocbench.comparisons import cell_tests
+    from allocbench.significance import cell_tests
     tests = cell_tests(results, reference="de")
     assert set(tests["measure"]) == {"cost", "feasible"}  # what is known is tested, not NaN against NaN
 
@@ -193,7 +193,7 @@ def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_
     assert "the sweeps differ in evaluation budget: A 300, B 60" in text
     assert "no per-cell difference can be significant in this design" in text
     assert "## Pooled over cells" in text
-    pooled = __import__("allocbench.compare", fromlist=["x"]).pooled_tests
+    pooled = __import__("allocbench.sweep_compare", fromlist=["x"]).pooled_tests
     cells = pd.DataFrame(dict(solver=["s"] * 8, gap_a=np.zeros(8), gap_b=np.linspace(0.1, 0.8, 8)))
     row = pooled(cells, 0.05).iloc[0]
     from scipy.stats import wilcoxon
@@ -210,7 +210,7 @@ def test_readme_column_tables_are_the_generated_ones():
 
 
 def test_frames_take_their_columns_from_the_one_record():
-    from allocbench.comparisons import TEST_COLUMNS
+    from allocbench.significance import TEST_COLUMNS
     from allocbench.metrics import RESULT_COLUMNS, SUMMARY_COLUMNS
     assert RESULT_COLUMNS == list(RESULT_FIELDS) and SUMMARY_COLUMNS == list(SUMMARY_FIELDS)
     assert TEST_COLUMNS == list(TEST_FIELDS)

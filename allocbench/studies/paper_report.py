@@ -119,7 +119,7 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
         "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"), "fisher_p": ("p vs default", ".3g")}))
     significant = frame[frame["fisher_p"] < 0.05]
     if significant.empty:
-        from ..comparisons import power_large
+        from ..significance import power_large
         runs = int(frame["runs"].max())
         out.append(f"- A difference from the faithful default is not detected at p < 0.05 in any cell with {runs} "
                    f"runs each (power for success rates 0.25 against 0.75: "

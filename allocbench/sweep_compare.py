@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from .bootstrap import cell_rng
-from .comparisons import GAP_TESTS, compare_samples, holm
+from .significance import GAP_TESTS, compare_samples, holm
 
 
 class CompareError(ValueError):
