@@ -1,16 +1,17 @@
 """A sweep's analysis: every table of its report computed from the run records, by the measures of
 :mod:`allocbench.metrics` and the tests of :mod:`allocbench.significance`, :mod:`allocbench.profiles`
-and :mod:`allocbench.evidence` (computing only; rendering is :mod:`allocbench.report`)."""
+(computing only; rendering is :mod:`allocbench.report`); each study adds its own tables
+(:mod:`allocbench.studies`)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from .audit import rescore
-from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
 from .family import DEFAULT_FAMILY
 from .instance import Instance
 from .metrics import (
@@ -26,19 +27,19 @@ from .metrics import (
     summary_frame,
 )
 from .profiles import ecdf_panels, ert_by_size, friedman, hitting_times, performance_ratios, rank_test_rows
-from .published import model_error, published_optima, reference_rows, rescored_solutions
+from .published import published_optima
 from .significance import cell_tests
 
 
 def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instances: dict[str, Instance],
             matrices: dict[tuple[str, str], np.ndarray], errors: list[str] | None = None,
             notes: list[str] | None = None, reference: str = "paper-de",
-            data: dict[tuple[str, str], Any] | None = None) -> Tables:
-    """All tables of a report from the run records (computing only; rendering is report.py)."""
+            data: dict[tuple[str, str], Any] | None = None, studies: Sequence[Any] = ()) -> Tables:
+    """All tables of a report from the run records (computing only; rendering is report.py); each
+    of ``studies`` (:class:`allocbench.studies.Study`) adds its own, under its name."""
     tampered = rescore(records, matrices, data)
     results = results_frame(records, skipped)
     summary = summary_frame(results, instances)
-    figures = reference_figures(instances, matrices)
     histories = {(r["instance"], r["model"], r["solver"], int(r["repetition"])): r["history"] or []
                  for r in records if r["kind"] == "heuristic"}
     hits = hitting_times(results, histories, instances)
@@ -64,14 +65,10 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   results=results, summary=summary, problems=tampered + cross_check(results),
                   unproven=bounds_only(results),
                   proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
-                  figures=figures, verdicts=attainability_verdicts(figures), summary_checks=summary_checks(instances),
-                  sensitivity=sensitivity(results, instances),
                   equal_time=equal_time_table(results, histories, instances),
                   tests=tests, reference_solver=reference,
-                  reference=reference_rows(instances, results, summary, matrices),
-                  rescored=rescored_solutions(instances, matrices),
                   published=published_optima(instances, results),
-                  model_error=model_error(instances, results, matrices),
+                  studies={study.name: study.analyse(instances, results, summary, matrices) for study in studies},
                   suite=suite_by_size(summary, instances), histories=histories,
                   errors=list(errors or []), notes=list(notes or []), instances=dict(instances))
 

@@ -28,6 +28,7 @@ from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress:
 from .solvers import DEFAULT_BUDGET, SOLVERS, registered, resolve_solver
 from .solvers.paper_de import CONSTRAINT_HANDLINGS, OPEN_READINGS
 from .store import ResultStore, StoreError
+from .studies import default_studies
 
 
 def default_workers() -> int:
@@ -257,8 +258,9 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
         execution.set_aside[:0] = list(dict.fromkeys(opened + store.notes))
     phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
     say(f"analysing {len(records)} runs ...")
+    studies = default_studies()
     tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
-                     reference=config.reference, data=plan.data)
+                     reference=config.reference, data=plan.data, studies=studies)
     phase_s["analyse"], clock = time.perf_counter() - clock, time.perf_counter()
     say(f"writing the report to {out} ...")
     milp_limit = config.milp_max_pairs
@@ -271,7 +273,8 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
                milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler,
                clearance=config.clearance, reference=config.reference, open_readings=config.open_readings)
     prov = provenance(cfg)
-    report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots, say=say)
+    report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots, say=say,
+                           studies=studies)
     with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
         store.set_meta(f"sweep {prov['utc']}", prov)
     phase_s["render"] = time.perf_counter() - clock

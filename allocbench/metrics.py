@@ -26,19 +26,12 @@ class Tables:
     summary: pd.DataFrame
     problems: list[str]
     proven: pd.DataFrame
-    reference: pd.DataFrame
-    rescored: pd.DataFrame
-    model_error: pd.DataFrame
     suite: pd.DataFrame
     histories: dict[tuple[str, str, str, int], list[list[float]]] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     failures: pd.DataFrame = field(default_factory=pd.DataFrame)
     accounting: pd.DataFrame = field(default_factory=pd.DataFrame)
-    figures: pd.DataFrame = field(default_factory=pd.DataFrame)       # attainability of published figures
-    verdicts: pd.DataFrame = field(default_factory=pd.DataFrame)      # ... per instance x model x source
-    summary_checks: pd.DataFrame = field(default_factory=pd.DataFrame)  # stated statistics vs rounding bounds
-    sensitivity: pd.DataFrame = field(default_factory=pd.DataFrame)   # the paper's DE under its open readings
     equal_time: pd.DataFrame = field(default_factory=pd.DataFrame)    # the random suite at equal wall time
     tests: pd.DataFrame = field(default_factory=pd.DataFrame)         # every heuristic against the reference
     reference_solver: str = "paper-de"
@@ -51,6 +44,7 @@ class Tables:
     unproven: list[str] = field(default_factory=list)  # gap cells no engine proved: bounds only
     published: pd.DataFrame = field(default_factory=pd.DataFrame)  # gap, bottleneck: published optima
     instances: dict[str, Instance] = field(default_factory=dict)  # the sweep's instances, by name
+    studies: dict[str, Any] = field(default_factory=dict)  # each study's own tables, by its name
 
     @property
     def failed_runs(self) -> int:

@@ -4,7 +4,7 @@ cannot be drawn is a line of the report, never its end) and report.md."""
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,32 +17,35 @@ from .instance import Instance
 from .markdown import csv_safe, file_stem
 from .metrics import Tables
 from .report import render_markdown
-from .studies import paper_report
-
-# the report's sections in order: the generic ones, the paper study's, then the appendix
-REPORT = (*report_sections.BEFORE_STUDIES, paper_report.section, *report_sections.APPENDIX)
 
 
 def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance], prov: dict[str, Any],
-                  command: str, plots: bool = True, say: Callable[[str], None] | None = None) -> Path:
+                  command: str, plots: bool = True, say: Callable[[str], None] | None = None,
+                  studies: Sequence[Any] = ()) -> Path:
     """Write results.csv, summary.csv, report.md, provenance.json (``prov``, see :func:`provenance`)
-    and plots/ into ``out_dir``; ``say`` hears of each step (the figures take most of the time)."""
+    and plots/ into ``out_dir``, and each study's files; the report is the generic sections with each
+    study's before the appendix. ``say`` hears of each step (the figures take most of the time)."""
     say = say or (lambda text: None)
     out_dir.mkdir(parents=True, exist_ok=True)
     from .columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS
     from .metrics import typed
     csv_safe(typed(tables.results, RESULT_FIELDS)).to_csv(out_dir / "results.csv", index=False)
     csv_safe(typed(tables.summary, SUMMARY_FIELDS)).to_csv(out_dir / "summary.csv", index=False)
-    figures = tables.figures.drop(columns=["claimed_model", "half_width"], errors="ignore")
-    csv_safe(figures).to_csv(out_dir / "references.csv", index=False)
+    written = []
+    for study in studies:
+        if study.write_files is not None and study.name in tables.studies:
+            written += study.write_files(tables.studies[study.name], out_dir)
     csv_safe(typed(tables.tests, TEST_FIELDS)).to_csv(out_dir / "tests.csv", index=False)
     (out_dir / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
-    say(f"wrote results.csv ({len(tables.results)} runs), summary.csv, references.csv, tests.csv")
+    say(f"wrote results.csv ({len(tables.results)} runs), summary.csv, {''.join(f'{name}, ' for name in written)}"
+        "tests.csv")
     drawn = Drawn()
     if plots:
         drawn = _draw(out_dir, tables, instances, say)
     _remove_stale_figures(out_dir / "plots", drawn)
-    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed, REPORT))
+    sections = (*report_sections.BEFORE_STUDIES, *(s for study in studies for s in study.sections),
+                *report_sections.APPENDIX)
+    (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed, sections))
     return out_dir / "report.md"
 
 

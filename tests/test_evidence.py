@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 import allocbench
-from allocbench.attainability import AssignmentCosts, attainability_many, printed_half_width
-from allocbench.rounding import check_summary
+from allocbench.studies.attainability import AssignmentCosts, attainability_many, printed_half_width
+from allocbench.studies.rounding import check_summary
 from helpers import ROOT, simple_doc
 
 

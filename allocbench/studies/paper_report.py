@@ -5,16 +5,16 @@ under its open readings (every sentence computed from its table)."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pandas as pd
 
 from ..markdown import markdown_table, md_text, success_cell
-from ..metrics import Tables
 
 
 def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[str]:
     """One sentence per published figure set, each clause computed from its evidence."""
-    from ..evidence import verdict_sentence
+    from .evidence import verdict_sentence
     lines = []
     for _, r in reference.iterrows():
         if not math.isfinite(r["optimum"]):
@@ -58,17 +58,17 @@ def _model_error_lines(frame: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
-def _attainability_lines(tables: Tables) -> list[str]:
+def _attainability_lines(paper: Any) -> list[str]:
     """Whether the published figures are costs of the printed instance at all, under each model."""
-    from ..evidence import verdict_sentence
-    if tables.verdicts.empty:
+    from .evidence import verdict_sentence
+    if paper.verdicts.empty:
         return []
     out = ["### Are the published figures costs of the printed instance?", "",
            "A figure printed to d decimals stands for every cost within half a unit of its last decimal. "
            "All assignments are enumerated (meet in the middle, up to n = 11) to find whether any has such a "
            "cost, under each model, and the local density of assignment costs around each figure gives the "
            "number of matches chance alone would produce. Every figure is in `references.csv`.", ""]
-    for _, v in tables.verdicts.iterrows():
+    for _, v in paper.verdicts.iterrows():
         claimed = " (the model the paper claims)" if v["model"] == v["claimed_model"] else ""
         out.append(f"- **{md_text(v['instance'])}**, {md_text(v['source'])}, {v['model']} model{claimed}: "
                    f"{verdict_sentence(v)}.")
@@ -133,18 +133,18 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
     return out + [""]
 
 
-def paper_study_lines(tables: Tables) -> list[str]:
+def paper_study_lines(paper: Any) -> list[str]:
     """The forensics of the one paper this suite started from, after the general results: its figures
     against proven optima, their attainability and rounding, its re-scored solutions, its DE's open
     readings and its fast model's cost."""
     out: list[str] = []
-    if not tables.reference.empty:
+    if not paper.reference.empty:
         out += ["## The paper's experiments against proven optima", "",
                 "The paper's \"global optimal\" is the best of its 30 DE runs; ours is proven. "
                 "`paper at opt` is the share of the paper's per-run figures that equal our optimum (to the 4 "
                 "decimals printed), `paper below opt` the share below it, which no assignment can reach "
                 "under our model.", ""]
-        ref = tables.reference.copy()
+        ref = paper.reference.copy()
         ref["ours_ci"] = [success_cell(pd.Series(dict(success_rate=r["ours_success_rate"],
                                                       success_ci_low=r["ours_ci_low"],
                                                       success_ci_high=r["ours_ci_high"]))) if r["ours_runs"] else "-"
@@ -159,18 +159,18 @@ def paper_study_lines(tables: Tables) -> list[str]:
             "ours_gap_max": ("our max gap", "%"), "ours_best": ("our best", ".4f"),
             "ours_mean": ("our mean", ".4f"), "ours_worst": ("our worst", ".4f"),
             "ours_seconds": ("our mean s (20,000 evals)", ".4f")}))
-        out += _paper_sentences(tables.reference, tables.verdicts) + [""]
-        out += _attainability_lines(tables) + _summary_check_lines(tables.summary_checks)
-    if not tables.rescored.empty:
+        out += _paper_sentences(paper.reference, paper.verdicts) + [""]
+        out += _attainability_lines(paper) + _summary_check_lines(paper.summary_checks)
+    if not paper.rescored.empty:
         out += ["### The paper's reported solutions, re-scored", "",
                 "Each reported assignment (1-based, task of UAV 1, 2, ...) scored under our models. "
                 "`flights entering zones` applies the design's crossing test (distance from a zone's centre "
                 "to the straight segment < R) to the straight flights of that assignment.", ""]
-        out.append(markdown_table(tables.rescored, {
+        out.append(markdown_table(paper.rescored, {
             "instance": ("instance", ""), "solution": ("reported solution", ""), "model": ("model", ""),
             "rescored": ("our score", ".4f"), "reported": ("paper figure", ".4f"),
             "matches": ("equals paper figure", ""), "flights_entering_zones": ("flights entering zones (count)", "")}))
-        for (name, solution), group in tables.rescored.groupby(["instance", "solution"], sort=True):
+        for (name, solution), group in paper.rescored.groupby(["instance", "solution"], sort=True):
             claimed = group[group["model"] == group["reported_model"]]
             if claimed.empty or claimed["matches"].iloc[0] is None or bool(claimed["matches"].iloc[0]):
                 continue
@@ -198,27 +198,22 @@ def paper_study_lines(tables: Tables) -> list[str]:
                          if row["flights_entering_zones"] != "none" else ".")
             out.append(line)
         out.append("")
-    out += _sensitivity_lines(tables.sensitivity)
-    if not tables.model_error.empty:
+    out += _sensitivity_lines(paper.sensitivity)
+    if not paper.model_error.empty:
         out += ["## What the paper's fast model costs", "",
                 "`allocation loss` is the exact flight length of the fast model's optimal assignment over the "
                 "exact optimum: how much choosing with Eq. (9) misleads the allocation. `fast inflation` is the "
                 "fast model's optimum over the exact optimum. `pairs over` is the share of UAV-task pairs whose "
                 "fast distance exceeds the exact one. A different assignment with 0% loss is a tie: the fast "
                 "model's choice is another assignment of the same exact length.", ""]
-        out.append(markdown_table(tables.model_error, {
+        out.append(markdown_table(paper.model_error, {
             "instance": ("instance", ""), "n_zones": ("zones", ""), "exact_optimum": ("exact optimum", ".4f"),
             "exact_cost_of_fast_choice": ("exact length of fast choice", ".4f"),
             "allocation_loss": ("allocation loss", "%"), "different_assignment": ("different assignment", ""),
             "fast_optimum": ("fast optimum", ".4f"), "fast_inflation": ("fast inflation", "%"),
             "pairs_fast_over_exact": ("pairs over", "%1")}))
-        out += _model_error_lines(tables.model_error)
+        out += _model_error_lines(paper.model_error)
     if out:
         out = ["# The paper study", "", "Everything below is about the seed paper's instances, figures and DE; the "
                "general results are above.", ""] + out
     return out
-
-
-def section(context) -> list[str]:  # noqa: ANN001 - a report.ReportContext (the report is above this module)
-    """The paper study as one section of the report."""
-    return paper_study_lines(context.tables)
