@@ -64,7 +64,9 @@ def analyse(records: list[dict[str, Any]], skipped: list[dict[str, Any]], instan
                   rank_test=rank_test, families=families,
                   results=results, summary=summary, problems=tampered + cross_check(results),
                   unproven=bounds_only(results),
-                  proven=proven_by(results), failures=failure_table(results), accounting=accounting_table(results),
+                  proven=proven_by(results), failures=failure_table(results),
+                  accounting=accounting_table(results, {label: study.extra_accounting for study in studies
+                                                        for label in study.extra_solvers}),
                   equal_time=equal_time_table(results, histories, instances),
                   tests=tests, reference_solver=reference,
                   published=published_optima(instances, results),

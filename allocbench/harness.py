@@ -26,7 +26,7 @@ from .families import unreachable_problem  # noqa: F401 - its old home
 from .planning import Plan, RunSpec, find_instance_files, plan_runs  # noqa: F401 - RunSpec: public
 from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .solvers import DEFAULT_BUDGET, SOLVERS, registered, resolve_solver
-from .solvers.paper_de import CONSTRAINT_HANDLINGS, OPEN_READINGS
+from .solvers.paper_de import CONSTRAINT_HANDLINGS
 from .store import ResultStore, StoreError
 from .studies import default_studies
 
@@ -164,11 +164,11 @@ def plan_notes(config: SweepConfig, plan: Plan) -> list[str]:
     it has none)."""
     notes = []
     ran = {s.solver for s in plan.specs}
-    readings = sorted(ran & set(OPEN_READINGS))
-    if readings:
-        cells = len({(s.instance, s.model) for s in plan.specs if s.solver in OPEN_READINGS})
-        notes.append(f"also running paper-de's open readings ({', '.join(readings)}) on the {cells} instance x "
-                     "models with published figures (--no-open-readings skips them)")
+    for study in default_studies():
+        added = sorted(ran & set(study.extra_solvers))
+        if added and study.extra_note is not None:
+            cells = len({(s.instance, s.model) for s in plan.specs if s.solver in study.extra_solvers})
+            notes.append(study.extra_note(added, cells))
     handlings = sorted(ran & set(CONSTRAINT_HANDLINGS))
     if handlings:
         cells = len({(s.instance, s.model) for s in plan.specs if s.solver in CONSTRAINT_HANDLINGS})
@@ -229,7 +229,9 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
                      models=list(config.models) if config.models else None, budget=config.budget,
                      time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
                      clearance=config.clearance,
-                     reference_solvers=OPEN_READINGS if config.open_readings and "paper-de" in solvers else (),
+                     extra_runs=[(study.extra_solvers, study.covers) for study in default_studies()
+                                 if study.adds_extra is not None and study.covers is not None
+                                 and study.adds_extra(config, solvers)],
                      constrained_solvers=(CONSTRAINT_HANDLINGS if not config.solvers and "paper-de" in solvers
                                           else ()))
     plan.errors.extend(unplanned_solvers(config, solvers, plan))

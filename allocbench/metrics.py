@@ -331,10 +331,10 @@ def failure_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
-def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
-    """Per solver in the sweep: how its work is counted, and whether its runs read the matrix directly."""
+def accounting_table(results: pd.DataFrame, prefixes: dict[str, str] | None = None) -> pd.DataFrame:
+    """Per solver in the sweep: how its work is counted, and whether its runs read the matrix directly;
+    ``prefixes`` adds words before a solver's accounting (a study's own runs say where they ran)."""
     from .solvers import registered
-    from .solvers.paper_de import OPEN_READINGS
     rows = []
     for solver, cell in results[results["status"] != "skipped"].groupby("solver", sort=True):
         spec = registered(str(solver))  # never an import of a user's module
@@ -342,9 +342,7 @@ def accounting_table(results: pd.DataFrame) -> pd.DataFrame:
         accounting = spec.accounting if spec else ("user callable: every evaluate() is counted by the harness"
                                                    + ("; it read problem.costs directly, which is not counted"
                                                       if read else ""))
-        if solver in OPEN_READINGS:
-            accounting = ("an open reading of the paper's DE, run on the instances with published figures only; "
-                          + accounting)
+        accounting = (prefixes or {}).get(str(solver), "") + accounting
         rows.append(dict(solver=solver, kind=cell["kind"].iloc[0], accounting=accounting,
                          reads_costs=read, declared=bool(spec.reads_costs) if spec else False))
     return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import zlib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,6 @@ from .identity import code_identity
 from .instance import Instance, InstanceError, load_instance
 from .progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from .solvers import DEFAULT_BUDGET, resolve_solver
-from .solvers.paper_de import OPEN_READINGS
 
 
 @dataclass(frozen=True)
@@ -132,25 +131,25 @@ def file_hash(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-PAPER_DE_VARIANTS = OPEN_READINGS  # the name of earlier releases
-
-
 def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: int,
               models: list[str] | None = None, budget: int = DEFAULT_BUDGET,
               time_limit_s: float | None = None, milp_max_pairs: int | None = None,
-              clearance: float | None = None, reference_solvers: Iterable[str] = (),
+              clearance: float | None = None,
+              extra_runs: Sequence[tuple[Sequence[str], Callable[[Instance], bool]]] = (),
               constrained_solvers: Iterable[str] = ()) -> Plan:
     """Load instances, build their matrices once per model, and list the runs to do.
 
-    ``reference_solvers`` run only on instances with published reference figures (the paper's);
+    ``extra_runs`` are (solvers, covers) pairs: those solvers run only on the instances ``covers``
+    accepts (a study's own runs, such as the paper's open readings on its instances);
     ``constrained_solvers`` only on problems with capacities (a constraint handling has no
     meaning elsewhere).
     """
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
-    extra = [resolve_solver(name) for name in reference_solvers]
+    extras = [([resolve_solver(name) for name in names], covers) for names, covers in extra_runs]
     constrained = [resolve_solver(name) for name in constrained_solvers]
-    identities = {spec.name: code_identity(spec) for spec in specs + extra + constrained}
+    identities = {spec.name: code_identity(spec)
+                  for spec in specs + [s for group, _ in extras for s in group] + constrained}
     for path in files:
         plan.files += 1
         try:
@@ -184,7 +183,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             key = data_hash(data)
             plan.by_hash[key] = data
             pairs = costs.shape[0] * costs.shape[1]
-            chosen = (specs + (extra if instance.paper_references else [])
+            chosen = (specs + [spec for group, covers in extras if covers(instance) for spec in group]
                       + (constrained if data.capacities is not None else []))
             for spec in chosen:
                 # a skipped pair still has the seed and budget its first run would have had, and spent

@@ -4,6 +4,7 @@ fast model's error, and the paper's DE under its open readings), its report sect
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ import pandas as pd
 
 from ..instance import Instance
 from ..markdown import csv_safe
+from ..solvers.paper_de import OPEN_READINGS
 from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
 from .paper_figures import model_error, reference_rows, rescored_solutions
 from .paper_report import paper_study_lines
@@ -55,4 +57,13 @@ def section(context: Any) -> list[str]:
     return paper_study_lines(context.tables.studies["paper"])
 
 
-STUDY = Study(name="paper", analyse=analyse, sections=(section,), write_files=write_files)
+def _note(readings: Sequence[str], cells: int) -> str:
+    return (f"also running paper-de's open readings ({', '.join(readings)}) on the {cells} instance x "
+            "models with published figures (--no-open-readings skips them)")
+
+
+STUDY = Study(name="paper", analyse=analyse, sections=(section,), write_files=write_files,
+              extra_solvers=OPEN_READINGS,
+              adds_extra=lambda config, solvers: bool(config.open_readings) and "paper-de" in solvers,
+              covers=lambda instance: bool(instance.paper_references), extra_note=_note,
+              extra_accounting="an open reading of the paper's DE, run on the instances with published figures only; ")
