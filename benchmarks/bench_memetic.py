@@ -53,7 +53,7 @@ def success(costs, optimum: float, loop, budget: int, seeds: int) -> np.ndarray:
     for seed in range(seeds):
         problem = Problem(costs, budget=budget)
         loop(problem, np.random.default_rng(seed))
-        found.append(problem._log.best_cost)
+        found.append(problem.log.best_cost)
     return np.array(found)
 
 

@@ -57,14 +57,14 @@ def shipped(costs: np.ndarray, rng: np.random.Generator) -> float:
     compiled generations, each counted by the harness's compiled evaluation."""
     problem = Problem(costs)
     run_paper_de(problem, rng)
-    return problem._log.best_cost
+    return problem.log.best_cost
 
 
 def numpy_loop(costs: np.ndarray, rng: np.random.Generator) -> float:
     """The same solver's numpy loop (the fallback without numba), counted by ``evaluate_many``."""
     problem = Problem(costs)
     run_paper_de(problem, rng, compiled=False)
-    return problem._log.best_cost
+    return problem.log.best_cost
 
 
 def timed_runs(function, costs, seeds):

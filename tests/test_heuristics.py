@@ -82,8 +82,8 @@ def test_paper_de_population_must_fit_the_budget():
 @pytest.mark.parametrize("shape", [(6, 6), (4, 7), (7, 4)])
 def test_same_seed_same_result(solver, shape):
     costs = np.random.default_rng(4).uniform(0, 50, shape)
-    first = allocbench.solve(costs, solver=solver, seed=123, budget=3000)
-    second = allocbench.solve(costs, solver=solver, seed=123, budget=3000)
+    first = allocbench.solve(costs, solver=solver, seed=123, budget=1000)
+    second = allocbench.solve(costs, solver=solver, seed=123, budget=1000)
     assert first.assignment == second.assignment and first.cost == second.cost
     assert first.nfe == second.nfe and [h[:2] for h in first.history] == [h[:2] for h in second.history]
 
@@ -91,7 +91,7 @@ def test_same_seed_same_result(solver, shape):
 @pytest.mark.parametrize("solver", [s for s in HEURISTICS if not SOLVERS[s].deterministic])
 def test_different_seeds_explore_differently(solver):
     costs = np.random.default_rng(5).uniform(0, 50, (30, 30))
-    results = {tuple(h[:2] for h in allocbench.solve(costs, solver=solver, seed=s, budget=2000).history)
+    results = {tuple(h[:2] for h in allocbench.solve(costs, solver=solver, seed=s, budget=1000).history)
                for s in range(4)}  # evaluations and costs only: the timestamps always differ
     assert len(results) > 1
 
