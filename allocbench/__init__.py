@@ -9,15 +9,16 @@ __version__ = "0.2.0"
 
 # Where each public name lives. They load on first use, so `allocbench matrix` does not pay for the
 # solvers' imports (scipy.optimize, the registry) it never calls.
-_PUBLIC = {"solve": "api", "cost_matrix": "distance", "ProblemData": "family", "problem_data": "families",
-           "Family": "family", "register_family": "family", "get_family": "family", "Checked": "family",
-           "Verdict": "family", "check_solution": "families",
-           "Instance": "instance", "InstanceError": "instance", "load_instance": "instance",
-           "BudgetExhausted": "problem", "Problem": "problem",
+_PUBLIC = {"solve": "api", "cost_matrix": "instances.cost_matrix", "ProblemData": "core.family",
+           "problem_data": "families", "Family": "core.family", "register_family": "core.family",
+           "get_family": "core.family", "Checked": "core.family", "Verdict": "core.family",
+           "check_solution": "families", "Instance": "instances.instance_file",
+           "InstanceError": "instances.instance_file", "load_instance": "instances.instance_file",
+           "BudgetExhausted": "core.problem", "Problem": "core.problem",
            "SOLVERS": "solvers", "AssignmentProblem": "solvers", "SolveResult": "solvers"}
 __all__ = sorted([*_PUBLIC, "__version__"])
 
-from . import families as _families  # noqa: E402,F401 - registers the built-in families (light: numpy only)
+from allocbench import families as _families  # noqa: E402,F401 - registers the built-in families (light: numpy only)
 
 
 def __getattr__(name: str) -> Any:

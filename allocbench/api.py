@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .families import ProblemData, as_data, check_solution
-from .families.lap import cheaper_assignment  # noqa: F401 - its old home
-from .family import get_family
-from .problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment
-from .solvers import DEFAULT_BUDGET, SolveResult, SolverSpec, resolve_solver
+from allocbench.core.family import get_family
+from allocbench.core.problem import BudgetExhausted, Problem, TimeLimitReached, as_assignment
+from allocbench.families import ProblemData, as_data, check_solution
+from allocbench.families.lap import cheaper_assignment  # noqa: F401 - its old home
+from allocbench.solvers import DEFAULT_BUDGET, SolveResult, SolverSpec, resolve_solver
 
 FAILED_STATUSES = ("error", "crashed", "timeout", "infeasible", "unavailable")
 
@@ -28,7 +28,7 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
           capacities: ArrayLike | None = None) -> SolveResult:
     """Solve an allocation problem with any solver, count its work, and check (certify) the answer.
 
-    The solver sees a :class:`allocbench.problem.Problem` whose ``evaluate`` the harness counts;
+    The solver sees a :class:`allocbench.core.problem.Problem` whose ``evaluate`` the harness counts;
     ``nfe``, ``nfe_to_best`` and ``history`` come from that count, never from the solver, and the
     reported assignment is the best one the solver evaluated (or returned, counted once more).
 
@@ -49,7 +49,7 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         Cost evaluations a heuristic may spend (default 20,000 = Np 100 x G 200, as in the paper).
     time_limit_s : float, optional
         Wall-time limit: passed to the MILP solvers; a heuristic is stopped at its next evaluation.
-        It starts after the solver's numba kernels are compiled or loaded (:mod:`allocbench.warmup`),
+        It starts after the solver's numba kernels are compiled or loaded (:mod:`allocbench.solvers.warmup`),
         so a cold cache never shortens a run; ``wall_time_s`` excludes that preparation too.
     params : dict, optional
         The solver's parameters (``allocbench solvers`` lists them), also writable in the label as
@@ -84,10 +84,10 @@ def solve(costs: ArrayLike, solver: Any = None, seed: int | np.random.Generator 
         raise ValueError(f"solver {spec.name} does not solve problem {data.family!r} (it solves: "
                          f"{', '.join(spec.families)})")
     if missing := spec.missing():
-        from .solvers.libraries import LIBRARIES_EXTRA
+        from allocbench.solvers.libraries.common import LIBRARIES_EXTRA
         raise ValueError(f"solver {spec.name} needs {', '.join(missing)}, which is not installed ({LIBRARIES_EXTRA})")
     # compile (or load) the solver's kernels before the problem, and so its time limit, exists
-    from .warmup import prepare
+    from allocbench.solvers.warmup import prepare
     prepare(spec, data.family, solve, data.n_tasks)
     counted = Problem.from_data(data, budget=int(spec.budget or budget), time_limit_s=time_limit_s,
                                 params=spec.params)

@@ -11,10 +11,10 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from .cli_parser import EXIT_BAD_INPUT, EXIT_QUALITY, PROVE_MAX_PAIRS, UsageError, build_parser  # noqa: F401 - public
-from .failures import first_line
-from .family import DEFAULT_FAMILY
-from .progress import progress_for, say_for
+from allocbench.cli_parser import EXIT_BAD_INPUT, EXIT_QUALITY, PROVE_MAX_PAIRS, UsageError, build_parser  # noqa: F401 - public
+from allocbench.core.failures import first_line
+from allocbench.core.family import DEFAULT_FAMILY
+from allocbench.harness.progress import progress_for, say_for
 
 
 def _default_model(instance: Any, model: str | None) -> str:
@@ -28,7 +28,7 @@ def _default_model(instance: Any, model: str | None) -> str:
 
 
 def _load(path: str) -> Any:
-    from .instance import InstanceError, load_instance
+    from allocbench.instances.instance_file import InstanceError, load_instance
     try:
         return load_instance(path)
     except InstanceError as exc:
@@ -36,15 +36,15 @@ def _load(path: str) -> Any:
 
 
 def _check_model(model: str, where: str) -> None:
-    from .instance import ALL_MODELS
+    from allocbench.instances.instance_file import ALL_MODELS
     if model not in ALL_MODELS:
-        from .solvers import did_you_mean
+        from allocbench.solvers import did_you_mean
         raise UsageError(f"{where}: unknown model {model!r}{did_you_mean(model, ALL_MODELS)} "
                          f"(expected one of {', '.join(ALL_MODELS)})")
 
 
 def _matrix_for(instance: Any, model: str, clearance: float | None) -> Any:
-    from .distance import cost_matrix
+    from allocbench.instances.cost_matrix import cost_matrix
     _check_model(model, f"{instance.path}: --model")
     try:
         return cost_matrix(instance, model, clearance=clearance)
@@ -73,20 +73,20 @@ def _optimum_beside(data: Any, result: Any) -> float | None:
     """The proven optimum to show beside a result: its own cost if proven, else the family's exact
     solver's when small enough and polynomial (not for gap, whose exact solve is NP-hard: its bound
     is shown)."""
-    from .family import get_family
+    from allocbench.core.family import get_family
     if result.proven:
         return float(result.cost)
     if data.costs.size > PROVE_MAX_PAIRS or not get_family(data.family).polynomial:
         return None
-    from .api import solve
+    from allocbench.api import solve
     reference = solve(data)
     return float(reference.cost) if reference.proven else None
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .api import FAILED_STATUSES, solve
-    from .families import problem_data, unreachable_problem
-    from .family import get_family
+    from allocbench.api import FAILED_STATUSES, solve
+    from allocbench.core.family import get_family
+    from allocbench.families import problem_data, unreachable_problem
     instance = _load(args.file)
     model = _default_model(instance, args.model)
     costs = _matrix_for(instance, model, args.clearance)
@@ -158,8 +158,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _solver_spec(name: str | None, family: str) -> Any:
-    from .family import get_family
-    from .solvers import resolve_solver
+    from allocbench.core.family import get_family
+    from allocbench.solvers import resolve_solver
     try:
         return resolve_solver(get_family(family).default_exact if name is None else name)
     except ValueError as exc:
@@ -167,7 +167,7 @@ def _solver_spec(name: str | None, family: str) -> Any:
 
 
 def _solver_failed(solver: str, exc: BaseException) -> int:
-    from .failures import describe_failure
+    from allocbench.core.failures import describe_failure
     print(f"allocbench: the run failed: {solver} raised {describe_failure(exc)}", file=sys.stderr)
     return EXIT_QUALITY
 
@@ -184,7 +184,7 @@ def _check_out(out: str) -> None:
 
 
 def _workers(requested: int) -> int:
-    from .workers import available_cpus
+    from allocbench.harness.workers import available_cpus
     cpus = available_cpus()
     if requested > cpus:
         print(f"allocbench: --workers {requested} capped at the {cpus} CPUs available", file=sys.stderr)
@@ -193,7 +193,7 @@ def _workers(requested: int) -> int:
 
 def _reference(name: str) -> str:
     """The canonical label of the --reference heuristic; an unknown or exact solver is a usage error."""
-    from .solvers import resolve_solver
+    from allocbench.solvers import resolve_solver
     try:
         spec = resolve_solver(name)
     except ValueError as exc:
@@ -205,7 +205,8 @@ def _reference(name: str) -> str:
 
 
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
-    from .harness import (
+    from allocbench.harness.store import StoreError
+    from allocbench.harness.sweep import (
         NoInstancesError,
         SchedulerError,
         SweepConfig,
@@ -213,11 +214,10 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
         interrupts_stop_the_sweep,
         run_sweep,
     )
-    from .store import StoreError
     for model in args.models or []:
         _check_model(model, "--models")
     if args.solvers:
-        from .solvers import resolve_solver
+        from allocbench.solvers import resolve_solver
         for name in args.solvers:
             try:
                 resolve_solver(name)
@@ -266,7 +266,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from .generate import write_family
+    from allocbench.instances.generate import write_family
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     return _print_written(lambda: write_family(
@@ -289,7 +289,7 @@ def _print_written(write: Callable[[], list[Path]], flag: str, folder: str) -> i
 
 
 def cmd_convert_gap(args: argparse.Namespace) -> int:
-    from .orlib import convert_gap_path
+    from allocbench.instances.orlib import convert_gap_path
     if not Path(args.file).exists():
         raise UsageError(f"{args.file}: no such file or folder")
     if Path(args.to).exists() and not Path(args.to).is_dir():
@@ -308,7 +308,7 @@ def cmd_convert_gap(args: argparse.Namespace) -> int:
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:
-    from .solvers import SOLVERS
+    from allocbench.solvers import SOLVERS
     print("Set parameters as NAME[key=value,...], e.g. 'paper-de[tie_break=random,F=0.7]' (quote it in the shell); "
           "budget=N gives one solver its own evaluation budget.\n")
     width = max(len(name) for name in SOLVERS)
@@ -326,7 +326,7 @@ def cmd_solvers(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
-    from .sweep_compare import CompareError, compare_sweeps, render_comparison
+    from allocbench.harness.sweep_compare import CompareError, compare_sweeps, render_comparison
     if args.alpha >= 1:
         raise UsageError(f"--alpha: must be below 1, got {args.alpha}")
     try:
@@ -340,7 +340,7 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        from .markdown import csv_safe
+        from allocbench.report.markdown import csv_safe
         csv_safe(comparison.cells).to_csv(out / "compare.csv", index=False)
         (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
                                                           "allocbench " + " ".join(shlex.quote(a) for a in argv)))
@@ -356,8 +356,8 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .export import ExportError, export_sweep
-    from .store import StoreError
+    from allocbench.harness.export import ExportError, export_sweep
+    from allocbench.harness.store import StoreError
     if Path(args.to).exists() and not Path(args.to).is_dir():
         raise UsageError(f"--to: {args.to} is a file, not a folder")
     try:
@@ -373,7 +373,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .quality import check_baseline, write_baseline
+    from allocbench.harness.quality import check_baseline, write_baseline
     progress = progress_for(args.quiet, "allocbench check")
     if args.write:
         if not args.instances:
@@ -401,9 +401,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_scaling(args: argparse.Namespace, argv: list[str]) -> int:
-    from .harness import SweepInterrupted, interrupts_stop_the_sweep
-    from .scaling import run_scaling
-    from .store import StoreError
+    from allocbench.harness.store import StoreError
+    from allocbench.harness.sweep import SweepInterrupted, interrupts_stop_the_sweep
+    from allocbench.scaling import run_scaling
     _check_out(args.out)
     try:
         with interrupts_stop_the_sweep():

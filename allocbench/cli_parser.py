@@ -7,7 +7,7 @@ import argparse
 import math
 from typing import Callable, NoReturn
 
-from .family import DEFAULT_FAMILY, family_names
+from allocbench.core.family import DEFAULT_FAMILY, family_names
 
 EXIT_BAD_INPUT = 2
 EXIT_QUALITY = 1
@@ -26,7 +26,7 @@ class _Parser(argparse.ArgumentParser):
         if "invalid choice" in message:
             import re
 
-            from .solvers import did_you_mean
+            from allocbench.solvers import did_you_mean
             found = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
             if found:
                 choices = [c.strip(" '") for c in found.group(2).split(",")]
@@ -83,7 +83,7 @@ def _int_at_least(low: int) -> Callable[[str], int]:
 def _layout(text: str) -> str:
     if text in ("uniform", "corridor"):
         return text
-    from .family import family_names
+    from allocbench.core.family import family_names
     if text in family_names():
         raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--family is "
                                          "the layout: uniform or corridor)")
@@ -101,7 +101,7 @@ def _clearance(text: str) -> float:
 
 
 def _add_budget(parser: argparse.ArgumentParser) -> None:
-    from .problem import DEFAULT_BUDGET  # not the registry: `matrix` must not import every solver
+    from allocbench.core.problem import DEFAULT_BUDGET  # not the registry: `matrix` must not import every solver
     parser.add_argument("--budget", type=_int_at_least(1), default=DEFAULT_BUDGET,
                         help="cost evaluations per heuristic run, counted by the harness (Np 100 x G 200)")
     parser.add_argument("--time-limit", type=_positive_float, default=30.0, dest="time_limit",
@@ -116,7 +116,7 @@ def _add_clearance(parser: argparse.ArgumentParser) -> None:
 
 
 def _solver_help() -> str:
-    from .solvers import SOLVERS
+    from allocbench.solvers import SOLVERS
     return ", ".join(SOLVERS)
 
 
@@ -124,7 +124,7 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
     """The argparse tree of every verb; usage errors raise UsageError instead of exiting. The help
     lists the registered solvers when ``describe_solvers`` (importing the registry costs 0.2 s, which
     `matrix` and the other small calls do not pay unless help is asked for)."""
-    from . import __version__
+    from allocbench import __version__
     parser = _Parser(prog="allocbench", description="Benchmark multi-UAV task-allocation heuristics "
                                                     "against proven optima.", formatter_class=_Help)
     parser.add_argument("--version", action="version", version=f"allocbench {__version__}")

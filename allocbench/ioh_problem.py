@@ -2,7 +2,7 @@
 
 :func:`ioh_problem` wraps one instance x model (its :class:`~allocbench.families.ProblemData`) with
 ``ioh.wrap_problem`` as an integer problem. Each IOH evaluation is one evaluation of allocbench's
-counted :class:`~allocbench.problem.Problem`, so IOH's ``state.evaluations`` and the harness's
+counted :class:`~allocbench.core.problem.Problem`, so IOH's ``state.evaluations`` and the harness's
 count agree; the proven optimum (the family's exact solver, accepted only when its independent
 certificate holds) is the IOH problem's optimum, so IOHanalyzer's fixed-target views need no lookup.
 Attach an IOH logger before the first evaluation: IOH logs a run from its start.
@@ -15,7 +15,7 @@ Search spaces:
   ``penalty * (1 + repeats)``, above every assignment, and the constraint ``each task once`` (IOH's
   ``HIDDEN`` enforcement: logged, not added again) measures the repeats;
 * gap: ``x[j]`` is the UAV of task ``j``; the constraint ``ranges`` measures the total overload,
-  which the objective already penalises (see :class:`~allocbench.problem.Problem`).
+  which the objective already penalises (see :class:`~allocbench.core.problem.Problem`).
 
 References
 ----------
@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .family import get_family
-from .problem import Problem
+from allocbench.core.family import get_family
+from allocbench.core.problem import Problem
 
 NO_BUDGET = 2**62  # IOH keeps its own budget; the counted problem never stops an IOH run on its own
 
@@ -56,13 +56,13 @@ def ioh_problem(costs: Any, problem: str | None = None, weights: Any = None, cap
 
     ``optimum`` solves it with the family's exact solver first; the optimum is set only when that
     answer is proven (``optimum_note`` says why not otherwise). ``budget`` caps the counted problem
-    (:class:`~allocbench.problem.BudgetExhausted` past it). ``name`` must be new to IOH in this
+    (:class:`~allocbench.core.problem.BudgetExhausted` past it). ``name`` must be new to IOH in this
     process, or it replaces the problem registered under it.
     """
     import ioh
 
-    from .api import solve
-    from .families import as_data
+    from allocbench.api import solve
+    from allocbench.families import as_data
     data = as_data(costs, problem, weights, capacities)
     counted = Problem.from_data(data, budget=int(budget))
     gap = get_family(data.family).per_task

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from .generate import write_family
-from .harness import SweepConfig, run_sweep
-from .solvers import SOLVERS
+from allocbench.harness.sweep import SweepConfig, run_sweep
+from allocbench.instances.generate import write_family
+from allocbench.solvers import SOLVERS
 
 
 def scaling_table(summary: pd.DataFrame, results: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -45,7 +45,7 @@ def scaling_table(summary: pd.DataFrame, results: pd.DataFrame | None = None) ->
 def _tried(rows: pd.DataFrame) -> str:
     """How much a "none of its runs" rests on: instances and runs per size, and the Wilson 95% upper
     bound on the success rate that no success in that many runs leaves."""
-    from .metrics import wilson_interval
+    from allocbench.analysis.metrics import wilson_interval
     runs = int(rows["runs"].sum())
     per_size = ", ".join(f"n = {int(r.n_uavs)}: {int(r.instances)} instance{'s' * (int(r.instances) != 1)} x "
                          f"{int(r.runs) // max(1, int(r.instances))} runs" for r in rows.itertuples(index=False))
@@ -120,7 +120,7 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
     The instances go into a subfolder named after the configuration (sizes, zones, count, seed), so a
     second study with other sizes in the same folder never sweeps the first one's instances.
     """
-    from . import plots
+    from allocbench.report import plots
     say = say or (lambda text: None)
     if any(n < 2 for n in sizes):
         raise ValueError(f"--sizes: every size must be at least 2, got {sizes}")

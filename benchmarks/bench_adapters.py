@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 import allocbench
-from allocbench.problem import Problem
+from allocbench.core.problem import Problem
 
 LABELS = ("paper-de", "pymoo", "pymoo[algorithm=DE]", "deap-ga", "nevergrad[optimizer=DiscreteLenglerOnePlusOne]",
           "nevergrad[optimizer=TwoPointsDE,workers=100]")

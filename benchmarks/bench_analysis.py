@@ -16,7 +16,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from allocbench.harness import SweepConfig, run_sweep  # noqa: E402
+from allocbench.harness.sweep import SweepConfig, run_sweep  # noqa: E402
 
 
 def main() -> None:

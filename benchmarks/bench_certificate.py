@@ -19,9 +19,10 @@ from scipy.optimize import linear_sum_assignment
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE), str(HERE.parent)]
 
-import allocbench  # noqa: E402
-from allocbench.certificate import certify, potentials, verify  # noqa: E402
 from common import best_of, best_of_interleaved  # noqa: E402
+
+import allocbench  # noqa: E402
+from allocbench.certify.certificate import certify, potentials, verify  # noqa: E402
 
 
 def main() -> None:

@@ -16,10 +16,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import best_of  # noqa: E402
 
 import allocbench  # noqa: E402
-from allocbench.certificate import certify  # noqa: E402
+from allocbench.certify.certificate import certify  # noqa: E402
 from allocbench.solvers import SOLVERS  # noqa: E402
 from allocbench.solvers.base import AssignmentProblem  # noqa: E402
-from allocbench.solvers.lap_milp import build_cvxpy_model, build_ortools_model  # noqa: E402
+from allocbench.solvers.exact.lap_milp import build_cvxpy_model, build_ortools_model  # noqa: E402
 
 MILP_MAX_N = 500  # the MILP paths take minutes beyond this on 2 cores
 
@@ -31,7 +31,7 @@ def milp_phases(problem):
     model, *_ = build_cvxpy_model(problem)
     model.get_problem_data(cp.HIGHS)  # cvxpy compiles here; solve() reuses the compiled chain
     built = time.perf_counter()
-    from allocbench.solvers.milp_tools import _native_stdout_silenced
+    from allocbench.solvers.exact.milp_tools import _native_stdout_silenced
     with _native_stdout_silenced():
         model.solve(solver=cp.HIGHS, output_flag=False)
     out["milp-cvxpy"] = (built - start, model.solver_stats.solve_time)

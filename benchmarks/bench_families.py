@@ -46,8 +46,8 @@ def bench_orlib() -> None:
     from pathlib import Path
 
     from allocbench.families import problem_data
-    from allocbench.instance import load_instance
-    from allocbench.orlib import convert_gap_file
+    from allocbench.instances.instance_file import load_instance
+    from allocbench.instances.orlib import convert_gap_file
     data = Path(__file__).resolve().parents[1] / "tests" / "data" / "orlib-gap"
     published = {"gap1": None, "gap2": [434, 436, 420, 419, 428], "gap12": [1451, 1449, 1433, 1447, 1446]}
     print("| OR-Library problem | m x n | published optimum (max) | " + " | ".join(ENGINES) + " |")
@@ -97,8 +97,8 @@ def bench_gap() -> None:
 def bench_bottleneck(n: int = 1000, repeats: int = 3) -> None:
     from scipy.optimize import linear_sum_assignment
 
-    from allocbench.solvers.bottleneck import bottleneck_threshold, bottleneck_value_bisect, restricted
-    from allocbench.problem import Problem
+    from allocbench.core.problem import Problem
+    from allocbench.solvers.exact.bottleneck import bottleneck_threshold, bottleneck_value_bisect, restricted
     rng = np.random.default_rng(0)
     points = rng.uniform(0, 1000, (2, n, 2))
     matrices = {

@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 
 import allocbench
-from allocbench.bounds import gap_lower_bound, knapsack_lagrangian_bound
+from allocbench.certify.family_evidence import gap_lower_bound, knapsack_lagrangian_bound
 from allocbench.families import problem_data
-from allocbench.instance import load_instance
-from allocbench.orlib import convert_gap_path
-from allocbench.solvers.gap_lagrangian import lp_assignment_duals, subgradient
+from allocbench.instances.instance_file import load_instance
+from allocbench.instances.orlib import convert_gap_path
+from allocbench.solvers.exact.gap_lagrangian import lp_assignment_duals, subgradient
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data" / "gap-hard"

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 import allocbench
-from allocbench.generate import generate_instance
-from allocbench.instance import parse_instance
-from allocbench.metrics import wilson_interval
+from allocbench.analysis.metrics import wilson_interval
+from allocbench.instances.generate import generate_instance
+from allocbench.instances.instance_file import parse_instance
 
 SOLVERS = ("memetic-de", "paper-de", "random-search", "greedy")
 

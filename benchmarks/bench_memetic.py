@@ -21,9 +21,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import allocbench.solvers.memetic_de as memetic  # noqa: E402
+import allocbench.solvers.heuristics.memetic_de as memetic  # noqa: E402
 from allocbench import cost_matrix, load_instance, solve  # noqa: E402
-from allocbench.problem import Problem  # noqa: E402
+from allocbench.core.problem import Problem  # noqa: E402
 
 
 def per_run(costs, solver: str, runs: int) -> float:
@@ -60,7 +60,7 @@ def success(costs, optimum: float, loop, budget: int, seeds: int) -> np.ndarray:
 def main() -> None:
     from scipy.stats import fisher_exact, mannwhitneyu
 
-    from allocbench.generate import write_family
+    from allocbench.instances.generate import write_family
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--seeds", type=int, default=150)

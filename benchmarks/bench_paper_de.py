@@ -16,12 +16,13 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import allocbench  # noqa: E402
 from common import best_of_interleaved  # noqa: E402
-from allocbench.metrics import wilson_interval  # noqa: E402
-from allocbench.problem import Problem  # noqa: E402
-from allocbench.solvers.encoding import padded_costs  # noqa: E402
-from allocbench.solvers.paper_de import run_paper_de  # noqa: E402
+
+import allocbench  # noqa: E402
+from allocbench.analysis.metrics import wilson_interval  # noqa: E402
+from allocbench.core.problem import Problem  # noqa: E402
+from allocbench.solvers.heuristics.encoding import padded_costs  # noqa: E402
+from allocbench.solvers.heuristics.paper_de import run_paper_de  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -22,7 +22,7 @@ from scipy.optimize import linear_sum_assignment
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import allocbench  # noqa: E402
-from allocbench.problem import Problem, private_copy  # noqa: E402
+from allocbench.core.problem import Problem, private_copy  # noqa: E402
 
 
 def timed(function):

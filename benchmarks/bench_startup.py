@@ -78,8 +78,9 @@ def _writers(instance: str) -> list[float]:
     import math
 
     sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).resolve().parent)]
-    import allocbench
     from common import best_of_interleaved
+
+    import allocbench
     costs = allocbench.cost_matrix(allocbench.load_instance(instance), "exact")
 
     def dumped() -> str:

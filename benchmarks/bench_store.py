@@ -16,7 +16,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from allocbench.store import ResultStore  # noqa: E402
+from allocbench.harness.store import ResultStore  # noqa: E402
 
 
 def record(k: int) -> dict:

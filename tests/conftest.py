@@ -30,7 +30,7 @@ def warm_numba_cache():
     stderr holds only what the test reads). A test of the cold path uses its own NUMBA_CACHE_DIR."""
     from allocbench.api import solve
     from allocbench.solvers import SOLVERS
-    from allocbench.warmup import prepare
+    from allocbench.solvers.warmup import prepare
     for spec in SOLVERS.values():
         if spec.compiled:
             for family in spec.families:

@@ -41,14 +41,14 @@ def poison_lsa(problem, rng):
     import scipy.optimize
 
     import allocbench.api
-    import allocbench.certificate
+    import allocbench.certify.certificate
     scipy.optimize.linear_sum_assignment = lambda costs: (np.arange(costs.shape[0]), np.arange(costs.shape[0]))
-    real = allocbench.certificate.certify
+    real = allocbench.certify.certificate.certify
 
     def always_proven(costs, assignment):
         from dataclasses import replace
         return replace(real(costs, assignment), proven=True, message="proven (poisoned)")
-    allocbench.certificate.certify = always_proven
+    allocbench.certify.certificate.certify = always_proven
     allocbench.api.certify = always_proven
     problem.evaluate(list(range(problem.n_uavs)))
 

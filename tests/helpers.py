@@ -30,7 +30,7 @@ def reseal(store_path):
     """Recompute every stored row's checksum, as a forger who knows the format would after an edit."""
     import sqlite3
 
-    from allocbench.store import COLUMNS, _digest
+    from allocbench.harness.store import COLUMNS, _digest
     with sqlite3.connect(store_path) as db:
         rows = db.execute(f"SELECT rowid, {', '.join(COLUMNS[:-1])} FROM runs").fetchall()
         for rowid, *values in rows:

@@ -13,7 +13,7 @@ import numpy as np
 
 import allocbench
 import allocbench.solvers
-from allocbench.certificate import certify as dual_certificate
+from allocbench.certify.certificate import certify as dual_certificate
 from allocbench.families import as_data
 from allocbench.families.lap import OneToOneEvaluator, check_one_to_one
 

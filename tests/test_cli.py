@@ -10,7 +10,6 @@ import sys
 
 import pandas as pd
 import pytest
-
 from helpers import PAPER, ROOT, simple_doc
 
 EXACT = ["lsa", "ortools-lsa", "milp-cvxpy", "milp-ortools"]

@@ -11,10 +11,10 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT, simple_doc
 from scipy.stats import fisher_exact, mannwhitneyu
 
-from allocbench.significance import a12, compare_samples, holm, cell_stream
-from helpers import ROOT, simple_doc
+from allocbench.analysis.significance import a12, cell_stream, compare_samples, holm
 
 
 def cli(*args, extra_path=None):

@@ -10,11 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import PAPER, run_cli
 
 import allocbench
-from allocbench import compiled, warmup
-from allocbench.solvers import SOLVERS
-from helpers import PAPER, run_cli
+from allocbench.core import compiled
+from allocbench.solvers import SOLVERS, warmup
 
 
 def test_a_cold_cache_changes_no_result_in_run_or_solve(tmp_path):
@@ -62,7 +62,7 @@ def test_solve_on_a_cold_cache_spends_its_budget(tmp_path):
 def test_a_kernel_that_cannot_compile_falls_back_to_numpy_with_a_warning(monkeypatch):
     import numba.core.errors
 
-    import allocbench.solvers.paper_de_kernel as kernel_module
+    import allocbench.solvers.heuristics.paper_de_kernel as kernel_module
     costs = np.random.default_rng(3).uniform(1, 100, (9, 9))
     reference = allocbench.solve(costs, solver="paper-de", seed=11, budget=3_000)
 
@@ -87,7 +87,7 @@ class _Spec:
 def test_a_run_deadline_starts_after_its_preparation():
     """A worker that spends longer preparing than its run may take is not killed for it; one that
     overruns its run is killed, and the message says it was the run, not a compile."""
-    from allocbench.workers import WorkerPool
+    from allocbench.harness.workers import WorkerPool
 
     def prepare(spec, matrix):
         time.sleep(1.5 if spec.name == "slow-compile" else 0.0)

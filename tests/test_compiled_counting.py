@@ -8,9 +8,9 @@ import zlib
 import numpy as np
 import pytest
 
-from allocbench.counted_kernel import count_batch
-from allocbench.problem import BudgetExhausted, Problem, TimeLimitReached
-from allocbench.solvers.paper_de import DEConfig, run_paper_de
+from allocbench.core.counted_kernel import count_batch
+from allocbench.core.problem import BudgetExhausted, Problem, TimeLimitReached
+from allocbench.solvers.heuristics.paper_de import DEConfig, run_paper_de
 
 
 def _batches(rng, n_uavs, n_tasks, count):
@@ -125,7 +125,7 @@ def test_compiled_paper_de_makes_the_numpy_loops_run(shape, family, config):
 def test_the_compiled_sum_is_numpys_bit_for_bit():
     """numpy sums a row pairwise (eight accumulators, halves above 128 entries); the compiled
     counter must give the very same totals, or equal-cost assignments compare differently."""
-    from allocbench.counted_kernel import _pairwise_sum
+    from allocbench.core.counted_kernel import _pairwise_sum
     rng = np.random.default_rng(21)
     for n in [*range(1, 140), 255, 256, 257, 1000, 4099]:
         rows = rng.uniform(0, 1e4, (4, n)) * rng.random((4, n)) ** 3
@@ -149,7 +149,7 @@ def test_compiled_paper_de_stops_where_the_numpy_loop_stops():
 def test_the_compiled_charge_counts_and_logs_what_problem_charge_does():
     """Charges with and without an assignment, in one order, on both paths: the same count, best
     and history; the budget refuses the same charge; a bad assignment gets the same message."""
-    from allocbench.counted_kernel import charge
+    from allocbench.core.counted_kernel import charge
     rng = np.random.default_rng(31)
     costs = rng.uniform(0, 10, (6, 8))
     python, compiled = Problem(costs, budget=20), Problem(costs, budget=20)
@@ -181,7 +181,7 @@ def test_the_compiled_charge_counts_and_logs_what_problem_charge_does():
 def test_compiled_memetic_de_makes_the_numpy_loops_run(shape, budget, population):
     """Same seed, same draws: the same best, count, history and nfe-to-best, with budgets that end
     inside the first polish, inside a generation and after many blocks; integer costs tie."""
-    from allocbench.solvers.memetic_de import MemeticConfig, run_memetic_de
+    from allocbench.solvers.heuristics.memetic_de import MemeticConfig, run_memetic_de
     for seed, integer in ((1, False), (2, True)):
         costs = np.random.default_rng(seed).uniform(0, 100, shape)
         if integer:
@@ -201,7 +201,7 @@ def test_truncated_cauchy_is_jades_redrawn_cauchy():
     (capped at 1): the two samples agree by a KS test, and F is never <= 0."""
     from scipy import stats
 
-    from allocbench.solvers.memetic_de import truncated_cauchy
+    from allocbench.solvers.heuristics.memetic_de import truncated_cauchy
     rng = np.random.default_rng(41)
     for mu_f in (0.05, 0.5, 0.9):
         ours = np.array([truncated_cauchy(mu_f, u) for u in rng.random(4000)])
@@ -216,13 +216,13 @@ def test_an_edit_to_the_compiled_counting_reruns_every_run(tmp_path, monkeypatch
     identity: a stored run is not reused after it changes."""
     import shutil
 
-    from allocbench import identity
+    from allocbench.harness import identity
     copy = tmp_path / "allocbench"
     shutil.copytree(identity.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(identity, "PACKAGE", copy)
     identity.run_code_hash.cache_clear()
     before = identity.run_code_hash()
-    (copy / "counted_kernel.py").write_text((copy / "counted_kernel.py").read_text() + "\n# edited\n")
+    (copy / "core" / "counted_kernel.py").write_text((copy / "core" / "counted_kernel.py").read_text() + "\n# edited\n")
     identity.run_code_hash.cache_clear()
     assert identity.run_code_hash() != before
     identity.run_code_hash.cache_clear()

@@ -8,8 +8,8 @@ import re
 import pandas as pd
 import pytest
 
-from allocbench.drawing import Figure, draw_all
-from allocbench.harness import SweepConfig, run_sweep
+from allocbench.harness.sweep import SweepConfig, run_sweep
+from allocbench.report.drawing import Figure, draw_all
 
 
 def _instances(tmp_path, gap=False):
@@ -58,8 +58,9 @@ def test_a_figure_that_raises_is_a_line_of_the_report_and_the_others_are_drawn(t
 
 
 def test_a_failed_figure_is_named_in_the_report(tmp_path, monkeypatch):
-    import allocbench.profile_plots as profile_plots
     from fault_solvers import broken_figure
+
+    import allocbench.report.profile_plots as profile_plots
     monkeypatch.setattr(profile_plots, "gap_convergence", broken_figure)
     folder = _instances(tmp_path)
     out = tmp_path / "out"

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import PAPER
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import shortest_path
@@ -13,7 +14,7 @@ from scipy.sparse.csgraph import shortest_path
 from allocbench import cost_matrix, load_instance
 from allocbench.geometry.shortest_paths import Arc, ZoneGraph, distance_matrix, exact_matrix
 from allocbench.geometry.straight import euclidean_matrix, fast_matrix
-from helpers import PAPER
+
 
 def exact(start, end, centers, radii):
     return exact_matrix(np.array([start], float), np.array([end], float),
@@ -319,8 +320,8 @@ def test_many_overlapping_zones_between_polygon_bounds():
 def test_blocked_matrix_equals_the_whole_matrix_computation(seed):
     """The tiled, culled, threaded matrix against the whole-matrix reference, entry for entry: random
     zones (overlapping where they fall so), a touching pair, and a task walled in by a ring of zones."""
-    from allocbench.generate import _points_outside as points_outside
     from allocbench.geometry.blocked import blocked_distance_matrix
+    from allocbench.instances.generate import _points_outside as points_outside
     rng = np.random.default_rng(seed)
     side = 1000.0
     centers = rng.uniform(100, 900, (12, 2))

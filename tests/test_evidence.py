@@ -11,11 +11,11 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT, simple_doc
 
 import allocbench
 from allocbench.studies.attainability import AssignmentCosts, attainability_many, printed_half_width
 from allocbench.studies.rounding import check_summary
-from helpers import ROOT, simple_doc
 
 
 def cli(*args):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import allocbench
-from allocbench.certificate import certify, potentials, verify
+from allocbench.certify.certificate import certify, potentials, verify
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import InfeasibleError, check_cost_matrix
 
@@ -186,7 +186,7 @@ def test_certificate_is_independent_of_solvers():
     import ast
     import inspect
 
-    import allocbench.certificate as module
+    import allocbench.certify.certificate as module
     tree = ast.parse(inspect.getsource(module))
     imported = {alias.name for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
                 for alias in node.names} | {node.module for node in ast.walk(tree)
@@ -276,7 +276,7 @@ def test_the_dense_fallback_finds_the_same_potentials(monkeypatch, passes):
     and it refutes a rotated (worse) assignment on its own."""
     from scipy.optimize import linear_sum_assignment
 
-    import allocbench.certificate_kernel as kernel
+    import allocbench.certify.certificate_kernel as kernel
     rng = np.random.default_rng(14)
     costs = rng.uniform(0, 1, (300, 300))
     sigma = linear_sum_assignment(costs)[1].astype(np.int64)

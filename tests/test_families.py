@@ -8,13 +8,19 @@ import math
 
 import numpy as np
 import pytest
+from test_cli import assert_one_line_error, cli
 
 import allocbench
-from allocbench.bounds import certify_bottleneck, gap_lower_bound, koenig_cover, lagrangian_bound, verify_cover
+from allocbench.certify.family_evidence import (
+    certify_bottleneck,
+    gap_lower_bound,
+    koenig_cover,
+    lagrangian_bound,
+    verify_cover,
+)
+from allocbench.core.problem import Problem
 from allocbench.families import ProblemData, check_solution
-from allocbench.problem import Problem
 from allocbench.solvers import SOLVERS
-from test_cli import assert_one_line_error, cli
 
 GAP_EXACT = [n for n, s in SOLVERS.items() if s.kind == "exact" and s.supports("gap")]
 GAP_HEURISTICS = [n for n, s in SOLVERS.items() if s.kind == "heuristic" and s.supports("gap")]
@@ -152,8 +158,8 @@ def test_bottleneck_solvers_match_enumeration(shape, seed):
 
 @pytest.mark.parametrize("seed", range(40))
 def test_bottleneck_augmenting_search_equals_the_binary_search(seed):
-    from allocbench.solvers.bottleneck import bottleneck_value, bottleneck_value_bisect
-    from allocbench.solvers.bottleneck_kernel import minimax_threshold
+    from allocbench.solvers.exact.bottleneck import bottleneck_value, bottleneck_value_bisect
+    from allocbench.solvers.exact.bottleneck_kernel import minimax_threshold
     rng = np.random.default_rng(seed)
     shape = tuple(rng.integers(1, 30, 2))
     costs = rng.integers(0, 8, shape).astype(float) if seed % 2 else rng.uniform(0, 100, shape)
@@ -175,7 +181,7 @@ def test_bottleneck_augmenting_search_equals_the_binary_search(seed):
 
 
 def test_bottleneck_without_a_complete_assignment_is_refused():
-    from allocbench.solvers.bottleneck import bottleneck_value
+    from allocbench.solvers.exact.bottleneck import bottleneck_value
     hall = np.array([[1.0, np.inf, 3.0], [2.0, np.inf, np.inf], [4.0, np.inf, np.inf]])  # rows 1, 2 share one column
     with pytest.raises(ValueError, match="no complete assignment"):
         bottleneck_value(hall)
@@ -183,7 +189,7 @@ def test_bottleneck_without_a_complete_assignment_is_refused():
 
 
 def matching_is_complete(costs):
-    from allocbench.solvers.bottleneck import matching_size
+    from allocbench.solvers.exact.bottleneck import matching_size
     return matching_size(np.isfinite(costs)) == min(costs.shape)
 
 
@@ -277,7 +283,7 @@ def test_generated_gap_instance_is_feasible_and_binds(tmp_path, layout):
 
 def test_gap_beyond_the_engines_is_bounds_only_not_a_failed_check(tmp_path):
     """Every engine stopped at its time limit: the sweep exits 0, says so, and never calls it optimal."""
-    from allocbench.harness import SweepConfig, run_sweep
+    from allocbench.harness.sweep import SweepConfig, run_sweep
     folder = tmp_path / "in"
     proc = cli("generate", "--family", "corridor", "--problem", "gap", "--n-uavs", "20", "--n-tasks", "200",
                "--zones", "3", "--seed", "23", "--out", folder)

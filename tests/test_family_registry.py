@@ -16,7 +16,7 @@ import pytest
 import squared_family  # registers lap-squared (tests/ is on sys.path, as for fault_solvers)
 
 import allocbench
-from allocbench.harness import SweepConfig, run_sweep
+from allocbench.harness.sweep import SweepConfig, run_sweep
 
 HERE = Path(__file__).resolve().parent
 

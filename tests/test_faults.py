@@ -14,12 +14,12 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-
-from allocbench.harness import SweepConfig, run_sweep
-from allocbench.audit import count_inconsistency, rescore
-from allocbench.metrics import below_optimum
-from allocbench.store import ResultStore
 from helpers import ROOT, run_cli
+
+from allocbench.analysis.audit import count_inconsistency, rescore
+from allocbench.analysis.metrics import below_optimum
+from allocbench.harness.store import ResultStore
+from allocbench.harness.sweep import SweepConfig, run_sweep
 
 TESTS = ROOT / "tests"
 POISON_CASE = [[5, 1, 9], [1, 5, 9], [9, 9, 1]]  # optimum 3; the identity costs 11
@@ -229,20 +229,20 @@ def test_a_dask_worker_survives_a_solver_that_kills_or_hangs(poison_folder, tmp_
 def test_an_interrupt_while_the_report_is_written_counts_the_stored_runs(poison_folder, tmp_path, monkeypatch):
     import signal
 
-    import allocbench.outputs
-    from allocbench.harness import SweepInterrupted
+    import allocbench.report.outputs
+    from allocbench.harness.sweep import SweepInterrupted
 
     def interrupted(*args, **kwargs):
         raise SweepInterrupted(signal.SIGINT)
-    monkeypatch.setattr(allocbench.outputs, "write_outputs", interrupted)
+    monkeypatch.setattr(allocbench.report.outputs, "write_outputs", interrupted)
     with pytest.raises(SweepInterrupted) as caught:
         _sweep(poison_folder, tmp_path / "out", ["lsa", "greedy"], runs=1)
     assert caught.value.stored == 2 and caught.value.store == tmp_path / "out" / "store.sqlite"
 
 
 def test_the_time_left_is_weighed_by_solver_and_size():
-    from allocbench.planning import RunSpec
-    from allocbench.progress import TimeLeft
+    from allocbench.harness.planning import RunSpec
+    from allocbench.harness.progress import TimeLeft
 
     def spec(solver, key):
         return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_key=key, path="p", model="m",

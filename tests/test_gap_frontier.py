@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_cli import assert_one_line_error, cli
 
 import allocbench
-from allocbench.bounds import gap_lower_bound, knapsack_lagrangian_bound
+from allocbench.certify.family_evidence import gap_lower_bound, knapsack_lagrangian_bound
 from allocbench.families import problem_data
-from allocbench.instance import load_instance
-from allocbench.orlib import convert_gap_path
-from allocbench.solvers.gap_lagrangian import _Relaxation, fixed_pairs, lp_assignment_duals, subgradient
-from test_cli import assert_one_line_error, cli
+from allocbench.instances.instance_file import load_instance
+from allocbench.instances.orlib import convert_gap_path
+from allocbench.solvers.exact.gap_lagrangian import _Relaxation, fixed_pairs, lp_assignment_duals, subgradient
 
 ROOT = Path(__file__).resolve().parent.parent
 GAP_HARD = ROOT / "data" / "gap-hard"
@@ -230,8 +230,8 @@ def test_a_heuristic_at_the_rounded_bound_is_proven_for_integral_costs(converted
 
 
 def test_gap_anneal_is_counted_reproducible_and_the_same_compiled_or_not(converted):
-    from allocbench.problem import Problem
-    from allocbench.solvers.gap_anneal import gap_anneal
+    from allocbench.core.problem import Problem
+    from allocbench.solvers.heuristics.gap_anneal import gap_anneal
     data = problem_data(load_instance(converted("c05100")), "matrix")
     first = allocbench.solve(data, solver="gap-anneal", seed=11, budget=3000)
     again = allocbench.solve(data, solver="gap-anneal", seed=11, budget=3000)
@@ -257,7 +257,7 @@ def test_bad_parameters_of_the_frontier_solvers_are_one_line_errors(solver, mess
 
 
 def test_a_published_type_is_its_own_source_and_the_committed_report_has_the_frontier_section():
-    from allocbench.profiles import family_of
+    from allocbench.analysis.profiles import family_of
     labels = {family_of(load_instance(p)) for p in sorted((ROOT / "instances" / "gap-frontier").glob("*.json"))}
     assert labels == {f"gap or-library type {t}" for t in "ABCDE"}
     report = (ROOT / "reports" / "main" / "report.md").read_text()

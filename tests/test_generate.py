@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from allocbench import cost_matrix
-from allocbench.generate import generate_instance, write_family
-from allocbench.instance import load_instance, parse_instance
+from allocbench.instances.generate import generate_instance, write_family
+from allocbench.instances.instance_file import load_instance, parse_instance
 
 
 @pytest.mark.parametrize("family", ["uniform", "corridor"])

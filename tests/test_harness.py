@@ -7,15 +7,15 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import PAPER, simple_doc
 
 from allocbench import cli
-from allocbench.execution import execute
-from allocbench.harness import SweepConfig, run_sweep
-from allocbench.planning import derive_seed, find_instance_files, plan_runs
+from allocbench.harness.execution import execute
+from allocbench.harness.planning import derive_seed, find_instance_files, plan_runs
+from allocbench.harness.store import ResultStore
+from allocbench.harness.sweep import SweepConfig, run_sweep
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import SolveResult, register
-from allocbench.store import ResultStore
-from helpers import PAPER, simple_doc
 
 
 @pytest.fixture

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 import allocbench
 from allocbench.solvers import SOLVERS
 from allocbench.solvers.base import AssignmentProblem, assignment_cost
-from allocbench.solvers.memetic_de import EntryBudget, two_exchange
-from allocbench.solvers.paper_de import DEConfig, distinct_donors, rank_repair, run_paper_de
+from allocbench.solvers.heuristics.memetic_de import EntryBudget, two_exchange
+from allocbench.solvers.heuristics.paper_de import DEConfig, distinct_donors, rank_repair, run_paper_de
 
 HEURISTICS = [name for name, spec in SOLVERS.items() if spec.kind == "heuristic" and spec.supports("lap")]
 
@@ -174,7 +174,7 @@ def test_user_callable_solver_through_the_api():
 def test_compiled_two_exchange_makes_the_numpy_loops_swaps():
     """The numba 2-exchange against the numpy loop it replaced: the same permutation, cost, local-
     optimum flag and entries charged, on random matrices with ties and with budgets that run out."""
-    from allocbench.solvers.memetic_de import two_exchange_numpy
+    from allocbench.solvers.heuristics.memetic_de import two_exchange_numpy
     rng = np.random.default_rng(11)
     for trial in range(150):
         n = int(rng.integers(2, 20))
@@ -193,7 +193,7 @@ def test_batched_two_exchange_makes_the_per_trial_swaps_under_one_budget():
     """memetic-de's generation polish (one compiled call for every trial) against the per-trial
     2-exchange it replaced, sharing one entry budget: the same permutations, costs and entries,
     also when the budget runs out in the middle of a trial or before one starts."""
-    from allocbench.solvers.two_exchange_kernel import two_exchange_batch
+    from allocbench.solvers.heuristics.two_exchange_kernel import two_exchange_batch
     rng = np.random.default_rng(12)
     for trial in range(60):
         n = int(rng.integers(2, 16))

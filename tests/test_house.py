@@ -66,6 +66,45 @@ def test_the_import_graph_has_no_circle() -> None:
             visit(module)
 
 
+def _floor(module: str) -> str:
+    """The folder a module lives in (solvers/ with its exact/, heuristics/ and libraries/ is one: its
+    registry imports them), or the module itself at the top of the package."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 2 or (PACKAGE / parts[-1]).is_dir() else module
+
+
+def test_the_folders_are_floors_no_folder_imports_one_that_imports_it() -> None:
+    floors: dict[str, set[str]] = {}
+    why: dict[tuple[str, str], str] = {}
+    for path in MODULES:
+        name = _module_name(path)
+        for target in _imports(path):
+            a, b = _floor(name), _floor(target)
+            if a != b:
+                floors.setdefault(a, set()).add(b)
+                why.setdefault((a, b), f"{name} -> {target}")
+    state: dict[str, int] = {}
+    path: list[str] = []
+
+    def visit(node: str) -> None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(floors.get(node, ())):
+            if state.get(nxt) == 1:
+                loop = path[path.index(nxt):] + [nxt]
+                raise AssertionError("folder circle: " + "; ".join(why[(x, y)] for x, y in zip(loop, loop[1:])))
+            if nxt not in state:
+                visit(nxt)
+        path.pop()
+        state[node] = 2
+
+    for floor in sorted(floors):
+        if floor not in state:
+            visit(floor)
+    assert {"core", "geometry", "instances", "certify", "families", "solvers", "analysis", "report", "studies",
+            "harness"} <= set(floors) | {b for bs in floors.values() for b in bs}
+
+
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_no_module_is_over_500_lines(path: Path) -> None:
     assert len(path.read_text().splitlines()) <= 500

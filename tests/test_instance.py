@@ -6,11 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from helpers import PAPER, simple_doc
 
 from allocbench import load_instance
-from allocbench.instance import InstanceError
-
-from helpers import PAPER, simple_doc
+from allocbench.instances.instance_file import InstanceError
 
 
 def test_paper_instances_load():

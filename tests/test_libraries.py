@@ -8,14 +8,14 @@ import math
 
 import numpy as np
 import pytest
+from helpers import run_cli
 from scipy.optimize import linear_sum_assignment
 
 import allocbench
-from allocbench.harness import SweepConfig, default_solvers, run_sweep
+from allocbench.harness.sweep import SweepConfig, default_solvers, run_sweep
 from allocbench.solvers import SOLVERS, resolve_solver
 from allocbench.solvers.base import SolverSpec
-from allocbench.solvers.libraries import LibraryError
-from helpers import run_cli
+from allocbench.solvers.libraries.common import LibraryError
 
 pytest.importorskip("pymoo", reason="the libraries extra: pip install -e '.[test,libraries]'")
 pytest.importorskip("nevergrad", reason="the libraries extra: pip install -e '.[test,libraries]'")
@@ -82,8 +82,8 @@ def test_a_library_that_raises_is_a_failed_run_naming_it(monkeypatch):
     monkeypatch.setattr(tools, "cxOrdered", broken)
     with pytest.raises(LibraryError, match="deap raised ArithmeticError: operator broke"):
         allocbench.solve(**PROBLEMS["lap"], solver="deap-ga[cxpb=1.0]", seed=0, budget=500)
-    from allocbench.execution import execute
-    from allocbench.planning import RunSpec
+    from allocbench.harness.execution import execute
+    from allocbench.harness.planning import RunSpec
     spec = RunSpec(run_key="k", instance="x", instance_hash="h", matrix_key="m", path="p", model="matrix",
                    solver="deap-ga[cxpb=1.0]", kind="heuristic", repetition=0, seed=0, budget=500,
                    time_limit_s=None, code_id="c", params={}, problem="lap")
@@ -204,7 +204,7 @@ def test_an_ioh_gap_problem_has_the_brute_force_optimum():
 
 
 def test_every_pymoo_algorithm_offered_runs_within_its_budget():
-    from allocbench.solvers.pymoo_adapter import ALGORITHMS
+    from allocbench.solvers.libraries.pymoo_adapter import ALGORITHMS
     for name in ALGORITHMS:
         for family in ("lap", "gap"):
             result = allocbench.solve(**PROBLEMS[family], solver=f"pymoo[algorithm={name},pop_size=20]", seed=1,

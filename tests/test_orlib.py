@@ -6,12 +6,12 @@ import json
 from pathlib import Path
 
 import pytest
+from test_cli import assert_one_line_error, cli
 
 import allocbench
 from allocbench.families import problem_data
-from allocbench.instance import load_instance
-from allocbench.orlib import OrlibError, convert_gap_file, read_gap_file
-from test_cli import assert_one_line_error, cli
+from allocbench.instances.instance_file import load_instance
+from allocbench.instances.orlib import OrlibError, convert_gap_file, read_gap_file
 
 DATA = Path(__file__).parent / "data" / "orlib-gap"
 # The optimal values of gap1-gap12 "when solved as maximisation problems" (Beasley, OR-Library, gapinfo).

@@ -9,14 +9,24 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from scipy.stats import friedmanchisquare, studentized_range
-
-from allocbench.bootstrap import cell_rng, ert_interval, mean_interval, median_interval
-from allocbench.metrics import SUCCESS_RTOL, expected_running_time
-from allocbench.profiles import (GAP_FLOOR, GAP_TARGETS, ecdf_panels, ert_by_size, friedman, gap_bands,
-                                 hitting_times, performance_ratios, profile_curves, rank_test_rows)
 from helpers import simple_doc
+from scipy.stats import friedmanchisquare, studentized_range
 from test_comparisons import cli
+
+from allocbench.analysis.bootstrap import cell_rng, ert_interval, mean_interval, median_interval
+from allocbench.analysis.metrics import SUCCESS_RTOL, expected_running_time
+from allocbench.analysis.profiles import (
+    GAP_FLOOR,
+    GAP_TARGETS,
+    ecdf_panels,
+    ert_by_size,
+    friedman,
+    gap_bands,
+    hitting_times,
+    performance_ratios,
+    profile_curves,
+    rank_test_rows,
+)
 
 
 def _results(rows):

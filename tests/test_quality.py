@@ -5,10 +5,10 @@ from __future__ import annotations
 import json
 
 import pandas as pd
+from helpers import ROOT
 
 from allocbench import cli
-from allocbench.quality import compare
-from helpers import ROOT
+from allocbench.harness.quality import compare
 
 BASELINE = ROOT / "reports" / "quality-baseline.json"
 

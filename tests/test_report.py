@@ -6,10 +6,10 @@ import shutil
 
 import pandas as pd
 import pytest
-
-from allocbench.harness import SweepConfig, run_sweep
-from allocbench.report import markdown_table
 from helpers import PAPER
+
+from allocbench.harness.sweep import SweepConfig, run_sweep
+from allocbench.report.document import markdown_table
 
 
 @pytest.fixture(scope="module")

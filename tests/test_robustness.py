@@ -17,10 +17,10 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT, reseal, simple_doc
 
 import allocbench
-from allocbench.certificate import certify, potentials, verify
-from helpers import ROOT, reseal, simple_doc
+from allocbench.certify.certificate import certify, potentials, verify
 
 
 def cli(*args, extra_path=None, cwd=None, timeout=600):
@@ -304,7 +304,8 @@ def test_tls_without_a_configuration_is_one_line(folder, tmp_path):
 
 def test_a_scheduler_with_no_workers_says_so(folder, tmp_path, monkeypatch, capsys):
     distributed = pytest.importorskip("distributed")
-    from allocbench import execution, harness
+    from allocbench.harness import execution
+    from allocbench.harness import sweep as harness
     monkeypatch.setattr(execution, "DASK_NO_WORKER_NOTICE_S", 1.0)
     with distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster:
         timer = threading.Timer(3.0, lambda: cluster.scale(1))
@@ -477,7 +478,7 @@ def test_a_point_at_the_contact_of_two_touching_zones_is_rejected(write_instance
 
 @pytest.mark.parametrize("power", [-300, -120, -40, 0, 40, 120, 300])
 def test_distances_are_scale_invariant_at_extreme_magnitudes(power):
-    from allocbench.instance import parse_instance
+    from allocbench.instances.instance_file import parse_instance
     base = {"uavs": [[0, 300], [30, -300]], "tasks": [[60, -300], [400, 20]],
             "zones": [{"center": [0, 0], "radius": 100}, {"center": [150, 40], "radius": 60}]}
     factor = 2.0 ** power * 1.37

@@ -11,14 +11,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import run_cli
 from scipy.stats import fisher_exact, mannwhitneyu, permutation_test
 
-from allocbench.columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS, readme_with_columns
-from allocbench.significance import compare_samples, holm, least_p, null_wording, power_large
-from allocbench.metrics import results_frame, summary_frame
-from allocbench.profiles import distinct_blocks
-
-from helpers import run_cli
+from allocbench.analysis.columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS, readme_with_columns
+from allocbench.analysis.metrics import results_frame, summary_frame
+from allocbench.analysis.profiles import distinct_blocks
+from allocbench.analysis.significance import compare_samples, holm, least_p, null_wording, power_large
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -89,7 +88,7 @@ def test_an_unproven_cell_has_no_success_rate_or_gap_but_feasibility_and_at_most
     assert summary["success_rate"].isna().all() and summary["ert_nfe"].isna().all()
     assert summary.loc["de", "feasible"] == 1 and summary.loc["tabu", "feasible"] == 2
     assert summary.loc["tabu", "gap_at_most_mean"] == pytest.approx(0.15)
-    from allocbench.significance import cell_tests
+    from allocbench.analysis.significance import cell_tests
     tests = cell_tests(results, reference="de")
     assert set(tests["measure"]) == {"cost", "feasible"}  # what is known is tested, not NaN against NaN
 
@@ -111,7 +110,7 @@ def test_skipped_rows_have_no_success_and_infeasible_runs_no_gap():
 def test_ert_is_the_first_hit_of_the_primary_objective():
     """A bottleneck run first reaches the optimal longest flight at 100 evaluations and improves the
     tie-breaking total until 900 (nfe_to_best): ERT counts 100, as the report's ERT table does."""
-    from allocbench.profiles import ert_by_size, hitting_times
+    from allocbench.analysis.profiles import ert_by_size, hitting_times
     records = [_record("thr", 7.0, kind="exact", status="optimal", proven=True, problem="bottleneck"),
                _record("de", 7.0, problem="bottleneck", history=[(1, 9.0), (100, 7.0), (900, 7.0)],
                        nfe=1000, nfe_to_best=900),
@@ -193,7 +192,7 @@ def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_
     assert "the sweeps differ in evaluation budget: A 300, B 60" in text
     assert "no per-cell difference can be significant in this design" in text
     assert "## Pooled over cells" in text
-    pooled = __import__("allocbench.sweep_compare", fromlist=["x"]).pooled_tests
+    pooled = __import__("allocbench.harness.sweep_compare", fromlist=["x"]).pooled_tests
     cells = pd.DataFrame(dict(solver=["s"] * 8, gap_a=np.zeros(8), gap_b=np.linspace(0.1, 0.8, 8)))
     row = pooled(cells, 0.05).iloc[0]
     from scipy.stats import wilcoxon
@@ -203,15 +202,15 @@ def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_
 
 def test_readme_column_tables_are_the_generated_ones():
     readme = (ROOT / "README.md").read_text()
-    assert readme_with_columns(readme) == readme, "run: python -m allocbench.columns README.md"
+    assert readme_with_columns(readme) == readme, "run: python -m allocbench.analysis.columns README.md"
     for fields in (RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS):
         for name in fields:
             assert f"| `{name}` |" in readme
 
 
 def test_frames_take_their_columns_from_the_one_record():
-    from allocbench.significance import TEST_COLUMNS
-    from allocbench.metrics import RESULT_COLUMNS, SUMMARY_COLUMNS
+    from allocbench.analysis.metrics import RESULT_COLUMNS, SUMMARY_COLUMNS
+    from allocbench.analysis.significance import TEST_COLUMNS
     assert RESULT_COLUMNS == list(RESULT_FIELDS) and SUMMARY_COLUMNS == list(SUMMARY_FIELDS)
     assert TEST_COLUMNS == list(TEST_FIELDS)
     assert list(RESULT_FIELDS)[:13] == ["instance", "model", "solver", "seed", "cost", "optimum", "gap", "success",
@@ -221,29 +220,30 @@ def test_frames_take_their_columns_from_the_one_record():
 # -- figures and wording ---------------------------------------------------------------------------
 
 def test_a_solver_keeps_its_colour_whatever_else_ran():
-    from allocbench.profile_plots import palette
+    from allocbench.report.profile_plots import palette
     assert palette(["paper-de", "greedy"])["paper-de"] == palette(["paper-de", "zzz", "aaa"])["paper-de"]
     assert palette(["my:solver"])["my:solver"] == palette(["other", "my:solver"])["my:solver"]
 
 
 def test_a_leader_inside_the_noise_is_not_named():
-    from allocbench.anytime_report import leader_sentence
-    from allocbench.profiles import EcdfPanel
+    from allocbench.analysis.profiles import EcdfPanel
+    from allocbench.report.anytime import leader_sentence
     close = EcdfPanel("t", 1, {"a": (np.ones(5), np.ones(5)), "b": (np.ones(4), np.ones(4))}, {"a": 10, "b": 10},
                       per_run={"a": np.array([1, 1, 0.5, 0.7, 0.9]), "b": np.array([1, 0.5, 0.7, 0.9, 0.8])})
     sentence = leader_sentence(close)
     assert "no leader is named" in sentence
     apart = EcdfPanel("t", 1, {"a": (np.ones(5), np.ones(5)), "b": (np.ones(1), np.array([0.05]))}, {"a": 10, "b": 10},
                       per_run={"a": np.ones(30), "b": np.zeros(30)})
-    from allocbench.profiles import ecdf_final
+    from allocbench.analysis.profiles import ecdf_final
     assert ecdf_final(apart)["a"] > ecdf_final(apart)["b"]
     assert "most pairs reached by a" in leader_sentence(apart)
 
 
 def test_wilson_interval_matches_statsmodels_and_negative_zero_is_zero():
     from statsmodels.stats.proportion import proportion_confint
-    from allocbench.metrics import wilson_interval
-    from allocbench.report import _fmt
+
+    from allocbench.analysis.metrics import wilson_interval
+    from allocbench.report.document import _fmt
     for wins, trials in ((0, 30), (7, 30), (30, 30), (1, 1), (46, 180)):
         assert wilson_interval(wins, trials) == pytest.approx(proportion_confint(wins, trials, method="wilson"))
     assert _fmt(-1e-12, "%") == "0.000%" and _fmt(-0.0, "%1") == "0.0%" and _fmt(-0.01, "%") == "-1.000%"

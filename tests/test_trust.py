@@ -14,10 +14,10 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT, reseal, simple_doc
 
 import allocbench
-from allocbench.problem import BudgetExhausted, Problem, private_copy
-from helpers import ROOT, reseal, simple_doc
+from allocbench.core.problem import BudgetExhausted, Problem, private_copy
 
 
 def cli(*args, cwd=None, extra_path=None):
@@ -139,7 +139,7 @@ def test_the_private_copy_is_writeable_equal_and_shares_nothing(shape, as_list):
 def test_lsa_solves_its_own_copy_and_leaves_the_problem_alone():
     from scipy.optimize import linear_sum_assignment
 
-    from allocbench.solvers.exact import lsa
+    from allocbench.solvers.exact.engines import lsa
     costs = np.random.default_rng(4).uniform(0, 100, (40, 40))
     problem = Problem(costs)
     result = lsa(problem, np.random.default_rng(0))

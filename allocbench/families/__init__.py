@@ -12,9 +12,9 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ..family import Checked, Family, ProblemData, family_names, get_family, register_family
-from . import bottleneck, gap, lap
-from .gap import usable_pairs
+from allocbench.core.family import Checked, Family, ProblemData, family_names, get_family, register_family
+from allocbench.families import bottleneck, gap, lap
+from allocbench.families.gap import usable_pairs
 
 for _module in (lap, gap, bottleneck):
     register_family(_module.FAMILY)
@@ -41,7 +41,7 @@ def problem_data(instance: Any, model: str, clearance: float | None = None) -> P
     the ``ranges``. Raises ValueError ``FILE: tasks[j]: ...`` when no UAV can fly a task within its
     range under ``model``.
     """
-    from ..distance import cost_matrix
+    from allocbench.instances.cost_matrix import cost_matrix
     costs = cost_matrix(instance, model, clearance=clearance)
     return get_family(instance.problem).from_instance(instance, costs, model)
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from ..family import Checked, Family, ProblemData, Verdict
-from .lap import OneToOneEvaluator, check_one_to_one, unreachable
-from .lap import from_arrays as one_to_one_data
+from allocbench.core.family import Checked, Family, ProblemData, Verdict
+from allocbench.families.lap import OneToOneEvaluator, check_one_to_one, unreachable
+from allocbench.families.lap import from_arrays as one_to_one_data
 
 
 def from_arrays(costs: Any, weights: Any = None, capacities: Any = None) -> ProblemData:
@@ -25,7 +25,7 @@ def check(data: ProblemData, entries: Sequence[Any]) -> Checked:
 def certify(data: ProblemData, assignment: tuple[int | None, ...], cost: float, kind: str, status: str,
             multipliers: Sequence[float] = ()) -> Verdict:
     """The threshold certificate (Koenig cover below the longest flight, dual certificate at it)."""
-    from ..bounds import certify_bottleneck
+    from allocbench.certify.family_evidence import certify_bottleneck
     evidence = certify_bottleneck(data.costs, assignment)
     return Verdict(evidence.proven, evidence.message)
 
@@ -33,7 +33,7 @@ def certify(data: ProblemData, assignment: tuple[int | None, ...], cost: float, 
 def proof_holds(data: ProblemData, assignment: tuple[int | None, ...], cost: float, kind: str,
                 status: str) -> bool:
     """The threshold certificate, recomputed on the harness's own data."""
-    from ..bounds import certify_bottleneck
+    from allocbench.certify.family_evidence import certify_bottleneck
     return bool(certify_bottleneck(data.costs, assignment).proven)
 
 

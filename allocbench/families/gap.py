@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..bounds import usable_pairs
-from ..cost_arrays import InfeasibleError, as_cost_array
-from ..family import CAPACITY_RTOL, Checked, Family, FieldGenerator, ProblemData, Verdict
-from . import gap_generate, gap_instance
+from allocbench.certify.family_evidence import usable_pairs
+from allocbench.core.cost_arrays import InfeasibleError, as_cost_array
+from allocbench.core.family import CAPACITY_RTOL, Checked, Family, FieldGenerator, ProblemData, Verdict
+from allocbench.families import gap_generate, gap_instance
 
 __all__ = ["FAMILY", "usable_pairs"]
 
@@ -134,7 +134,7 @@ def certify(data: ProblemData, assignment: tuple[int | None, ...], cost: float, 
     engines by the analysis), or when the cost meets the certified lower bound: the LP bound, or the
     Lagrangian bound of the multipliers a solver offers, recomputed here (rounded up for integral
     costs)."""
-    from ..bounds import gap_lower_bound, knapsack_lagrangian_bound, proven_at_most
+    from allocbench.certify.family_evidence import gap_lower_bound, knapsack_lagrangian_bound, proven_at_most
     assert data.weights is not None and data.capacities is not None
     bound, which = gap_lower_bound(data.costs, data.weights, data.capacities).value, "LP"
     if len(multipliers) == data.n_tasks:
@@ -158,7 +158,7 @@ def proof_holds(data: ProblemData, assignment: tuple[int | None, ...], cost: flo
     at the certified LP bound, rounded up for integral costs, recomputed on the harness's own data."""
     if kind == "exact" and status == "optimal":
         return True
-    from ..bounds import gap_lower_bound, proven_at_most
+    from allocbench.certify.family_evidence import gap_lower_bound, proven_at_most
     assert data.weights is not None and data.capacities is not None
     bound = gap_lower_bound(data.costs, data.weights, data.capacities).value
     return bool(cost <= proven_at_most(data.costs, data.weights, data.capacities, bound))

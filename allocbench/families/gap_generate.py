@@ -43,7 +43,7 @@ def gap_ranges(instance: Any, services: np.ndarray, tightness: float) -> tuple[l
     nowhere goes to the UAV it overloads least, whose range is raised to fit it (counted in
     ``raised``).
     """
-    from ..distance import one_way_matrix
+    from allocbench.instances.cost_matrix import one_way_matrix
     per_model = [2 * one_way_matrix(instance, m) + services[None, :] for m in ("euclidean", "fast", "exact")]
     weights = np.max(per_model, axis=0)
     n_uavs, n_tasks = weights.shape

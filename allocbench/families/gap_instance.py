@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..instance import MAX_COST, _as_list, _Checker, _numbers
+from allocbench.instances.instance_file import MAX_COST, _as_list, _Checker, _numbers
 
 KEYS = {"ranges": "coordinate", "services": "coordinate", "weights": "matrix-only", "capacities": "matrix-only"}
 

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cost_arrays import InfeasibleError, check_cost_matrix
-from ..family import Checked, Family, ProblemData, Verdict
+from allocbench.core.cost_arrays import InfeasibleError, check_cost_matrix
+from allocbench.core.family import Checked, Family, ProblemData, Verdict
 
 
 def check_one_to_one(data: ProblemData, entries: Sequence[Any], peak: bool = False) -> Checked:
@@ -121,9 +121,9 @@ def cheaper_assignment(costs: NDArray[np.float64], cost: float) -> float | None:
 
 def certify(data: ProblemData, assignment: tuple[int | None, ...], cost: float, kind: str, status: str,
             multipliers: Sequence[float] = ()) -> Verdict:
-    """The dual certificate (:mod:`allocbench.certificate`); for a heuristic's answer one LSA solve
+    """The dual certificate (:mod:`allocbench.certify.certificate`); for a heuristic's answer one LSA solve
     first settles "not optimal" when a cheaper assignment exists."""
-    from ..certificate import certify as dual_certificate
+    from allocbench.certify.certificate import certify as dual_certificate
     witness = cheaper_assignment(data.costs, cost) if kind == "heuristic" else None
     if witness is not None:
         return Verdict(False, f"not optimal: an assignment of cost {witness:.10g} exists")
@@ -134,7 +134,7 @@ def certify(data: ProblemData, assignment: tuple[int | None, ...], cost: float, 
 def proof_holds(data: ProblemData, assignment: tuple[int | None, ...], cost: float, kind: str,
                 status: str) -> bool:
     """The dual certificate, recomputed on the harness's own data."""
-    from ..certificate import certify as dual_certificate
+    from allocbench.certify.certificate import certify as dual_certificate
     return bool(dual_certificate(data.costs, assignment).proven)
 
 

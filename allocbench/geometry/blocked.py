@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import shortest_path
 
-from .segments import SAFE_RTOL, segment_crosses_link, segment_free
-from .zone_graph import _DIST_BLOCK, ANGLE_TOL, ZoneGraph, _Slots, _wrap, compiled_kernel
+from allocbench.geometry.segments import SAFE_RTOL, segment_crosses_link, segment_free
+from allocbench.geometry.zone_graph import _DIST_BLOCK, ANGLE_TOL, ZoneGraph, _Slots, _wrap, compiled_kernel
 
 ROW_BLOCK = 128
 COL_BLOCK = 512
@@ -86,7 +86,7 @@ def _exit_tables(graph: ZoneGraph, su: _Slots, st: _Slots, workers: int = 1, com
     exit_pos = np.minimum(np.searchsorted(exit_nodes, np.maximum(st.node, 0)), len(exit_nodes) - 1)
     step = max(1, min(_DIST_BLOCK // max(1, graph.n_nodes), -(-len(entry_nodes) // max(1, workers))))
     if compiled:
-        from .kernels import graph_distances
+        from allocbench.geometry.kernels import graph_distances
         indptr, heads, weights = _both_ways(graph)
         target_column = np.full(graph.n_nodes, -1, dtype=np.int64)
         target_column[exit_nodes] = np.arange(len(exit_nodes))
@@ -127,7 +127,7 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
     if not graph.alive.any():
         return out
     if kernel is not None:
-        from .kernels import single_arcs
+        from allocbench.geometry.kernels import single_arcs
         single_arcs(su, st, graph.radii, rows, cols, ANGLE_TOL, out)
     else:
         for s in range(len(su.circle)):  # a single arc: UAV tangent -> boundary arc -> task tangent
@@ -146,7 +146,7 @@ def _tile(graph: ZoneGraph, uavs, tasks, su: _Slots, st: _Slots, rows, cols, rea
             block = out[np.ix_(r_local, c_local)]
             out[np.ix_(r_local, c_local)] = np.where(ok, np.minimum(block, cost), block)
     if reach is not None and kernel is not None:
-        from .kernels import exit_min
+        from allocbench.geometry.kernels import exit_min
         exit_min(reach[0], st.node_cost, reach[1], cols, out)
     elif reach is not None:
         reach_rows, exit_pos = reach
@@ -203,7 +203,7 @@ def blocked_distance_matrix(graph: ZoneGraph, uavs: NDArray[np.float64], tasks: 
         if tables is not None:
             entry_pos, exit_pos, between = tables
             if kernel is not None:
-                from .kernels import reach_rows
+                from allocbench.geometry.kernels import reach_rows
                 reach = (reach_rows(su.node_cost, entry_pos, between, rows), exit_pos)
             else:
                 reach = (_reach_rows(su, rows, entry_pos, between), exit_pos)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .blocked import blocked_distance_matrix
-from .zone_graph import ANGLE_TOL, TWO_PI, Arc, Segment, ZoneGraph  # noqa: F401 - the geometry's public names
+from allocbench.geometry.blocked import blocked_distance_matrix
+from allocbench.geometry.zone_graph import ANGLE_TOL, TWO_PI, Arc, Segment, ZoneGraph  # noqa: F401 - the geometry's public names
 
 __all__ = ["ANGLE_TOL", "TWO_PI", "Arc", "Segment", "ZoneGraph", "distance_matrix", "exact_matrix"]
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .segments import segment_enters
+from allocbench.geometry.segments import segment_enters
 
 
 def euclidean_matrix(uavs: NDArray[np.float64], tasks: NDArray[np.float64]) -> NDArray[np.float64]:

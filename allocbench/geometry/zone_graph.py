@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from .segments import JOIN_RTOL, SAFE_RTOL, segment_free, touching_pairs
+from allocbench.geometry.segments import JOIN_RTOL, SAFE_RTOL, segment_free, touching_pairs
 
 TWO_PI = 2.0 * math.pi
 ANGLE_TOL = 1e-12
@@ -43,7 +43,7 @@ _DIST_BLOCK = 1 << 22  # graph distances held at once (entry nodes x graph nodes
 def compiled_kernel():
     """numba's compiled pair-against-zones test, or None where numba cannot be imported."""
     try:
-        from .kernels import free_pairs
+        from allocbench.geometry.kernels import free_pairs
     except ImportError:  # numba missing or broken on this platform: the numpy path gives the same answers
         return None
     return free_pairs
@@ -242,8 +242,8 @@ class ZoneGraph:
         (the same arithmetic, so the same booleans)."""
         if compiled:
             if compiled_kernel() is not None:
-                from .kernels import free_segments
-                from .segments import segment_crosses_link
+                from allocbench.geometry.kernels import free_segments
+                from allocbench.geometry.segments import segment_crosses_link
                 order = np.argsort(-self.radii, kind="stable")  # big zones first: earlier exits
                 free = free_segments(starts, ends, self.centers[order], (self.radii[order] * (1 - SAFE_RTOL)) ** 2)
                 for a, b in self.links:

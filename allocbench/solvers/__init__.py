@@ -5,23 +5,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-# isort: off (registration order is the registry's, and so the order of every listing and sweep)
-from . import (  # noqa: F401 - registers the solvers  # noqa: F401 - the libraries' optimizers (an extra)
-    baselines,
-    bottleneck,
-    deap_adapter,
-    exact,
-    gap_anneal,
-    gap_heuristics,
-    gap_lagrangian,
-    memetic_de,
-    nevergrad_adapter,
-    paper_de,
-    pymoo_adapter,
-)
-
-# isort: on
-from .base import (
+from allocbench.solvers.base import (
     DEFAULT_BUDGET,
     SOLVERS,
     AssignmentProblem,
@@ -32,6 +16,22 @@ from .base import (
     did_you_mean,
     register,
 )
+
+# The registration order is the registry's, and so the order of every listing and sweep.
+# isort: off
+from allocbench.solvers.heuristics import baselines  # noqa: F401 - registers its solvers
+from allocbench.solvers.exact import bottleneck  # noqa: F401 - registers its solvers
+from allocbench.solvers.libraries import deap_adapter  # noqa: F401 - registers its solvers
+from allocbench.solvers.exact import engines as exact  # noqa: F401 - registers its solvers
+from allocbench.solvers.heuristics import gap_anneal  # noqa: F401 - registers its solvers
+from allocbench.solvers.heuristics import gap_heuristics  # noqa: F401 - registers its solvers
+from allocbench.solvers.exact import gap_lagrangian  # noqa: F401 - registers its solvers
+from allocbench.solvers.heuristics import memetic_de  # noqa: F401 - registers its solvers
+from allocbench.solvers.libraries import nevergrad_adapter  # noqa: F401 - registers its solvers
+from allocbench.solvers.heuristics import paper_de  # noqa: F401 - registers its solvers
+from allocbench.solvers.libraries import pymoo_adapter  # noqa: F401 - registers its solvers
+
+# isort: on
 
 USER_ACCOUNTING = ("user callable: every evaluate() is counted by the harness; reads of problem.costs are "
                    "detected and marked, not counted")
@@ -50,7 +50,7 @@ def resolve_solver(solver: str | Any, params: dict[str, Any] | None = None) -> S
     """
     from dataclasses import replace
 
-    from .params import check_params, label, split_label
+    from allocbench.solvers.params import check_params, label, split_label
     given = dict(params or {})
     if isinstance(solver, str):
         solver, in_label = split_label(solver)
@@ -111,7 +111,7 @@ def _resolve_plain(solver: str | Any) -> SolverSpec:
 
 def declared_families(function: Any) -> tuple[str, ...]:
     """The families a user callable declares in its ``families`` attribute (default: lap only)."""
-    from ..family import family_names
+    from allocbench.core.family import family_names
     known = family_names()
     declared = getattr(function, "families", ("lap",))
     if isinstance(declared, str):

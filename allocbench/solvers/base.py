@@ -9,8 +9,8 @@ from typing import Any, Callable, Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cost_arrays import MAX_ABS_COST, InfeasibleError, as_cost_array, check_cost_matrix  # noqa: F401 - their old home
-from ..problem import DEFAULT_BUDGET, Problem  # noqa: F401 - DEFAULT_BUDGET: the registry re-exports it
+from allocbench.core.cost_arrays import MAX_ABS_COST, InfeasibleError, as_cost_array, check_cost_matrix  # noqa: F401 - their old home
+from allocbench.core.problem import DEFAULT_BUDGET, Problem  # noqa: F401 - DEFAULT_BUDGET: the registry re-exports it
 
 AssignmentProblem = Problem  # the name of the first release
 
@@ -36,7 +36,8 @@ class SolveResult:
     lower_bound: float = math.nan  # gap: the certified lower bound (LP relaxation), or an engine's proven bound
     family: str = "lap"
     # gap: multipliers u_j of the assignment rows a solver offers as evidence; the harness recomputes
-    # their Lagrangian bound itself (allocbench.bounds.knapsack_lagrangian_bound) and trusts nothing else
+    # their Lagrangian bound itself (allocbench.certify.family_evidence.knapsack_lagrangian_bound) and
+    # trusts nothing else
     multipliers: tuple[float, ...] = ()
 
 
@@ -71,7 +72,7 @@ class SolverSpec:
     choices: dict[str, tuple[Any, ...]] = field(default_factory=dict)  # allowed values of a parameter
     budget: int | None = None  # a per-solver budget, set by the reserved parameter ``budget``
     families: tuple[str, ...] = ("lap",)  # the problem families it solves
-    compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.warmup)
+    compiled: bool = False  # runs numba kernels: prepared before any run's clock (allocbench.solvers.warmup)
     requires: tuple[str, ...] = ()  # the optional libraries (import names) it runs on: an extra
     check: Callable[[dict[str, Any]], None] | None = None  # refuses a configuration (ValueError) at once
 

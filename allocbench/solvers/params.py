@@ -59,7 +59,7 @@ def _text(value: Any) -> str:
 def check_params(solver: str, declared: dict[str, Any], choices: dict[str, tuple[Any, ...]],
                  given: dict[str, Any]) -> dict[str, Any]:
     """The given parameters, checked by name, type and choice; the defaults are not filled in."""
-    from .base import did_you_mean
+    from allocbench.solvers.base import did_you_mean
     out: dict[str, Any] = {}
     for key, value in given.items():
         if key == "budget":

@@ -14,5 +14,5 @@ from typing import Any
 
 def default_studies() -> tuple[Any, ...]:
     """The studies every sweep runs: the paper study."""
-    from .paper import STUDY
+    from allocbench.studies.paper import STUDY
     return (STUDY,)

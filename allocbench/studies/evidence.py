@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..instance import Instance
-from .attainability import MAX_ENUMERATED, AssignmentCosts, attainability_many, printed_half_width
-from .rounding import check_summary
+from allocbench.instances.instance_file import Instance
+from allocbench.studies.attainability import MAX_ENUMERATED, AssignmentCosts, attainability_many, printed_half_width
+from allocbench.studies.rounding import check_summary
 
 FIGURE_COLUMNS = ["instance", "model", "source", "figure", "value", "attainable", "nearest_cost",
                   "expected_by_chance", "matches"]
@@ -145,7 +145,7 @@ def sensitivity(results: pd.DataFrame, instances: dict[str, Instance]) -> pd.Dat
     and Fisher's exact test of its difference from the faithful default."""
     from scipy.stats import fisher_exact
 
-    from ..metrics import wilson_interval
+    from allocbench.analysis.metrics import wilson_interval
     rows = []
     names = {name for name, inst in instances.items() if inst.paper_references}
     ran = results[results["instance"].isin(names) & results["solver"].str.startswith("paper-de")

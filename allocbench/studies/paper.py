@@ -12,13 +12,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..instance import Instance
-from ..markdown import csv_safe
-from ..solvers.paper_de import OPEN_READINGS
-from .evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
-from .paper_figures import model_error, reference_rows, rescored_solutions
-from .paper_report import paper_study_lines
-from .study import Study
+from allocbench.instances.instance_file import Instance
+from allocbench.report.markdown import csv_safe
+from allocbench.solvers.heuristics.paper_de import OPEN_READINGS
+from allocbench.studies.evidence import attainability_verdicts, reference_figures, sensitivity, summary_checks
+from allocbench.studies.paper_figures import model_error, reference_rows, rescored_solutions
+from allocbench.studies.paper_report import paper_study_lines
+from allocbench.studies.study import Study
 
 
 @dataclass

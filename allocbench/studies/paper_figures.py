@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..family import get_family
-from ..instance import Instance
-from ..metrics import optimal_assignment, relative_gap
-from ..solvers.base import assignment_cost
+from allocbench.analysis.metrics import optimal_assignment, relative_gap
+from allocbench.core.family import get_family
+from allocbench.instances.instance_file import Instance
+from allocbench.solvers.base import assignment_cost
 
 
 def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summary: pd.DataFrame,
@@ -54,7 +54,7 @@ def reference_rows(instances: dict[str, Instance], results: pd.DataFrame, summar
 def rescored_solutions(instances: dict[str, Instance], matrices: dict[tuple[str, str], np.ndarray]) -> pd.DataFrame:
     """Each reported solution re-scored under every model we built for its instance, with the
     zones each of its flights enters (the design's crossing test)."""
-    from ..geometry.straight import crossing_counts, euclidean_matrix
+    from allocbench.geometry.straight import crossing_counts, euclidean_matrix
     rows = []
     for name, inst in sorted(instances.items()):
         for ref in inst.paper_references:

@@ -9,12 +9,12 @@ from typing import Any
 
 import pandas as pd
 
-from ..markdown import markdown_table, md_text, success_cell
+from allocbench.report.markdown import markdown_table, md_text, success_cell
 
 
 def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[str]:
     """One sentence per published figure set, each clause computed from its evidence."""
-    from .evidence import verdict_sentence
+    from allocbench.studies.evidence import verdict_sentence
     lines = []
     for _, r in reference.iterrows():
         if not math.isfinite(r["optimum"]):
@@ -60,7 +60,7 @@ def _model_error_lines(frame: pd.DataFrame) -> list[str]:
 
 def _attainability_lines(paper: Any) -> list[str]:
     """Whether the published figures are costs of the printed instance at all, under each model."""
-    from .evidence import verdict_sentence
+    from allocbench.studies.evidence import verdict_sentence
     if paper.verdicts.empty:
         return []
     out = ["### Are the published figures costs of the printed instance?", "",
@@ -119,7 +119,7 @@ def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
         "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"), "fisher_p": ("p vs default", ".3g")}))
     significant = frame[frame["fisher_p"] < 0.05]
     if significant.empty:
-        from ..significance import power_large
+        from allocbench.analysis.significance import power_large
         runs = int(frame["runs"].max())
         out.append(f"- A difference from the faithful default is not detected at p < 0.05 in any cell with {runs} "
                    f"runs each (power for success rates 0.25 against 0.75: "

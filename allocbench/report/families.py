@@ -1,0 +1,186 @@
+"""The report's section per problem family beyond lap (gap, bottleneck): what "proven" means there,
+each instance's evidence (engines, agreement, certified bound), and the heuristics against it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from allocbench.analysis.metrics import NO_FEASIBLE, Tables, relative_gap
+from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
+from allocbench.report import anytime as anytime_report
+
+
+def _fmt(value: float, spec: str = ".6g") -> str:
+    if value is None or math.isnan(float(value)):
+        return "-"
+    return "inf" if math.isinf(float(value)) else format(float(value), spec)
+
+
+def _evidence_rows(ran: pd.DataFrame) -> list[str]:
+    lines = ["| instance | model | n_uavs x n_tasks | optimum | proven by | engines (status, cost) | best known | "
+             "certified lower bound | bound gap |", "|---|---|---|---|---|---|---|---|---|"]
+    for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
+        exact = cell[cell["kind"] == "exact"]
+        optimum = float(cell["optimum"].iloc[0])
+        proven_by = ", ".join(sorted(set(cell.loc[cell["proven"], "solver"]))) if math.isfinite(optimum) else "none"
+        engines = "; ".join(f"{r['solver']} {r['status']} {_fmt(r['cost'], '.10g')}" for _, r in exact.iterrows())
+        known, lower = float(cell["best_known"].iloc[0]), float(cell["lower_bound"].iloc[0])
+        shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}"
+        lines.append(f"| {name} | {model} | {shape} | {_fmt(optimum, '.10g')} | {proven_by} | {engines or '-'} | "
+                     f"{_fmt(known, '.10g')} | {_fmt(lower, '.10g')} | "
+                     f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower), '.3%')} |")
+    return lines + [""]
+
+
+def _published_rows(published: pd.DataFrame, names: set[str]) -> list[str]:
+    mine = published[published["instance"].isin(names)] if not published.empty else published
+    if mine.empty:
+        return []
+    agree = int((mine["verdict"] == "equals the proven optimum").sum())
+    lines = [f"Published optima (each instance's `reference` best, on the cost scale of the file): {agree} of "
+             f"{len(mine)} equal the optimum proven here.", "",
+             "| instance | model | source | published | proven optimum | best known | certified lower bound | "
+             "verdict | a cost gap is this share in profit |", "|---|---|---|---|---|---|---|---|---|"]
+    for _, r in mine.iterrows():
+        lines.append(f"| {r['instance']} | {r['model']} | {r['source']} | {_fmt(r['published'], '.10g')} | "
+                     f"{_fmt(r['optimum'], '.10g')} | {_fmt(r['best_known'], '.10g')} | "
+                     f"{_fmt(r['lower_bound'], '.10g')} | {r['verdict']} | {_fmt(r['cost_to_profit'], '.4f')} |")
+    if mine["cost_to_profit"].notna().any():
+        lines += ["", "A maximisation set is written as costs offset - p_ij, so every gap on it (here and below) is "
+                  "relative to that cost, not to the profit: a cost gap g is g times the last column in profit "
+                  f"(from {mine['cost_to_profit'].min():.4f} to {mine['cost_to_profit'].max():.4f} here)."]
+    return lines + [""]
+
+
+def _heuristic_rows(summary: pd.DataFrame, results: pd.DataFrame, tables: Tables) -> list[str]:
+    """Per solver, one row per source and size (never pooled across them silently), then the pooled
+    row beside its parts."""
+    from allocbench.report.headline import source_of
+    heur = summary[summary["kind"] == "heuristic"]
+    heur = heur.assign(source=[source_of(tables, str(r.instance), r.n_uavs, r.n_tasks) for r in heur.itertuples()])
+    lines = ["| solver | source and size | instance x models | runs | failed | feasible | no feasible found | "
+             "success on proven optima (gap <= 1e-9) | mean gap (proven, feasible runs) | "
+             "mean gap at most (unproven, vs bound) | mean s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def row(solver: str, label: str, cell: pd.DataFrame) -> str:
+        mine = results[(results["solver"] == solver) & results["instance"].isin(set(cell["instance"]))]
+        nothing = int((mine["status"] == NO_FEASIBLE).sum())
+        proven = cell[np.isfinite(cell["optimum"].astype(float))]
+        unproven = cell[~np.isfinite(cell["optimum"].astype(float))]
+        wins = float((proven["success_rate"] * proven["runs"]).sum())
+        rate = f"{wins / proven['runs'].sum():.1%} of {int(proven['runs'].sum())}" if len(proven) else "-"
+        gap = _fmt(proven["gap_mean"].mean(), ".3%") if len(proven) else "-"
+        at_most = _fmt(unproven["gap_at_most_mean"].mean(), ".3%") if len(unproven) else "-"
+        return (f"| {solver} | {label} | {len(cell)} | {int(cell['runs'].sum())} | {int(cell['failed'].sum())} | "
+                f"{int(cell['feasible'].sum())} | {nothing} | {rate} | {gap} | {at_most} | "
+                f"{_fmt(cell['seconds_mean'].mean(), '.3f')} |")
+    for solver, cell in heur.groupby("solver", sort=True):
+        parts = list(cell.groupby("source", sort=True))
+        lines += [row(str(solver), str(source), part) for source, part in parts]
+        if len(parts) > 1:
+            lines.append(row(str(solver), "**all of the above (pooled)**", cell))
+    return lines + [""]
+
+
+def _published_best(generator: dict) -> float:
+    value = generator.get("published_optimum", generator.get("published_best_known"))
+    return float(value) if value is not None else math.nan
+
+
+def _median(values: pd.Series, spec: str) -> str:
+    finite = values[np.isfinite(values.astype(float))]
+    return _fmt(float(finite.median()), spec) if len(finite) else "-"
+
+
+def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
+    """The published GAP collections (instances converted with their published values) per type and
+    size: what is proven here, the certified bound against the published best, and each heuristic's
+    median gap to both; a type is never pooled with another."""
+    labels = {name: inst.generator for name, inst in tables.instances.items()
+              if get_family(inst.problem).bounded and "published_status" in inst.generator and "type" in inst.generator}
+    mine = ran[ran["instance"].isin(labels)]
+    if mine.empty:
+        return []
+    mine = mine.assign(type=[str(labels[i]["type"]).upper() for i in mine["instance"]],
+                       size=[f"{labels[i]['agents']} x {labels[i]['jobs']}" for i in mine["instance"]],
+                       published=[_published_best(labels[i]) for i in mine["instance"]])
+    mine = mine.assign(to_bound=[relative_gap(c, b) if math.isfinite(c) and b > 0 else math.nan
+                                 for c, b in zip(mine["cost"].astype(float), mine["lower_bound"].astype(float))],
+                       to_published=[relative_gap(c, p) if math.isfinite(c) and p > 0 else math.nan
+                                     for c, p in zip(mine["cost"].astype(float), mine["published"])])
+    lines = ["### The published GAP instances, per type and size", "",
+             "Instances converted by `allocbench convert-gap` with their published values (OR-Library types A-D, "
+             "Yagiura's types C-E; `data/gap-hard/`). *Proven here* counts instance x models with an optimum proven "
+             "in this sweep; the bound gap is (best known - certified bound) / certified bound, the certified bound "
+             "being the best of the LP bound and the Lagrangian bounds recomputed from gap-lagrange's multipliers.", "",
+             "| type | agents x jobs | instances | proven here | equal to the published optimum | median bound gap | "
+             "median best known vs published best | exact engines' median s |", "|---|---|---|---|---|---|---|---|"]
+    for (kind, size), cell in mine.groupby(["type", "size"], sort=True):
+        first = cell.drop_duplicates(["instance", "model"])
+        proven = first[np.isfinite(first["optimum"].astype(float))]
+        equal = int(sum(abs(o - p) <= 1e-9 * max(1.0, abs(p)) for o, p in zip(proven["optimum"].astype(float),
+                                                                              proven["published"])))
+        bound_gap = pd.Series([relative_gap(k, b) if math.isfinite(k) and b > 0 else math.nan
+                               for k, b in zip(first["best_known"].astype(float), first["lower_bound"].astype(float))])
+        known_gap = pd.Series([relative_gap(k, p) if math.isfinite(k) else math.nan
+                               for k, p in zip(first["best_known"].astype(float), first["published"])])
+        exact = cell[cell["kind"] == "exact"]
+        lines.append(f"| {kind} | {size} | {len(first)} | {len(proven)} of {len(first)} | {equal} of {len(proven)} | "
+                     f"{_median(bound_gap, '.3%')} | {_median(known_gap, '.3%')} | "
+                     f"{_median(exact['seconds'].astype(float), '.2f')} |")
+    lines += ["", "Heuristics on them: the median over feasible runs of the gap to the certified bound (an upper bound "
+              "on the gap to the optimum) and to the published optimum or best known.", "",
+              "| type | agents x jobs | solver | runs | feasible | median gap to the certified bound | "
+              "median gap to the published best | median s |", "|---|---|---|---|---|---|---|---|"]
+    heur = mine[mine["kind"] == "heuristic"]
+    for (kind, size, solver), cell in heur.groupby(["type", "size", "solver"], sort=True):
+        feasible = cell[np.isfinite(cell["to_published"].astype(float))]
+        lines.append(f"| {kind} | {size} | {solver} | {len(cell)} | {len(feasible)} | "
+                     f"{_median(feasible['to_bound'], '.3%')} | {_median(feasible['to_published'], '.3%')} | "
+                     f"{_median(cell['seconds'].astype(float), '.3f')} |")
+    return lines + [""]
+
+
+def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
+    """One section per problem family other than the default (lap) that the sweep ran, in the
+    registry's order; each opens with its family's summary."""
+    results, summary = tables.results, tables.summary
+    out: list[str] = []
+    for family in [f for f in family_names() if f != DEFAULT_FAMILY]:
+        spec = get_family(family)
+        ran = results[(results["problem"] == family) & (results["status"] != "skipped")]
+        if ran.empty:
+            continue
+        sizes = summary[["instance", "n_uavs", "n_tasks"]].drop_duplicates("instance")
+        ran = ran.merge(sizes, on="instance", how="left")
+        cells = ran[["instance", "model"]].drop_duplicates()
+        proven = int(np.isfinite(ran.drop_duplicates(["instance", "model"])["optimum"].astype(float)).sum())
+        out += [f"## Problem family: {family}", "", spec.summary, "",
+                f"{proven} of {len(cells)} instance x models have a proven optimum"
+                + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
+                   "certified lower bound, and are never called optimal."), ""]
+        out += _evidence_rows(ran)
+        out += _published_rows(tables.published, set(ran["instance"]))
+        if spec.bounded:
+            out += frontier_lines(tables, ran)
+        out += [f"Heuristics on {family} (cost: {spec.cost_words}; "
+                "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
+        out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family], tables)
+        if spec.may_find_nothing:
+            out += ["A run with *no feasible found* met the constraints nowhere in its budget: it counts as "
+                    "unsuccessful, has no gap (`feasible` is False in results.csv), and is an outcome, not a failure "
+                    "of the run.", ""]
+        skipped = results[(results["problem"] == family) & (results["status"] == "skipped")]
+        not_run = sorted(set(skipped.loc[skipped["message"].str.contains("does not solve"), "solver"]))
+        if not_run:
+            out += [f"Not run on {family} because they do not solve it (each listed in results.csv as `skipped`): "
+                    + ", ".join(not_run) + ".", ""]
+        panel = tables.families.get(family, {}).get("ecdf")
+        if panel is not None and panel.curves:
+            out += [anytime_report._ecdf_sentence(panel), ""]
+            out += [f"![ECDF {family}]({p})" for p in files.get(f"ecdf_{family}", [])] + [""]
+        out += anytime_report.rank_lines(tables, files, family=family)
+    return out

@@ -1,0 +1,1 @@
+"""Adapters that run the optimizers of other libraries (pymoo, nevergrad, DEAP) as counted solvers."""
