@@ -266,11 +266,11 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from allocbench.instances.generate import write_family
+    from allocbench.instances.generate import write_layout
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
-    return _print_written(lambda: write_family(
-        args.family, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out, side=args.field,
+    return _print_written(lambda: write_layout(
+        args.layout, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out, side=args.field,
         radius=(args.radius[0], args.radius[1]), problem=args.problem, tightness=args.tightness), "--out", args.out)
 
 

@@ -85,8 +85,8 @@ def _layout(text: str) -> str:
         return text
     from allocbench.core.family import family_names
     if text in family_names():
-        raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--family is "
-                                         "the layout: uniform or corridor)")
+        raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--layout is "
+                                         "uniform or corridor)")
     raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from 'uniform', 'corridor')")
 
 
@@ -184,12 +184,13 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
     _add_clearance(matrix)
 
     gen = sub.add_parser("generate", help="write seeded random instance files", formatter_class=_Help)
-    gen.add_argument("--family", required=True, type=_layout, metavar="{uniform,corridor}",
-                     help="the layout of the points and zones (the problem family is --problem)")
+    gen.add_argument("--layout", "--family", required=True, type=_layout, metavar="{uniform,corridor}", dest="layout",
+                     help="the layout of the points and zones (--family is its older name; the problem "
+                          "family is --problem)")
     gen.add_argument("--n-uavs", type=_int_at_least(1), required=True, dest="n_uavs", help="UAVs per instance")
     gen.add_argument("--n-tasks", type=_int_at_least(1), required=True, dest="n_tasks", help="tasks per instance")
     gen.add_argument("--zones", type=_int_at_least(0), default=0, help="no-fly zones per instance")
-    gen.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed of the family")
+    gen.add_argument("--seed", type=_int_at_least(0), default=0, help="root seed of the instances")
     gen.add_argument("--count", type=_int_at_least(1), default=1, help="instances to write")
     gen.add_argument("--field", type=_positive_float, default=1000.0,
                      help="edge of the square field [0, FIELD]^2 (distance units)")

@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 from allocbench.harness.sweep import SweepConfig, run_sweep
-from allocbench.instances.generate import write_family
+from allocbench.instances.generate import write_layout
 from allocbench.solvers import SOLVERS
 
 
@@ -138,7 +138,7 @@ def run_scaling(sizes: list[int], per_size: int, runs: int, solvers: list[str] |
         say(f"generating {per_size} instances with n = {n} and {k} zones ...")
         # many zones get the benchmark scene's radii (15 to 45), which leave free space between them
         radius = (15.0, 45.0) if k > 20 else (40.0, 140.0)
-        write_family("uniform", n, n, k, seed, per_size, instances, radius=radius)
+        write_layout("uniform", n, n, k, seed, per_size, instances, radius=radius)
     # the study is of lap: its heuristics, but not the other libraries' adapters (run them by naming them)
     heuristics = [s for s, spec in SOLVERS.items() if spec.kind == "heuristic" and spec.supports("lap")
                   and not spec.requires]

@@ -37,7 +37,7 @@ def main() -> None:
     parser.add_argument("--compare-with", help="another checkout whose allocbench package runs the same call")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
-        subprocess.run([sys.executable, "-m", "allocbench", "generate", "--family", "uniform", "--n-uavs", "400",
+        subprocess.run([sys.executable, "-m", "allocbench", "generate", "--layout", "uniform", "--n-uavs", "400",
                         "--n-tasks", "400", "--zones", "25", "--seed", "3", "--out", folder], check=True,
                        stdout=subprocess.DEVNULL)
         instance = str(next(Path(folder).glob("*.json")))

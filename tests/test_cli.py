@@ -175,7 +175,7 @@ def test_solvers_lists_every_solver_with_its_kind():
 
 
 def test_generate_is_seeded_and_records_its_parameters(tmp_path):
-    args = ["generate", "--family", "corridor", "--n-uavs", "6", "--n-tasks", "5", "--zones", "3", "--seed", "4",
+    args = ["generate", "--layout", "corridor", "--n-uavs", "6", "--n-tasks", "5", "--zones", "3", "--seed", "4",
             "--count", "2"]
     one, two = cli(*args, "--out", tmp_path / "a"), cli(*args, "--out", tmp_path / "b")
     assert one.returncode == 0 and two.returncode == 0
@@ -184,13 +184,16 @@ def test_generate_is_seeded_and_records_its_parameters(tmp_path):
     for f in files:
         assert f.read_bytes() == (tmp_path / "b" / f.name).read_bytes()
         doc = json.loads(f.read_text())
-        assert doc["generator"].items() >= {"family": "corridor", "n_uavs": 6, "n_tasks": 5, "zones": 3, "seed": 4}.items()
+        assert doc["generator"].items() >= {"layout": "corridor", "n_uavs": 6, "n_tasks": 5, "zones": 3, "seed": 4}.items()
         assert len(doc["uavs"]) == 6 and len(doc["tasks"]) == 5 and len(doc["zones"]) == 3
         assert max(p[0] for p in doc["uavs"]) < min(z["center"][0] for z in doc["zones"])  # UAVs on one side
         assert max(z["center"][0] for z in doc["zones"]) < min(p[0] for p in doc["tasks"])  # tasks on the other
     assert json.loads(files[0].read_text())["uavs"] != json.loads(files[1].read_text())["uavs"]
-    assert_one_line_error(cli("generate", "--family", "spiral", "--n-uavs", "2", "--n-tasks", "2", "--out", tmp_path),
+    assert_one_line_error(cli("generate", "--layout", "spiral", "--n-uavs", "2", "--n-tasks", "2", "--out", tmp_path),
                           r"invalid choice: 'spiral'")
+    # --family, the layout's older name, writes the same files
+    assert cli(*["--family" if a == "--layout" else a for a in args], "--out", tmp_path / "c").returncode == 0
+    assert all(f.read_bytes() == (tmp_path / "c" / f.name).read_bytes() for f in files)
 
 
 @pytest.mark.parametrize("verb", ["matrix", "solve"])
@@ -223,7 +226,7 @@ def test_help_shows_defaults_of_zero():
      r"^allocbench: error: nosuch\.json: cannot read the baseline: No such file or directory$"),
     (["export", "OUT", "--format", "xml", "--to", "T"], r"invalid choice: 'xml' \(choose from 'ioh', 'csv'\)"),
     (["solve", "GOOD", "--solver", "paper-de[f=0.7]"], r"unknown parameter 'f'; did you mean 'F'\?"),
-    (["generate", "--family", "gap", "--n-uavs", "2", "--n-tasks", "2", "--out", "OUT"],
+    (["generate", "--layout", "gap", "--n-uavs", "2", "--n-tasks", "2", "--out", "OUT"],
      r"'gap' is a problem family: give it as --problem gap"),
     (["run", "--instances", "DIR", "--reference", "nosuch"], r"--reference: unknown solver 'nosuch'"),
     (["run", "--instances", "DIR", "--reference", "lsa"], r"--reference: lsa is an exact solver"),

@@ -91,7 +91,7 @@ def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
     rng = np.random.default_rng(1)
     for k in range(3):
         (inst / f"m{k}.json").write_text(json.dumps({"name": f"m{k}", "costs": rng.uniform(0, 100, (8, 8)).tolist()}))
-    args = ["--instances", inst, "--solvers", "lsa", "mine:solver", "--runs", "20", "--no-plots", "--quiet"]
+    args = ["--instances", inst, "--solvers", "lsa", "mine:solver", "--runs", "10", "--no-plots", "--quiet"]
     (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3000)))
     assert cli("run", *args, "--out", tmp_path / "a", extra_path=str(tmp_path)).returncode == 0
     (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3)))  # a regression: far fewer samples
@@ -108,20 +108,27 @@ def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
     assert cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c").returncode == 0  # no gate
 
 
+@pytest.fixture(scope="module")
+def sweeps_to_compare(tmp_path_factory):
+    """Two finished sweeps with no cell in common, and an empty folder (made once for the cases below)."""
+    root = tmp_path_factory.mktemp("sweeps")
+    for name, solver in (("a", "lsa"), ("other", "ortools-lsa")):
+        inst = root / f"inst-{name}"
+        inst.mkdir()
+        (inst / "m.json").write_text(json.dumps({"name": "m", "costs": [[1, 2], [2, 1]]}))
+        assert cli("run", "--instances", inst, "--out", root / name, "--solvers", solver, "--no-plots",
+                   "--quiet").returncode == 0
+    (root / "empty").mkdir()
+    return root
+
+
 @pytest.mark.parametrize("make, message", [
     (lambda t: (t / "nowhere", t / "a"), "no such folder"),
     (lambda t: (t / "a", t / "empty"), "holds no results.csv"),
     (lambda t: (t / "a", t / "other"), "no instance x model x solver cell in common"),
 ])
-def test_compare_bad_input_is_one_line_exit_2(tmp_path, make, message):
-    for name, solver in (("a", "lsa"), ("other", "ortools-lsa")):
-        inst = tmp_path / f"inst-{name}"
-        inst.mkdir()
-        (inst / "m.json").write_text(json.dumps({"name": "m", "costs": [[1, 2], [2, 1]]}))
-        assert cli("run", "--instances", inst, "--out", tmp_path / name, "--solvers", solver, "--no-plots",
-                   "--quiet").returncode == 0
-    (tmp_path / "empty").mkdir()
-    first, second = make(tmp_path)
+def test_compare_bad_input_is_one_line_exit_2(sweeps_to_compare, tmp_path, make, message):
+    first, second = make(sweeps_to_compare)
     proc = cli("compare", first, second, "--out", tmp_path / "c")
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 

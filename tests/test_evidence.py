@@ -207,11 +207,11 @@ def test_the_sensitivity_section_tests_each_reading_with_fisher():
 
 def test_the_suite_is_never_pooled_across_families():
     text = (ROOT / "reports" / "main" / "report.md").read_text()
-    section = text.split("## Random suite: heuristics by family and size", 1)[1].split("\n## ", 1)[0]
+    section = text.split("## Random suite: heuristics by source and size", 1)[1].split("\n## ", 1)[0]
     layouts = [f"| {problem}{layout} |" for problem in ("", "gap ", "bottleneck ")
                for layout in ("corridor", "uniform", "or-library")]  # or-library: instances/orlib (convert-gap)
     rows = [line for line in section.splitlines() if line.startswith(tuple(layouts))]  # one problem x layout each
-    header = next(line for line in section.splitlines() if line.startswith("| family |"))
+    header = next(line for line in section.splitlines() if line.startswith("| source |"))
     assert rows and len(rows) == len([line for line in section.splitlines() if line.startswith("| ")]) - 1
     assert "instance mean gaps: min" in header and "success (gap <= 1e-9)" in header
 

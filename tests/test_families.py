@@ -268,7 +268,7 @@ def test_solve_cli_gap_and_bottleneck_defaults(write_instance):
 @pytest.mark.parametrize("layout", ["corridor", "uniform"])
 def test_generated_gap_instance_is_feasible_and_binds(tmp_path, layout):
     from allocbench.families import problem_data
-    proc = cli("generate", "--family", layout, "--problem", "gap", "--n-uavs", "4", "--n-tasks", "16",
+    proc = cli("generate", "--layout", layout, "--problem", "gap", "--n-uavs", "4", "--n-tasks", "16",
                "--zones", "2", "--seed", "3", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     inst = allocbench.load_instance(proc.stdout.split()[0])
@@ -285,7 +285,7 @@ def test_gap_beyond_the_engines_is_bounds_only_not_a_failed_check(tmp_path):
     """Every engine stopped at its time limit: the sweep exits 0, says so, and never calls it optimal."""
     from allocbench.harness.sweep import SweepConfig, run_sweep
     folder = tmp_path / "in"
-    proc = cli("generate", "--family", "corridor", "--problem", "gap", "--n-uavs", "20", "--n-tasks", "200",
+    proc = cli("generate", "--layout", "corridor", "--problem", "gap", "--n-uavs", "20", "--n-tasks", "200",
                "--zones", "3", "--seed", "23", "--out", folder)
     assert proc.returncode == 0, proc.stderr
     path = next(folder.glob("*.json"))

@@ -257,8 +257,8 @@ def test_bad_parameters_of_the_frontier_solvers_are_one_line_errors(solver, mess
 
 
 def test_a_published_type_is_its_own_source_and_the_committed_report_has_the_frontier_section():
-    from allocbench.analysis.profiles import family_of
-    labels = {family_of(load_instance(p)) for p in sorted((ROOT / "instances" / "gap-frontier").glob("*.json"))}
+    from allocbench.analysis.profiles import source_of
+    labels = {source_of(load_instance(p)) for p in sorted((ROOT / "instances" / "gap-frontier").glob("*.json"))}
     assert labels == {f"gap or-library type {t}" for t in "ABCDE"}
     report = (ROOT / "reports" / "main" / "report.md").read_text()
     section = report.split("### The published GAP instances, per type and size", 1)[1].split("\n## ", 1)[0]

@@ -6,29 +6,29 @@ import numpy as np
 import pytest
 
 from allocbench import cost_matrix
-from allocbench.instances.generate import generate_instance, write_family
+from allocbench.instances.generate import generate_instance, write_layout
 from allocbench.instances.instance_file import load_instance, parse_instance
 
 
-@pytest.mark.parametrize("family", ["uniform", "corridor"])
-def test_points_outside_zones_and_every_task_reachable(family):
+@pytest.mark.parametrize("layout", ["uniform", "corridor"])
+def test_points_outside_zones_and_every_task_reachable(layout):
     for index in range(5):
-        inst = parse_instance(generate_instance(family, 12, 9, 3, 11, index), "x")
+        inst = parse_instance(generate_instance(layout, 12, 9, 3, 11, index), "x")
         dist = np.hypot(*(np.concatenate([inst.uavs, inst.tasks])[:, None, :] - inst.zone_centers[None]).transpose(2, 0, 1))
         assert (dist > inst.zone_radii).all()
         assert np.isfinite(cost_matrix(inst, "exact")).any(axis=0).all()
 
 
 def test_an_instance_does_not_depend_on_how_many_are_drawn(tmp_path):
-    few = write_family("uniform", 5, 5, 2, 3, 2, tmp_path / "few")
-    many = write_family("uniform", 5, 5, 2, 3, 4, tmp_path / "many")
+    few = write_layout("uniform", 5, 5, 2, 3, 2, tmp_path / "few")
+    many = write_layout("uniform", 5, 5, 2, 3, 4, tmp_path / "many")
     for path in few:
         assert path.read_bytes() == (tmp_path / "many" / path.name).read_bytes()
     assert len(many) == 4 and load_instance(many[3]).generator["index"] == 3
 
 
 @pytest.mark.parametrize("args, match", [
-    (("spiral", 3, 3, 0, 0, 0), "unknown family 'spiral'"),
+    (("spiral", 3, 3, 0, 0, 0), "unknown layout 'spiral'"),
     (("uniform", 0, 3, 0, 0, 0), "--n-uavs: must be at least 1"),
     (("uniform", 3, 3, -1, 0, 0), "--zones: must be >= 0"),
 ])
@@ -61,12 +61,12 @@ def test_field_and_radius_range_are_honoured_and_recorded():
 
 def test_generate_cli_field_and_radius(tmp_path):
     from test_comparisons import cli
-    proc = cli("generate", "--family", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--zones", "20",
+    proc = cli("generate", "--layout", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--zones", "20",
                "--field", "5000", "--radius", "10", "30", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     inst = load_instance(proc.stdout.split()[0])
     assert inst.generator["field"] == 5000 and inst.zone_radii.max() <= 30
-    bad = cli("generate", "--family", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--radius", "10",
+    bad = cli("generate", "--layout", "corridor", "--n-uavs", "5", "--n-tasks", "5", "--radius", "10",
               "--out", tmp_path)
     assert bad.returncode == 2 and "--radius" in bad.stderr and "Traceback" not in bad.stderr
 
@@ -81,3 +81,14 @@ def test_scaling_generates_the_zones_asked_for_per_size(tmp_path):
     with pytest.raises(ValueError, match="--zones: give one count"):
         run_scaling(sizes=[3, 4], per_size=1, runs=1, solvers=["lsa"], seed=0, out=str(tmp_path / "x"), budget=50,
                     workers=1, command="test", zones=[1, 2, 3])
+
+
+def test_the_layout_is_read_from_generated_converted_and_older_files():
+    doc = generate_instance("corridor", 3, 3, 1, 2, 0)
+    assert doc["generator"]["layout"] == "corridor" and "family" not in doc["generator"]
+    assert parse_instance(doc, "x").layout == "corridor"
+    older = {**doc, "generator": {("family" if k == "layout" else k): v for k, v in doc["generator"].items()}}
+    assert parse_instance(older, "x").layout == "corridor"  # written before the rename
+    converted = {"name": "c", "costs": [[1.0, 2.0], [2.0, 1.0]], "generator": {"collection": "or-library"}}
+    assert parse_instance(converted, "c").layout == "or-library"
+    assert parse_instance({"name": "p", "costs": [[1.0]]}, "p").layout is None

@@ -45,25 +45,32 @@ def _imports(path: Path) -> set[str]:
 KNOWN = {_module_name(p) for p in MODULES}
 
 
-def test_the_import_graph_has_no_circle() -> None:
-    graph = {_module_name(p): _imports(p) for p in MODULES}
+def _circle(graph: dict[str, set[str]]) -> list[str]:
+    """A circle of ``graph`` (its nodes, the first repeated at the end), or [] if it has none."""
     state: dict[str, int] = {}
     path: list[str] = []
 
-    def visit(node: str) -> None:
+    def visit(node: str) -> list[str]:
         state[node] = 1
         path.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                raise AssertionError("import circle: " + " -> ".join(path[path.index(nxt):] + [nxt]))
-            if nxt not in state:
-                visit(nxt)
+                return path[path.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
         path.pop()
         state[node] = 2
+        return []
 
-    for module in sorted(graph):
-        if module not in state:
-            visit(module)
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return []
+
+
+def test_the_import_graph_has_no_circle() -> None:
+    circle = _circle({_module_name(p): _imports(p) for p in MODULES})
+    assert not circle, "import circle: " + " -> ".join(circle)
 
 
 def _floor(module: str) -> str:
@@ -83,26 +90,15 @@ def test_the_folders_are_floors_no_folder_imports_one_that_imports_it() -> None:
             if a != b:
                 floors.setdefault(a, set()).add(b)
                 why.setdefault((a, b), f"{name} -> {target}")
-    state: dict[str, int] = {}
-    path: list[str] = []
-
-    def visit(node: str) -> None:
-        state[node] = 1
-        path.append(node)
-        for nxt in sorted(floors.get(node, ())):
-            if state.get(nxt) == 1:
-                loop = path[path.index(nxt):] + [nxt]
-                raise AssertionError("folder circle: " + "; ".join(why[(x, y)] for x, y in zip(loop, loop[1:])))
-            if nxt not in state:
-                visit(nxt)
-        path.pop()
-        state[node] = 2
-
-    for floor in sorted(floors):
-        if floor not in state:
-            visit(floor)
+    circle = _circle(floors)
+    assert not circle, "folder circle: " + "; ".join(why[(x, y)] for x, y in zip(circle, circle[1:]))
     assert {"core", "geometry", "instances", "certify", "families", "solvers", "analysis", "report", "studies",
             "harness"} <= set(floors) | {b for bs in floors.values() for b in bs}
+
+
+def test_the_circle_finder_finds_one() -> None:
+    assert _circle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _circle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) == []
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))

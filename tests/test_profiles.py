@@ -157,7 +157,7 @@ def test_a_sweep_writes_the_figures_at_150_dpi_and_the_tables(tmp_path):
     inst.mkdir()
     for k, n in enumerate((3, 4)):
         doc = simple_doc(name=f"i{k}", uavs=[[0, 10 * i] for i in range(n)], tasks=[[100, 10 * i + k] for i in range(n)])
-        doc["generator"] = {"family": "uniform", "seed": k}
+        doc["generator"] = {"layout": "uniform", "seed": k}
         (inst / f"i{k}.json").write_text(json.dumps(doc))
     proc = cli("run", "--instances", inst, "--out", tmp_path / "o", "--solvers", "lsa", "paper-de", "random-search",
                "greedy", "--runs", "4", "--budget", "300", "--models", "euclidean", "fast", "--quiet")

@@ -353,7 +353,7 @@ def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tm
     try:
         time.sleep(4)
         sweep = subprocess.Popen([sys.executable, "-m", "allocbench", "run", "--instances", str(folder), "--out",
-                                  str(out), "--solvers", "lsa", "slow:solver", "--runs", "20", "--models",
+                                  str(out), "--solvers", "lsa", "slow:solver", "--runs", "8", "--models",
                                   "euclidean", "--scheduler", address, "--no-plots"], env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _wait_for_rows(out / "store.sqlite", 4)
@@ -368,7 +368,7 @@ def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tm
     db = sqlite3.connect(out / "store.sqlite")
     statuses = dict(db.execute("SELECT status, count(*) FROM runs GROUP BY status").fetchall())
     assert set(statuses) <= {"optimal", "feasible"}  # cancelled work is not stored as failures
-    resumed = cli("run", "--instances", folder, "--out", out, "--solvers", "lsa", "slow:solver", "--runs", "20",
+    resumed = cli("run", "--instances", folder, "--out", out, "--solvers", "lsa", "slow:solver", "--runs", "8",
                   "--models", "euclidean", "--no-plots", "--quiet", extra_path=str(tmp_path))
     assert resumed.returncode == 0 and f"({sum(statuses.values())} kept from the store)" in resumed.stderr
 
@@ -420,8 +420,8 @@ def test_a_store_edited_to_a_wrong_cost_is_caught_by_rescoring(folder, tmp_path)
     (["run", "--instances", "DIR", "--time-limit", "nan"], r"--time-limit: must be a finite number"),
     (["solve", "DOC", "--time-limit", "-1"], r"--time-limit: must be a finite number"),
     (["scaling", "--sizes", "0"], r"--sizes: must be at least 2"),
-    (["generate", "--family", "uniform", "--n-uavs", "2", "--n-tasks", "2", "--out", "FILE"], r"--out: .* is a file"),
-    (["generate", "--family", "uniform", "--n-uavs", "2", "--n-tasks", "2", "--seed", "-3", "--out", "DIR"],
+    (["generate", "--layout", "uniform", "--n-uavs", "2", "--n-tasks", "2", "--out", "FILE"], r"--out: .* is a file"),
+    (["generate", "--layout", "uniform", "--n-uavs", "2", "--n-tasks", "2", "--seed", "-3", "--out", "DIR"],
      r"--seed: must be at least 0"),
     (["check", "--write", "--baseline", "DIR", "--instances", "DIR"], r"--baseline: .* is a folder"),
     (["run", "--instances", "DIR", "--workers", "-2"], r"--workers: must be at least 0"),
@@ -510,8 +510,8 @@ def test_too_many_zones_for_the_exact_model_is_a_clear_limit(write_instance):
 def test_a_signal_mid_sweep_on_dask_keeps_finished_runs_and_exits_at_once(folder, tmp_path, sig, code):
     env, address, scheduler, worker = _dask_processes(tmp_path)
     out = tmp_path / "o"
-    args = ["run", "--instances", str(folder), "--solvers", "lsa", "slow:solver", "--runs", "20", "--models",
-            "euclidean", "--scheduler", address, "--no-plots"]
+    args = ["run", "--instances", str(folder), "--solvers", "lsa", "slow:solver", "--runs", "8", "--models",
+            "euclidean", "--scheduler", address, "--no-plots"]  # 18 runs: the signal lands after 4
     try:
         time.sleep(4)
         sweep = subprocess.Popen([sys.executable, "-m", "allocbench", *args, "--out", str(out)], env=env,

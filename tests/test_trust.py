@@ -298,7 +298,9 @@ def _start(args, tmp_path):
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(folder, tmp_path, sig, code):
     write_module(tmp_path, "slow", SLOW)
-    args = ["run", "--instances", folder, "--solvers", "lsa", "slow:solver", "--runs", "12", "--workers", "2",
+    runs = 6  # 3 instances x 2 models x (1 lsa + 6 slow) = 42 runs: the signal lands mid-sweep
+    total = 3 * 2 * (1 + runs)
+    args = ["run", "--instances", folder, "--solvers", "lsa", "slow:solver", "--runs", str(runs), "--workers", "2",
             "--models", "euclidean", "fast", "--no-plots"]
     out = tmp_path / "o"
     proc = _start([*args, "--out", out], tmp_path)
@@ -313,9 +315,9 @@ def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(folder,
     line = stderr.strip().splitlines()[-1]
     assert line.startswith(f"allocbench: interrupted ({signal.Signals(sig).name}): ") and "run the same command" in line
     stored = _stored(out / "store.sqlite")
-    assert 5 <= stored < 78 and f"{stored} runs are stored" in line
+    assert 5 <= stored < total and f"{stored} runs are stored" in line
     resumed = cli(*args, "--out", out, extra_path=str(tmp_path))
-    assert resumed.returncode == 0 and f"{78 - stored} new runs ({stored} kept from the store)" in resumed.stderr
+    assert resumed.returncode == 0 and f"{total - stored} new runs ({stored} kept from the store)" in resumed.stderr
     whole = cli(*args, "--out", tmp_path / "whole", extra_path=str(tmp_path))
     drop = ["seconds", "certificate_s", "message"]
     pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop),

@@ -36,9 +36,9 @@ class Tables:
     tests: pd.DataFrame = field(default_factory=pd.DataFrame)         # every heuristic against the reference
     reference_solver: str = "paper-de"
     hits: pd.DataFrame = field(default_factory=pd.DataFrame)          # per run x gap target: when reached
-    ert: pd.DataFrame = field(default_factory=pd.DataFrame)           # ERT by family x n, bootstrap CIs
+    ert: pd.DataFrame = field(default_factory=pd.DataFrame)           # ERT by source x n, bootstrap CIs
     ratios: pd.DataFrame = field(default_factory=pd.DataFrame)        # Dolan-More performance ratios
-    ecdf: Any = None                                                  # (suite-wide panel, per family x n)
+    ecdf: Any = None                                                  # (suite-wide panel, per source x n)
     rank_test: Any = None                                             # Friedman + Nemenyi, or None (lap)
     families: dict[str, dict[str, Any]] = field(default_factory=dict)  # gap, bottleneck: their own tests
     unproven: list[str] = field(default_factory=list)  # gap cells no engine proved: bounds only
@@ -348,33 +348,32 @@ def accounting_table(results: pd.DataFrame, prefixes: dict[str, str] | None = No
     return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])
 
 
-def _family(inst: Instance) -> str:
+def _source(inst: Instance) -> str:
     """The generator layout, prefixed by the problem family unless lap (they are never pooled)."""
-    layout = str(inst.generator.get("family", "?"))
-    return f"{get_family(inst.problem).prefix}{layout}"
+    return f"{get_family(inst.problem).prefix}{inst.layout or '?'}"
 
 
-SUITE_COLUMNS = ["family", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "feasible", "gap_mean",
+SUITE_COLUMNS = ["source", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "feasible", "gap_mean",
                  "gap_at_most_mean", "instance_gap_min", "instance_gap_median", "instance_gap_max", "gap_max",
                  "seconds_mean"]
 
 
 def suite_by_size(summary: pd.DataFrame, instances: dict[str, Instance]) -> pd.DataFrame:
-    """Heuristics over the generated instances, by generator family, size and model (never pooled
-    across families), with the spread of the per-instance mean gaps beside the pooled mean. A group
-    with a cell that has no proven optimum has no success rate or gap: its feasible runs and its
-    mean *at most* gap (against the certified bound) are what is known."""
-    family = {name: _family(inst) for name, inst in instances.items() if inst.generator}
-    cell = summary[summary["instance"].isin(family) & (summary["kind"] == "heuristic")]
+    """Heuristics over the generated instances, by source (problem family and generator layout),
+    size and model (never pooled across sources), with the spread of the per-instance mean gaps
+    beside the pooled mean. A group with a cell that has no proven optimum has no success rate or
+    gap: its feasible runs and its mean *at most* gap (against the certified bound) are what is known."""
+    source = {name: _source(inst) for name, inst in instances.items() if inst.generator}
+    cell = summary[summary["instance"].isin(source) & (summary["kind"] == "heuristic")]
     if cell.empty:
         return pd.DataFrame(columns=SUITE_COLUMNS)
     feasible = cell["feasible"].astype(float)
     proven = np.isfinite(cell["optimum"].astype(float))
-    weighted = cell.assign(family=cell["instance"].map(family), wins=cell["success_rate"].astype(float) * cell["runs"],
+    weighted = cell.assign(source=cell["instance"].map(source), wins=cell["success_rate"].astype(float) * cell["runs"],
                            gap_sum=cell["gap_mean"].astype(float).fillna(0) * feasible, ran=feasible,
                            at_most_sum=cell["gap_at_most_mean"].astype(float) * feasible, unproven=~proven,
                            feasible=feasible)
-    grouped = weighted.groupby(["family", "n_uavs", "model", "solver"], sort=True)
+    grouped = weighted.groupby(["source", "n_uavs", "model", "solver"], sort=True)
     out = grouped.agg(instances=("instance", "nunique"), runs=("runs", "sum"), wins=("wins", "sum"),
                       gap_sum=("gap_sum", "sum"), ran=("ran", "sum"), feasible=("feasible", "sum"),
                       at_most_sum=("at_most_sum", "sum"), unproven=("unproven", "sum"),
@@ -399,8 +398,8 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
     """The random suite at equal wall time: in each instance x model, every heuristic's best-so-far at
     the median wall time of ``paper-de``'s runs there, from the time-stamped histories, so that
     neither evaluation accounting alone decides a comparison."""
-    family = {name: _family(inst) for name, inst in instances.items() if inst.generator}
-    heuristic = results[results["instance"].isin(family) & (results["kind"] == "heuristic")
+    source = {name: _source(inst) for name, inst in instances.items() if inst.generator}
+    heuristic = results[results["instance"].isin(source) & (results["kind"] == "heuristic")
                         & (results["status"] != "skipped")]
     rows = []
     for (name, model), cell in heuristic.groupby(["instance", "model"], sort=True):
@@ -414,15 +413,15 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
             reached = [point[1] for point in history if len(point) >= 3 and point[2] <= budget_s]
             cost = min(reached) if reached else math.inf
             gap = relative_gap(cost, optimum)
-            rows.append(dict(family=family[name], n_uavs=instances[name].n_uavs, model=model, solver=run["solver"],
+            rows.append(dict(source=source[name], n_uavs=instances[name].n_uavs, model=model, solver=run["solver"],
                              seconds=budget_s, gap=gap,
                              success=bool(math.isfinite(cost) and cost <= optimum + SUCCESS_RTOL * abs(optimum))))
-    columns = ["family", "n_uavs", "model", "solver", "runs", "seconds_median", "success_rate", "gap_mean", "no_result"]
+    columns = ["source", "n_uavs", "model", "solver", "runs", "seconds_median", "success_rate", "gap_mean", "no_result"]
     if not rows:
         return pd.DataFrame(columns=columns)
     frame = pd.DataFrame(rows)
     frame["finite"] = np.isfinite(frame["gap"])
-    out = frame.groupby(["family", "n_uavs", "model", "solver"], sort=True).agg(
+    out = frame.groupby(["source", "n_uavs", "model", "solver"], sort=True).agg(
         runs=("gap", "size"), seconds_median=("seconds", "median"), success_rate=("success", "mean"),
         gap_mean=("gap", lambda g: float(g[np.isfinite(g)].mean()) if np.isfinite(g).any() else math.nan),
         no_result=("finite", lambda f: int((~f).sum()))).reset_index()

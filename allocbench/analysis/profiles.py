@@ -38,7 +38,7 @@ GAP_FLOOR = 1e-10
 
 Histories = dict[tuple[str, str, str, int], list[list[float]]]
 
-HIT_COLUMNS = ["family", "n_uavs", "instance", "model", "solver", "repetition", "target", "reached", "evals",
+HIT_COLUMNS = ["source", "n_uavs", "instance", "model", "solver", "repetition", "target", "reached", "evals",
                "seconds", "nfe", "run_seconds", "dimension"]
 
 
@@ -46,14 +46,15 @@ def target_label(target: float) -> str:
     return OPTIMAL_LABEL if target == SUCCESS_RTOL else f"{target:.0e}"
 
 
-def family_of(inst: Instance | None) -> str:
-    """The generator family of a generated instance; "paper" for one with published figures; else "given"."""
+def source_of(inst: Instance | None) -> str:
+    """Where an instance comes from, prefixed by its problem family unless lap: a generated or converted
+    one's layout (and a published type); "paper" for one with published figures; else "given"."""
     if inst is None:
         return "given"
     prefix = get_family(inst.problem).prefix  # problem families are never pooled
     if inst.generator:
         kind = inst.generator.get("type")  # a published collection's type (A-E): types are never pooled
-        return prefix + str(inst.generator.get("family", "generated")) + (f" type {str(kind).upper()}" if kind else "")
+        return prefix + (inst.layout or "generated") + (f" type {str(kind).upper()}" if kind else "")
     return prefix + ("paper" if inst.paper_references else "given")
 
 
@@ -81,13 +82,13 @@ def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[s
         # histories are in evaluation order, so the least evaluation count of a hit is the first hit
         evals[has] = np.minimum.reduceat(np.where(hit, stacked[:, [0]], np.inf), starts, axis=0)
         seconds[has] = np.minimum.reduceat(np.where(hit, stacked[:, [2]], np.inf), starts, axis=0)
-    family = ran["instance"].map(lambda name: family_of(instances.get(str(name))))
+    source = ran["instance"].map(lambda name: source_of(instances.get(str(name))))
     n_uavs = ran["instance"].map(lambda name: instances[str(name)].n_uavs if str(name) in instances else -1)
     dimension = ran["instance"].map(lambda name: _dimension(instances.get(str(name))))
     nfe = pd.to_numeric(ran["nfe"], errors="coerce").fillna(0.0).to_numpy(float)
     k = t.size
     return pd.DataFrame(dict(
-        family=np.repeat(family.to_numpy(object), k), n_uavs=np.repeat(n_uavs.to_numpy(int), k),
+        source=np.repeat(source.to_numpy(object), k), n_uavs=np.repeat(n_uavs.to_numpy(int), k),
         instance=np.repeat(ran["instance"].to_numpy(object), k), model=np.repeat(ran["model"].to_numpy(object), k),
         solver=np.repeat(ran["solver"].to_numpy(object), k), repetition=np.repeat(ran["repetition"].to_numpy(int), k),
         target=np.tile(t, len(ran)), reached=np.isfinite(evals).ravel(), evals=evals.ravel(),
@@ -163,13 +164,13 @@ def share_interval(panel: EcdfPanel, solver: str) -> tuple[float, float]:
 
 
 def ecdf_panels(hits: pd.DataFrame) -> tuple[EcdfPanel | None, list[EcdfPanel]]:
-    """The suite-wide ECDF and one panel per (family, n); a panel compares only solvers that ran on
+    """The suite-wide ECDF and one panel per (source, n); a panel compares only solvers that ran on
     all its cells, and names the ones it leaves out."""
     if hits.empty:
         return None, []
     overall = _ecdf(hits, "all instances x models")
-    panels = [_ecdf(group, f"{family}, n = {n}")
-              for (family, n), group in hits.groupby(["family", "n_uavs"], sort=True)]
+    panels = [_ecdf(group, f"{source}, n = {n}")
+              for (source, n), group in hits.groupby(["source", "n_uavs"], sort=True)]
     return overall, panels
 
 
@@ -178,22 +179,22 @@ def ecdf_final(panel: EcdfPanel) -> dict[str, float]:
     return {s: float(y[-1]) if y.size else 0.0 for s, (_, y) in panel.curves.items()}
 
 
-ERT_COLUMNS = ["family", "n_uavs", "solver", "target", "instances", "runs", "successes", "ert", "ci_low", "ci_high"]
+ERT_COLUMNS = ["source", "n_uavs", "solver", "target", "instances", "runs", "successes", "ert", "ci_low", "ci_high"]
 
 
 def ert_by_size(hits: pd.DataFrame, targets: tuple[float, ...] = ERT_TARGETS) -> pd.DataFrame:
-    """Aggregated ERT per family x n x solver x target over all runs of that size (COCO's ERT: all
+    """Aggregated ERT per source x n x solver x target over all runs of that size (COCO's ERT: all
     evaluations spent, to the target or to the end, per success), with a bootstrap 95% interval over
     the runs. No success gives ``inf``: shown as never reached, not dropped."""
     rows = []
     chosen = hits[hits["target"].isin(targets)]
-    for (family, n, solver, target), group in chosen.groupby(["family", "n_uavs", "solver", "target"], sort=True):
+    for (source, n, solver, target), group in chosen.groupby(["source", "n_uavs", "solver", "target"], sort=True):
         reached = group["reached"].to_numpy(bool)
         spent = np.where(reached, group["evals"].to_numpy(float), group["nfe"].to_numpy(float))
         wins = int(reached.sum())
         ert = float(spent.sum() / wins) if wins else math.inf
-        low, high = ert_interval(reached, spent, cell_rng("ert", family, n, solver, target))
-        rows.append(dict(family=family, n_uavs=int(n), solver=solver, target=target_label(float(target)),
+        low, high = ert_interval(reached, spent, cell_rng("ert", source, n, solver, target))
+        rows.append(dict(source=source, n_uavs=int(n), solver=solver, target=target_label(float(target)),
                          instances=group["instance"].nunique(), runs=len(group), successes=wins, ert=ert,
                          ci_low=low, ci_high=high))
     return pd.DataFrame(rows, columns=ERT_COLUMNS)

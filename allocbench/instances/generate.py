@@ -1,4 +1,4 @@
-"""Seeded random instance families (uniform, corridor) written as instance files that record their parameters."""
+"""Seeded random instances in a layout (uniform, corridor), written as instance files that record their parameters."""
 
 from __future__ import annotations
 
@@ -56,16 +56,16 @@ def corridor_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones
             _points_outside(rng, n_tasks, (0.8 * side, side), side, centers, radii), centers, radii)
 
 
-FAMILIES: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout}
+LAYOUTS: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout}
 
 
 TIGHTNESS = 0.8  # gap ranges: this share of a UAV's mean round trip load, as in Martello-Toth's type C
 
 
-def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int,
+def generate_instance(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int,
                       side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE, problem: str = DEFAULT_FAMILY,
                       tightness: float = TIGHTNESS) -> dict[str, Any]:
-    """One instance document; instance ``index`` of a family is independent of how many are drawn.
+    """One instance document; instance ``index`` of a layout and seed is independent of how many are drawn.
 
     ``side`` is the field's edge (the field is [0, side]^2) and ``radius`` the (low, high) range the
     zone radii are drawn from uniformly; both are recorded in the document when not the defaults.
@@ -80,8 +80,8 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
         spec.generate.check(options)
     from allocbench.instances.cost_matrix import cost_matrix
     from allocbench.instances.instance_file import parse_instance
-    if family not in FAMILIES:
-        raise ValueError(f"--family: unknown family {family!r} (expected one of {', '.join(FAMILIES)})")
+    if layout not in LAYOUTS:
+        raise ValueError(f"--layout: unknown layout {layout!r} (expected one of {', '.join(LAYOUTS)})")
     for name, value in (("--n-uavs", n_uavs), ("--n-tasks", n_tasks)):
         if value < 1:
             raise ValueError(f"{name}: must be at least 1, got {value}")
@@ -96,20 +96,20 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
         raise ValueError(f"--radius: {high:g} is too large for a field of {side:g} (at most 0.35 x the field)")
     custom = side != SIDE or (low, high) != RADIUS_RANGE
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
-    name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-s{seed}-{index:03d}"
+    name = f"{layout}-u{n_uavs}-t{n_tasks}-z{n_zones}-s{seed}-{index:03d}"
     if custom:
-        name = f"{family}-u{n_uavs}-t{n_tasks}-z{n_zones}-f{side:g}-r{low:g}-{high:g}-s{seed}-{index:03d}"
+        name = f"{layout}-u{n_uavs}-t{n_tasks}-z{n_zones}-f{side:g}-r{low:g}-{high:g}-s{seed}-{index:03d}"
     if problem != DEFAULT_FAMILY:
         name = f"{problem}-{name}"
     for attempt in range(100):
-        uavs, tasks, centers, radii = FAMILIES[family](rng, n_uavs, n_tasks, n_zones, side, (low, high))
+        uavs, tasks, centers, radii = LAYOUTS[layout](rng, n_uavs, n_tasks, n_zones, side, (low, high))
         doc = {"name": name,
-               "description": f"{family} family: {n_uavs} UAVs, {n_tasks} tasks, {n_zones} zones (seed {seed}, "
+               "description": f"{layout} layout: {n_uavs} UAVs, {n_tasks} tasks, {n_zones} zones (seed {seed}, "
                               f"index {index})",
                "uavs": np.round(uavs, 3).tolist(), "tasks": np.round(tasks, 3).tolist(),
                "zones": [{"center": np.round(c, 3).tolist(), "radius": round(float(r), 3)}
                          for c, r in zip(centers, radii)],
-               "generator": {"family": family, "n_uavs": n_uavs, "n_tasks": n_tasks, "zones": n_zones,
+               "generator": {"layout": layout, "n_uavs": n_uavs, "n_tasks": n_tasks, "zones": n_zones,
                              "seed": seed, "index": index, "version": GENERATOR_VERSION, "attempt": attempt}}
         if custom:
             doc["generator"].update(field=side, radius=[low, high])
@@ -126,7 +126,7 @@ def generate_instance(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed
     raise ValueError(f"could not place {n_zones} zones leaving every task reachable after 100 attempts")
 
 
-def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
+def write_layout(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
                  out: str | Path, side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE,
                  problem: str = DEFAULT_FAMILY, tightness: float = TIGHTNESS) -> list[Path]:
     """Write ``count`` instance files into ``out``; the same arguments write the same files."""
@@ -136,7 +136,7 @@ def write_family(family: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for index in range(count):
-        doc = generate_instance(family, n_uavs, n_tasks, n_zones, seed, index, side, radius, problem, tightness)
+        doc = generate_instance(layout, n_uavs, n_tasks, n_zones, seed, index, side, radius, problem, tightness)
         path = folder / f"{doc['name']}.json"
         path.write_text(json.dumps(doc, indent=1) + "\n")
         paths.append(path)

@@ -94,6 +94,15 @@ class Instance:
         return self.costs is not None
 
     @property
+    def layout(self) -> str | None:
+        """Where the points came from: a generated instance's layout (uniform, corridor), a converted
+        one's collection (or-library); ``family`` is what files written before 0.2 called it."""
+        for key in ("layout", "collection", "family"):
+            if key in self.generator:
+                return str(self.generator[key])
+        return None
+
+    @property
     def paper_references(self) -> tuple[Reference, ...]:
         """The figures the paper's-experiments analysis reads (the paper's own family, lap). A gap
         or bottleneck reference is a published optimum, shown in its family's section of the report."""

@@ -207,7 +207,7 @@ def instance_document(problem: GapProblem, name: str, sense: str, source: str,
     if sense not in SENSES:
         raise ValueError(f"--sense: expected one of {', '.join(SENSES)}, got {sense!r}")
     n = problem.n_jobs
-    generator: dict = {"family": "or-library", "format": FORMAT, "source": source, "sense": sense,
+    generator: dict = {"collection": "or-library", "format": FORMAT, "source": source, "sense": sense,
                        "agents": problem.n_agents, "jobs": n}
     if sense == "max":
         offset = max(max(row) for row in problem.costs)

@@ -31,11 +31,11 @@ def figures(folder: Path, tables: Tables) -> list[Figure]:
         out.append(Figure("ecdf_panels", path, pp.ecdf_grid, (panels, path, colors)))
     if not tables.ert.empty:
         labels = [target_label(t) for t in ERT_TARGETS]
-        for k, family in enumerate(sorted(set(tables.ert["family"]))):
-            if tables.ert.loc[tables.ert["family"] == family, "n_uavs"].nunique() < 2:
+        for k, source in enumerate(sorted(set(tables.ert["source"]))):
+            if tables.ert.loc[tables.ert["source"] == source, "n_uavs"].nunique() < 2:
                 continue  # one size: no curve against n (the numbers are in the table)
             path = folder / f"ert-vs-n-{k}.png"
-            out.append(Figure("ert", path, pp.ert_against_n, (tables.ert, family, path, labels, colors)))
+            out.append(Figure("ert", path, pp.ert_against_n, (tables.ert, source, path, labels, colors)))
     if not tables.ratios.empty:
         curves = {m: profile_curves(tables.ratios, m) for m in MEASURES}
         cells = len(tables.ratios[["instance", "model"]].drop_duplicates())
@@ -92,8 +92,8 @@ def ecdf_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     out += [f"![ECDF over gap targets]({p})" for p in files.get("ecdf", [])] + [""]
     out += [_ecdf_sentence(overall), ""]
     if files.get("ecdf_panels"):
-        out += ["Per family and size (the curves of a panel compare only solvers that ran on all its cells):", ""]
-        out += [f"![ECDF per family and size]({p})" for p in files["ecdf_panels"]] + [""]
+        out += ["Per source and size (the curves of a panel compare only solvers that ran on all its cells):", ""]
+        out += [f"![ECDF per source and size]({p})" for p in files["ecdf_panels"]] + [""]
         out += [leader_sentence(panel) for panel in panels] + [""]
     return out
 
@@ -135,17 +135,17 @@ def ert_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     frame = tables.ert.copy()
     frame["ert_text"] = [_ert_text(r) for _, r in frame.iterrows()]
     frame["reached"] = [f"{r['successes']} / {r['runs']}" for _, r in frame.iterrows()]
-    wide = frame.pivot_table(index=["family", "n_uavs", "solver"], columns="target", values="ert_text",
+    wide = frame.pivot_table(index=["source", "n_uavs", "solver"], columns="target", values="ert_text",
                              aggfunc="first").reset_index()
     labels = [target_label(t) for t in ERT_TARGETS if target_label(t) in wide.columns]
     from allocbench.report.markdown import markdown_table
     out = ["## Expected running time against n", "",
            "ERT (COCO): all evaluations the runs spent, to the target or to the end of the budget, divided by "
-           "the number of runs that reached it, pooled over the instances of a family and size; in brackets a "
+           "the number of runs that reached it, pooled over the instances of a source and size; in brackets a "
            "bootstrap 95% interval over the runs (2,000 resamples). An upper end of inf means the data cannot "
            "rule out a solver that never gets there; a target no run reached is shown as such.", ""]
     out += [f"![ERT against n]({p})" for p in files.get("ert", [])] + [""]
-    columns = {"family": ("family", ""), "n_uavs": ("n", ""), "solver": ("solver", "")}
+    columns = {"source": ("source", ""), "n_uavs": ("n", ""), "solver": ("solver", "")}
     columns.update({label: (f"ERT to {label} [95% CI]", "") for label in labels})
     out.append(markdown_table(wide, columns))
     return out + [""]

@@ -12,7 +12,7 @@ import pandas as pd
 
 from allocbench.analysis.bootstrap import cell_rng, median_interval
 from allocbench.analysis.metrics import Tables, flags, wilson_interval
-from allocbench.analysis.profiles import family_of
+from allocbench.analysis.profiles import source_of as instance_source
 from allocbench.core.family import DEFAULT_FAMILY
 
 HEADLINE_COLUMNS = ["problem", "solver", "mean_rank", "rank_verdict", "runs", "proven_runs", "success_rate",
@@ -39,7 +39,7 @@ def _verdict(test: Any, solver: str, alpha: float = 0.05) -> tuple[float, str]:
 
 def source_of(tables: Tables, instance: str, n_uavs: Any, n_tasks: Any) -> str:
     """Where an instance comes from and its size: the unit a figure is never pooled across silently."""
-    return f"{family_of(tables.instances.get(instance))} {n_uavs}x{n_tasks}"
+    return f"{instance_source(tables.instances.get(instance))} {n_uavs}x{n_tasks}"
 
 
 def _parts(runs: pd.DataFrame) -> str:

@@ -66,7 +66,7 @@ def ecdf(panel: EcdfPanel, path: Path, colors: dict[str, str] | None = None) -> 
 
 
 def ecdf_grid(panels: list[EcdfPanel], path: Path, colors: dict[str, str] | None = None) -> None:
-    """One ECDF panel per family and size."""
+    """One ECDF panel per source and size."""
     plt = _pyplot()
     cols = min(3, len(panels))
     rows = math.ceil(len(panels) / cols)
@@ -79,12 +79,12 @@ def ecdf_grid(panels: list[EcdfPanel], path: Path, colors: dict[str, str] | None
     _save(fig, path, tight=True)
 
 
-def ert_against_n(ert: pd.DataFrame, family: str, path: Path, targets: list[str],
+def ert_against_n(ert: pd.DataFrame, source: str, path: Path, targets: list[str],
                   colors: dict[str, str] | None = None) -> None:
     """ERT (log) against n per solver, one panel per target, with bootstrap 95% intervals; a target a
     solver never reached is drawn as a hollow triangle on the top edge, labelled in the legend."""
     plt = _pyplot()
-    mine = ert[ert["family"] == family]
+    mine = ert[ert["source"] == source]
     targets = [t for t in targets if t in set(mine["target"])]
     fig, axes = plt.subplots(1, len(targets), figsize=(3.3 * len(targets), 3.2), squeeze=False)
     colors = _colors(sorted(set(mine["solver"])), colors)
@@ -109,7 +109,7 @@ def ert_against_n(ert: pd.DataFrame, family: str, path: Path, targets: list[str]
         ax.set_yscale("log")
         ax.set_ylim(bottom, top)
         ax.set_xticks(sizes)
-        ax.set_title(plain(f"{family}: target {target}"), fontsize=8)
+        ax.set_title(plain(f"{source}: target {target}"), fontsize=8)
         ax.set_xlabel("n (UAVs = tasks)", fontsize=7)
         ax.set_ylabel("ERT (cost evaluations, log)", fontsize=7)
         ax.grid(alpha=0.3, lw=0.5)

@@ -165,15 +165,15 @@ def random_suite(context: ReportContext) -> list[str]:
     tables = context.tables
     if tables.suite.empty:
         return []
-    out = ["## Random suite: heuristics by family and size", "",
-           "The instances that record a generator family (the generated `instances/random/`, and problems "
-           "converted from a published set, such as `gap or-library`), each run measured against its "
-           "instance's proven optimum, per family (never pooled across families: their gaps differ by orders of "
-           "magnitude). `instance mean gaps` is the spread of the per-instance mean gaps behind the pooled "
-           "mean. Evaluations follow each solver's declared accounting (memetic-de charges a swap delta 4/n "
-           "of an evaluation), so read them with the wall time beside them.", ""]
+    out = ["## Random suite: heuristics by source and size", "",
+           "The instances that record where they come from (the generated `instances/random/` by their "
+           "layout, and problems converted from a published set, such as `gap or-library`), each run measured "
+           "against its instance's proven optimum, per source: problem family and layout (never pooled: their "
+           "gaps differ by orders of magnitude). `instance mean gaps` is the spread of the per-instance mean "
+           "gaps behind the pooled mean. Evaluations follow each solver's declared accounting (memetic-de "
+           "charges a swap delta 4/n of an evaluation), so read them with the wall time beside them.", ""]
     out.append(markdown_table(tables.suite, {
-        "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+        "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
         "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
         "feasible": ("feasible", ""), "gap_mean": ("mean gap (feasible runs)", "%"),
         "gap_at_most_mean": ("mean gap at most (no optimum)", "%"),
@@ -193,7 +193,7 @@ def equal_time(context: ReportContext) -> list[str]:
            "paper-de's runs took there (`seconds`), read from the time-stamped best-so-far histories. "
            "`no result` counts runs that had no feasible assignment by then.", ""]
     out.append(markdown_table(tables.equal_time, {
-        "family": ("family", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+        "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
         "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
         "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
         "no_result": ("no result", "")}))
