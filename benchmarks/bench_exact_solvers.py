@@ -45,7 +45,7 @@ def milp_phases(problem):
 
 def main() -> None:
     for name in SOLVERS:  # warm imports so no solver pays for them in its first timing
-        if SOLVERS[name].kind == "exact":
+        if SOLVERS[name].kind == "exact" and SOLVERS[name].supports("lap"):
             allocbench.solve([[1.0, 2.0], [2.0, 1.0]], solver=name)
     print(f"{'n':>5} {'solver':<14} {'seconds':>9}  {'vs lsa':>7}  notes")
     for n in (10, 100, 500, 1000):

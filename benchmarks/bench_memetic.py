@@ -60,7 +60,7 @@ def success(costs, optimum: float, loop, budget: int, seeds: int) -> np.ndarray:
 def main() -> None:
     from scipy.stats import fisher_exact, mannwhitneyu
 
-    from allocbench.instances.generate import write_family
+    from allocbench.instances.generate import write_layout
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--seeds", type=int, default=150)
@@ -79,7 +79,7 @@ def main() -> None:
     print(f"| memetic-de, per-trial loop, numpy 2-exchange | {steady_numpy:.4f} | {steady_numpy / paper:.2f}× |")
 
     with tempfile.TemporaryDirectory() as folder:
-        (path,) = write_family("uniform", 100, 100, 3, 79, 1, folder)
+        (path,) = write_layout("uniform", 100, 100, 3, 79, 1, folder)
         big = cost_matrix(load_instance(path), "exact")
     optimum = solve(big, "lsa").cost
     budget = 60_000
