@@ -81,7 +81,7 @@ def test_a_kernel_that_cannot_compile_falls_back_to_numpy_with_a_warning(monkeyp
 @dataclass(frozen=True)
 class _Spec:
     name: str
-    matrix_key: str = "m"
+    matrix_hash: str = "m"
 
 
 def test_a_run_deadline_starts_after_its_preparation():

@@ -245,7 +245,7 @@ def test_the_time_left_is_weighed_by_solver_and_size():
     from allocbench.harness.progress import TimeLeft
 
     def spec(solver, key):
-        return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_key=key, path="p", model="m",
+        return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_hash=key, path="p", model="m",
                        solver=solver, kind="heuristic", repetition=0, seed=0, budget=1, time_limit_s=None, code_id="c")
     small, large = np.zeros((10, 10)), np.zeros((100, 100))
     specs = [spec("a", "s"), spec("a", "s"), spec("a", "l"), spec("b", "s")]

@@ -113,7 +113,7 @@ def test_time_limit_is_recorded(tmp_path):
     costs = rng.uniform(0, 1, (60, 60))
     (tmp_path / "big.json").write_text(json.dumps({"name": "big", "costs": costs.tolist()}))
     plan = plan_runs(find_instance_files(tmp_path), ["milp-ortools"], 1, 0, time_limit_s=1e-6, milp_max_pairs=10**6)
-    record = execute(plan.specs[0], plan.by_hash[plan.specs[0].matrix_key])
+    record = execute(plan.specs[0], plan.by_hash[plan.specs[0].matrix_hash])
     assert record["status"] in ("time_limit", "optimal"), record["message"]
     if record["status"] == "time_limit":
         assert "SCIP" in record["message"]
@@ -124,7 +124,7 @@ def test_store_keeps_every_record(tmp_path):
     assert len(plan.specs) == 2  # greedy is deterministic: one run, like an exact solver
     with ResultStore(tmp_path / "s.sqlite") as store:
         for spec in plan.specs:
-            store.add(execute(spec, plan.by_hash[spec.matrix_key]))
+            store.add(execute(spec, plan.by_hash[spec.matrix_hash]))
         records = store.records()
     assert {r["solver"] for r in records} == {"lsa", "greedy"}
     assert all(isinstance(r["assignment"], list) for r in records)

@@ -84,7 +84,7 @@ def test_a_library_that_raises_is_a_failed_run_naming_it(monkeypatch):
         allocbench.solve(**PROBLEMS["lap"], solver="deap-ga[cxpb=1.0]", seed=0, budget=500)
     from allocbench.harness.execution import execute
     from allocbench.harness.planning import RunSpec
-    spec = RunSpec(run_key="k", instance="x", instance_hash="h", matrix_key="m", path="p", model="matrix",
+    spec = RunSpec(run_key="k", instance="x", instance_hash="h", matrix_hash="m", path="p", model="matrix",
                    solver="deap-ga[cxpb=1.0]", kind="heuristic", repetition=0, seed=0, budget=500,
                    time_limit_s=None, code_id="c", params={}, problem="lap")
     record = execute(spec, PROBLEMS["lap"]["costs"])

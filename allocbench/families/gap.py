@@ -11,10 +11,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+import allocbench.families.gap_generate as gap_generate
+import allocbench.families.gap_instance as gap_instance
 from allocbench.certify.family_evidence import usable_pairs
 from allocbench.core.cost_arrays import InfeasibleError, as_cost_array
 from allocbench.core.family import CAPACITY_RTOL, Checked, Family, FieldGenerator, ProblemData, Verdict
-from allocbench.families import gap_generate, gap_instance
 
 __all__ = ["FAMILY", "usable_pairs"]
 

@@ -11,7 +11,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,6 @@ from numpy.typing import NDArray
 from allocbench.api import FAILED_STATUSES
 from allocbench.core.failures import describe_failure
 from allocbench.core.family import get_family
-from allocbench.core.record import RunRecord
 from allocbench.harness.identity import git_state
 from allocbench.harness.planning import RunSpec, _n_tasks
 from allocbench.harness.progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
@@ -46,24 +45,20 @@ def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
     from allocbench.certify.certificate import COMPILED_FROM
     seen: set[tuple[str, str, bool]] = set()
     for spec in specs:
-        large = get_family(spec.problem).warm_certificate and _n_tasks(data[spec.matrix_key]) >= COMPILED_FROM
+        large = get_family(spec.problem).warm_certificate and _n_tasks(data[spec.matrix_hash]) >= COMPILED_FROM
         solver = registered(spec.solver)
         key = (spec.solver, spec.problem, large)
         if key in seen or not (large or (solver is not None and solver.compiled)):
             continue
         seen.add(key)
-        prepare_run(spec, data[spec.matrix_key])
+        prepare_run(spec, data[spec.matrix_hash])
 
 
-def _planned(spec: RunSpec) -> dict[str, Any]:
-    """The plan's half of a run's record: what was asked, under which code."""
+def _planned(spec: RunSpec) -> RunSpec:
+    """The plan's half of a run's record, with the code it ran under (version, commit)."""
     commit, dirty = git_state()
     from allocbench import __version__
-    return dict(run_key=spec.run_key, instance=spec.instance, instance_hash=spec.instance_hash,
-                matrix_hash=spec.matrix_key, path=spec.path, model=spec.model, solver=spec.solver, kind=spec.kind,
-                repetition=spec.repetition, seed=spec.seed, budget=spec.budget, time_limit_s=spec.time_limit_s,
-                code_id=spec.code_id, params=spec.params, version=__version__, commit_id=commit, dirty=dirty,
-                problem=spec.problem)
+    return replace(spec, version=__version__, commit_id=commit, dirty=dirty)
 
 
 def _finished() -> str:
@@ -72,8 +67,8 @@ def _finished() -> str:
 
 def failed_record(spec: RunSpec, status: str, message: str, seconds: float) -> dict[str, Any]:
     """The record of a run that produced no result (the worker died, was killed, or raised)."""
-    return RunRecord(**_planned(spec), status=status, message=message, seconds=seconds,
-                     finished_utc=_finished()).as_dict()
+    return replace(_planned(spec), status=status, message=message, seconds=seconds,
+                   finished_utc=_finished()).as_dict()
 
 
 def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
@@ -88,8 +83,8 @@ def execute(spec: RunSpec, costs: Any) -> dict[str, Any]:
         return failed_record(spec, "crashed", f"the solver {what}", time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001 - failures are data: the sweep goes on
         return failed_record(spec, "error", describe_failure(exc), time.perf_counter() - start)
-    return RunRecord(
-        **_planned(spec), cost=float(result.cost), assignment=list(result.assignment), status=result.status,
+    return replace(
+        _planned(spec), cost=float(result.cost), assignment=list(result.assignment), status=result.status,
         proven=bool(result.proven), nfe=int(result.nfe), nfe_to_best=int(result.nfe_to_best),
         seconds=float(result.wall_time_s), message=result.message, history=[list(p) for p in result.history],
         read_costs=bool(result.read_costs), certificate_s=float(result.certificate_s),
@@ -124,7 +119,7 @@ def execute_supervised(spec: RunSpec, data: Any) -> dict[str, Any]:
     git_state()
     prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
     with _children_allowed():
-        pool = WorkerPool(1, {spec.matrix_key: data}, execute, failed_record, kill_after, prepare_run,
+        pool = WorkerPool(1, {spec.matrix_hash: data}, execute, failed_record, kill_after, prepare_run,
                           accepts=_accepts)
         return list(pool.map([spec]))[0]
 
@@ -201,9 +196,9 @@ def _dask_results(specs: list[RunSpec], matrices: dict[str, NDArray[np.float64]]
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     try:
         with client:
-            needed = sorted({spec.matrix_key for spec in specs})
+            needed = sorted({spec.matrix_hash for spec in specs})
             shared = {key: client.scatter(matrices[key], broadcast=False, hash=False) for key in needed}
-            futures = {client.submit(execute_supervised, spec, shared[spec.matrix_key], pure=False): spec
+            futures = {client.submit(execute_supervised, spec, shared[spec.matrix_hash], pure=False): spec
                        for spec in specs}
             for future in as_completed(futures):
                 spec = futures[future]

@@ -15,32 +15,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from allocbench.core.family import DEFAULT_FAMILY
+from allocbench.core.record import RunRecord
 from allocbench.families import problem_data, unreachable_problem
 from allocbench.harness.identity import code_identity
 from allocbench.harness.progress import TimeLeft, stderr_progress  # noqa: F401 - stderr_progress: its home of earlier releases
 from allocbench.instances.instance_file import Instance, InstanceError, load_instance
 from allocbench.solvers import DEFAULT_BUDGET, resolve_solver
 
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One picklable unit of work. Its matrix travels separately, once per worker (``matrix_key``)."""
-
-    run_key: str
-    instance: str
-    instance_hash: str
-    matrix_key: str
-    path: str
-    model: str
-    solver: str
-    kind: str
-    repetition: int
-    seed: int
-    budget: int
-    time_limit_s: float | None
-    code_id: str
-    params: dict[str, Any] = field(default_factory=dict, compare=False)
-    problem: str = DEFAULT_FAMILY
+# A planned run is its record before the outcome: the plan's fields filled in, the outcome's at their
+# defaults (status "error" until a worker fills it). Its matrix travels separately, once per worker,
+# keyed by ``matrix_hash``. One schema (allocbench.core.record), not a second list of the same fields.
+RunSpec = RunRecord
 
 
 @dataclass
@@ -210,7 +195,7 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
                     plan.specs.append(RunSpec(
                         run_key=run_key(digest, key, model, spec.name, rep, seed, own_budget, time_limit_s,
                                         spec.params),
-                        instance=instance.name, instance_hash=digest, matrix_key=key, path=str(path), model=model,
+                        instance=instance.name, instance_hash=digest, matrix_hash=key, path=str(path), model=model,
                         solver=spec.name, kind=spec.kind, repetition=rep, seed=seed, budget=own_budget,
                         time_limit_s=time_limit_s, code_id=identities[spec.name], params=dict(spec.params),
                         problem=data.family))

@@ -27,7 +27,7 @@ class TimeLeft:
         self.spent: dict[tuple[str, int], list[float]] = {}
 
     def _kind(self, spec: Any) -> tuple[str, int]:
-        return spec.solver, self._pairs.get(spec.matrix_key, 0)
+        return spec.solver, self._pairs.get(spec.matrix_hash, 0)
 
     def finished(self, spec: Any, seconds: float) -> None:
         kind = self._kind(spec)

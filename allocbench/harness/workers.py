@@ -59,7 +59,7 @@ def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]],
             return
         if spec is None:
             return
-        matrix = matrices[spec.matrix_key]  # the parent's, inherited by the fork
+        matrix = matrices[spec.matrix_hash]  # the parent's, inherited by the fork
         if prepare is not None:
             try:
                 prepare(spec, matrix)

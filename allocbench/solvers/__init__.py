@@ -22,7 +22,7 @@ from allocbench.solvers.base import (
 from allocbench.solvers.heuristics import baselines  # noqa: F401 - registers its solvers
 from allocbench.solvers.exact import bottleneck  # noqa: F401 - registers its solvers
 from allocbench.solvers.libraries import deap_adapter  # noqa: F401 - registers its solvers
-from allocbench.solvers.exact import engines as exact  # noqa: F401 - registers its solvers
+from allocbench.solvers.exact import engines  # noqa: F401 - registers its solvers
 from allocbench.solvers.heuristics import gap_anneal  # noqa: F401 - registers its solvers
 from allocbench.solvers.heuristics import gap_heuristics  # noqa: F401 - registers its solvers
 from allocbench.solvers.exact import gap_lagrangian  # noqa: F401 - registers its solvers

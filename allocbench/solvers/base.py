@@ -1,8 +1,7 @@
-"""The Solver protocol, its frozen problem and result types, and the solver registry."""
+"""The Solver protocol, the solver registry and the helpers solvers share (the result type is in the core)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Protocol
 
@@ -11,34 +10,9 @@ from numpy.typing import NDArray
 
 from allocbench.core.cost_arrays import MAX_ABS_COST, InfeasibleError, as_cost_array, check_cost_matrix  # noqa: F401 - their old home
 from allocbench.core.problem import DEFAULT_BUDGET, Problem  # noqa: F401 - DEFAULT_BUDGET: the registry re-exports it
+from allocbench.core.result import SolveResult  # noqa: F401 - its old home; solvers import it from here
 
 AssignmentProblem = Problem  # the name of the first release
-
-
-@dataclass(frozen=True)
-class SolveResult:
-    """What one solve returns. ``assignment[i]`` is the 0-based task of UAV i, or None."""
-
-    assignment: tuple[int | None, ...]
-    cost: float
-    status: str  # optimal | feasible | time_limit | infeasible | error | crashed | timeout | unavailable
-    proven: bool = False
-    nfe: int = 0
-    nfe_to_best: int = 0
-    wall_time_s: float = 0.0
-    message: str = ""
-    history: tuple[tuple[float, ...], ...] = ()  # best-so-far (evaluations, cost, seconds since the start)
-    solver: str = ""
-    seed: int | None = None
-    read_costs: bool = False    # the solver read problem.costs outside the counted evaluate
-    certificate_s: float = 0.0  # time spent computing and checking the dual certificate
-    total: float = math.nan     # bottleneck: the total flight length beside the longest flight (cost)
-    lower_bound: float = math.nan  # gap: the certified lower bound (LP relaxation), or an engine's proven bound
-    family: str = "lap"
-    # gap: multipliers u_j of the assignment rows a solver offers as evidence; the harness recomputes
-    # their Lagrangian bound itself (allocbench.certify.family_evidence.knapsack_lagrangian_bound) and
-    # trusts nothing else
-    multipliers: tuple[float, ...] = ()
 
 
 class Solver(Protocol):

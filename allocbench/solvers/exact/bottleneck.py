@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from allocbench.core.problem import Problem
-from allocbench.solvers.base import SolveResult, register
+from allocbench.core.result import SolveResult
+from allocbench.solvers.base import register
 
 
 def matching_size(allowed: NDArray[np.bool_]) -> int:
@@ -91,15 +92,8 @@ def bottleneck_threshold(problem: Problem, rng: np.random.Generator) -> SolveRes
 def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     """Phase 1, min t subject to every served flight <= t (a MILP); phase 2, the least total among
     the pairs no longer than t (the assignment MILP on those pairs), both on the same engine."""
+    import allocbench.solvers.exact.milp_tools as milp
     from allocbench.solvers.exact.lap_milp import lap_cvxpy, lap_ortools
-    from allocbench.solvers.exact.milp_tools import (
-        _native_stdout_silenced,
-        highs_options,
-        members_of,
-        rows_of,
-        scip_zero_gap,
-        time_limit_ms,
-    )
     start = time.perf_counter()
     costs = problem.costs
     rows, cols = np.nonzero(np.isfinite(costs))
@@ -112,12 +106,12 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
     if engine == "cvxpy":
         import cvxpy as cp
         x, peak = cp.Variable(len(rows), boolean=True), cp.Variable()
-        served = rows_of(served_of, served_count)
-        flights = rows_of(served_of, served_count, weights)
-        model = cp.Problem(cp.Minimize(peak), [served @ x == 1, rows_of(other_of, other_count) @ x <= 1,
+        served = milp.rows_of(served_of, served_count)
+        flights = milp.rows_of(served_of, served_count, weights)
+        model = cp.Problem(cp.Minimize(peak), [served @ x == 1, milp.rows_of(other_of, other_count) @ x <= 1,
                                                flights @ x <= peak])
-        with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **highs_options(limit, zero_gap=True))
+        with milp._native_stdout_silenced():
+            model.solve(solver=cp.HIGHS, **milp.highs_options(limit, zero_gap=True))
         chosen = None if x.value is None else np.asarray(x.value) > 0.5
         optimal = model.status == cp.OPTIMAL
         label = f"HiGHS {model.status}"
@@ -127,16 +121,16 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         xs = [solver.BoolVar(f"x{k}") for k in range(len(rows))]
         peak_var = solver.NumVar(-solver.infinity(), solver.infinity(), "t")
         for side, count, equal in ((served_of, served_count, True), (other_of, other_count, False)):
-            for members in filter(None, members_of(side, count)):
+            for members in filter(None, milp.members_of(side, count)):
                 total = solver.Sum([xs[k] for k in members])
                 solver.Add(total == 1 if equal else total <= 1)
                 if equal:
                     solver.Add(solver.Sum([float(weights[k]) * xs[k] for k in members]) <= peak_var)
         solver.Minimize(peak_var)
         if limit is not None:
-            solver.SetTimeLimit(time_limit_ms(limit))
-        with _native_stdout_silenced():
-            status = solver.Solve(scip_zero_gap())
+            solver.SetTimeLimit(milp.time_limit_ms(limit))
+        with milp._native_stdout_silenced():
+            status = solver.Solve(milp.scip_zero_gap())
         has = status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE)
         chosen = np.array([v.solution_value() > 0.5 for v in xs]) if has else None
         optimal = status == pywraplp.Solver.OPTIMAL

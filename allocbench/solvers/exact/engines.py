@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 
 from allocbench.core.problem import Problem as AssignmentProblem
 from allocbench.core.problem import private_copy
-from allocbench.solvers.base import SolveResult, register
+from allocbench.core.result import SolveResult
+from allocbench.solvers.base import register
 from allocbench.solvers.exact.bottleneck import bottleneck_milp
 from allocbench.solvers.exact.gap_exact import gap_cpsat, gap_cvxpy, gap_ortools
 from allocbench.solvers.exact.lap_milp import _assignment_from_pairs, _failure, _result, lap_cvxpy, lap_ortools

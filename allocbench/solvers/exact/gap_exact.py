@@ -21,14 +21,15 @@ from numpy.typing import NDArray
 
 from allocbench import families
 from allocbench.core.problem import Problem
-from allocbench.solvers.base import SolveResult
+from allocbench.core.result import SolveResult
 from allocbench.solvers.exact.milp_tools import (
     MILP_INFINITY,
     _native_stdout_silenced,
-    highs_options,
+    cvxpy_without_highs,
     members_of,
     rows_of,
     scip_zero_gap,
+    solve_with_highs,
     time_limit_ms,
 )
 
@@ -69,9 +70,8 @@ def _refused(problem: Problem, engine: str) -> SolveResult | None:
 def gap_cvxpy(problem: Problem) -> SolveResult:
     """The GAP MILP in cvxpy, solved by HiGHS with mip_rel_gap = mip_abs_gap = 0."""
     import cvxpy as cp
-    if "HIGHS" not in cp.installed_solvers():
-        return _failure(problem, "unavailable", "cvxpy has no HiGHS solver (pip install highspy)")
-    refused = _refused(problem, "HiGHS")
+    missing = cvxpy_without_highs()
+    refused = _failure(problem, "unavailable", missing) if missing else _refused(problem, "HiGHS")
     if refused:
         return refused
     start = time.perf_counter()
@@ -81,11 +81,9 @@ def gap_cvxpy(problem: Problem) -> SolveResult:
     by_uav = rows_of(rows, problem.n_uavs, problem.weights[rows, cols])
     model = cp.Problem(cp.Minimize(problem.costs[rows, cols] @ x),
                        [by_task @ x == 1, by_uav @ x <= problem.capacities])
-    try:
-        with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **highs_options(problem.time_limit_s, zero_gap=True))
-    except cp.error.SolverError as exc:
-        return _failure(problem, "error", f"HiGHS via cvxpy: {exc}")
+    failed = solve_with_highs(model, problem.time_limit_s, zero_gap=True)
+    if failed:
+        return _failure(problem, "error", failed)
     info = model.solver_stats.extra_stats if model.solver_stats is not None else None
     bound = float(getattr(info, "mip_dual_bound", math.nan)) if info is not None else math.nan
     gap = float(getattr(info, "mip_gap", math.nan)) if info is not None else math.nan

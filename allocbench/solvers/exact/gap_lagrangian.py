@@ -40,8 +40,9 @@ from numpy.typing import NDArray
 
 from allocbench.certify.family_evidence import knapsack_lagrangian_bound
 from allocbench.core.problem import Problem
+from allocbench.core.result import SolveResult
 from allocbench.families import usable_pairs
-from allocbench.solvers.base import SolveResult, register
+from allocbench.solvers.base import register
 
 DP_MAX_CAPACITY = 10 ** 5  # a knapsack with a larger integer capacity is bounded by its LP relaxation
 STALL = 20                 # subgradient iterations without a better bound before the step halves

@@ -13,13 +13,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from allocbench.core.problem import Problem as AssignmentProblem
-from allocbench.solvers.base import SolveResult, assignment_cost
+from allocbench.core.result import SolveResult
+from allocbench.solvers.base import assignment_cost
 from allocbench.solvers.exact.milp_tools import (
     MILP_INFINITY,
     _native_stdout_silenced,
-    highs_options,
+    cvxpy_without_highs,
     members_of,
     rows_of,
+    solve_with_highs,
     time_limit_ms,
 )
 
@@ -80,19 +82,16 @@ def build_cvxpy_model(problem: AssignmentProblem):  # -> (cvxpy.Problem, variabl
 def lap_cvxpy(problem: AssignmentProblem) -> SolveResult:
     """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check)."""
     import cvxpy as cp
-    if "HIGHS" not in cp.installed_solvers():
-        return _failure(problem, "unavailable", "cvxpy has no HiGHS solver (pip install highspy)")
-    refused = _too_large_for_milp(problem, "HiGHS")
+    missing = cvxpy_without_highs()
+    refused = _failure(problem, "unavailable", missing) if missing else _too_large_for_milp(problem, "HiGHS")
     if refused:
         return refused
     start = time.perf_counter()
     model, x, rows, cols = build_cvxpy_model(problem)
     built = time.perf_counter()
-    try:
-        with _native_stdout_silenced():
-            model.solve(solver=cp.HIGHS, **highs_options(problem.time_limit_s))
-    except cp.error.SolverError as exc:
-        return _failure(problem, "error", f"HiGHS via cvxpy: {exc}")
+    failed = solve_with_highs(model, problem.time_limit_s)
+    if failed:
+        return _failure(problem, "error", failed)
     total = time.perf_counter() - built
     engine = model.solver_stats.solve_time if model.solver_stats is not None else None
     engine = total if engine is None else engine

@@ -6,6 +6,7 @@ import contextlib
 import os
 import sys
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,3 +73,20 @@ def members_of(owners: NDArray[np.int64], count: int) -> list[list[int]]:
     for k, owner in enumerate(owners.tolist()):
         members[owner].append(k)
     return members
+
+
+def cvxpy_without_highs() -> str:
+    """Why cvxpy cannot solve the MILPs here, or '' when its HiGHS solver is installed."""
+    import cvxpy as cp
+    return "" if "HIGHS" in cp.installed_solvers() else "cvxpy has no HiGHS solver (pip install highspy)"
+
+
+def solve_with_highs(model: Any, time_limit_s: float | None, zero_gap: bool = False) -> str:
+    """Solve a cvxpy model with HiGHS, its native output silenced: '' or what the engine raised."""
+    import cvxpy as cp
+    try:
+        with _native_stdout_silenced():
+            model.solve(solver=cp.HIGHS, **highs_options(time_limit_s, zero_gap=zero_gap))
+    except cp.error.SolverError as exc:
+        return f"HiGHS via cvxpy: {exc}"
+    return ""

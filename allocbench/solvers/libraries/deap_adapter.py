@@ -24,16 +24,9 @@ from typing import Any
 
 import numpy as np
 
+import allocbench.solvers.libraries.common as common
 from allocbench.core.problem import BudgetExhausted, Problem
 from allocbench.solvers.base import register
-from allocbench.solvers.libraries.common import (
-    accounting,
-    encoded_length,
-    encoding_for,
-    evaluate_encoded,
-    library_failed,
-    seed_from,
-)
 
 _IDLE_GENERATIONS = 10_000  # generations in a row that changed no individual: variation is switched off
 
@@ -43,7 +36,7 @@ _IDLE_GENERATIONS = 10_000  # generations in a row that changed no individual: v
           "permutations, cxTwoPoint and mutUniformInt for gap",
           params={"pop_size": 100, "cxpb": 0.7, "mutpb": 0.2, "indpb": 0.05, "tournsize": 3, "crossover": "ordered"},
           choices={"crossover": ("ordered", "pmx")}, families=("lap", "gap", "bottleneck"), requires=("deap",),
-          accounting=accounting("deap", "each generation's changed individuals are one counted batch; encoding: "
+          accounting=common.accounting("deap", "each generation's changed individuals are one counted batch; encoding: "
                                 "permutation (lap, bottleneck) or integer (gap)"))
 def deap_ga(problem: Problem, rng: np.random.Generator) -> None:
     """Run DEAP's eaSimple generations until the counted budget is spent; the result is the best
@@ -54,15 +47,15 @@ def deap_ga(problem: Problem, rng: np.random.Generator) -> None:
             raise ValueError(f"deap-ga: {key} must be a probability in [0, 1], got {params[key]}")
     if int(params["pop_size"]) < 2 or int(params["tournsize"]) < 1:
         raise ValueError("deap-ga: pop_size must be at least 2 and tournsize at least 1")
-    encoding = encoding_for(problem, "auto", "permutation", "integer", ("permutation", "integer"))
+    encoding = common.encoding_for(problem, "auto", "permutation", "integer", ("permutation", "integer"))
     state = random.getstate()
-    random.seed(seed_from(rng))
+    random.seed(common.seed_from(rng))
     try:
         _evolve(problem, encoding, params)
     except BudgetExhausted:
         raise  # the problem ended the run: a clean stop
     except Exception as exc:  # noqa: BLE001 - the library's failure is the run's, named
-        raise library_failed("deap", exc) from exc
+        raise common.library_failed("deap", exc) from exc
     finally:
         random.setstate(state)
 
@@ -78,7 +71,7 @@ def _evolve(problem: Problem, encoding: str, params: dict[str, Any]) -> None:
             super().__init__(genes)
             self.fitness = Fitness()
 
-    size, toolbox = encoded_length(problem), base.Toolbox()
+    size, toolbox = common.encoded_length(problem), base.Toolbox()
     if encoding == "permutation":
         toolbox.register("genes", random.sample, range(size), size)
         toolbox.register("mate", tools.cxOrdered if params["crossover"] == "ordered" else tools.cxPartialyMatched)
@@ -102,7 +95,7 @@ def _evaluate(problem: Problem, encoding: str, individuals: list[Any]) -> int:
     """Evaluate the individuals whose fitness is not valid as one counted batch; how many."""
     invalid = [ind for ind in individuals if not ind.fitness.valid]
     if invalid:
-        values = evaluate_encoded(problem, encoding, np.array(invalid, dtype=np.int64))
+        values = common.evaluate_encoded(problem, encoding, np.array(invalid, dtype=np.int64))
         for ind, value in zip(invalid, values.tolist()):
             ind.fitness.values = (value,)
     return len(invalid)

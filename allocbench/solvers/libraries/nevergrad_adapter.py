@@ -20,16 +20,9 @@ from typing import Any
 
 import numpy as np
 
+import allocbench.solvers.libraries.common as common
 from allocbench.core.problem import BudgetExhausted, Problem
 from allocbench.solvers.base import register
-from allocbench.solvers.libraries.common import (
-    accounting,
-    encoded_length,
-    encoding_for,
-    evaluate_encoded,
-    library_failed,
-    seed_from,
-)
 
 ENCODINGS = ("auto", "random-keys", "choice", "rounded")
 # ask-and-tell grows with the variables: about 50 ms an evaluation on a 20 x 200 gap problem (4 min
@@ -57,7 +50,7 @@ def check_optimizer(params: dict[str, Any]) -> None:
           params={"optimizer": "NGOpt", "encoding": "auto", "workers": 1},
           choices={"encoding": ENCODINGS}, families=("lap", "gap", "bottleneck"), requires=("nevergrad",),
           check=check_optimizer, max_pairs_in_run=MAX_PAIRS_IN_RUN,
-          accounting=accounting("nevergrad", "each batch of `workers` asked candidates is one counted batch; "
+          accounting=common.accounting("nevergrad", "each batch of `workers` asked candidates is one counted batch; "
                                 "encoding auto: random-keys (lap, bottleneck) or deterministic choice (gap)"))
 def nevergrad_solver(problem: Problem, rng: np.random.Generator) -> None:
     """Ask, evaluate (counted) and tell until the budget is spent; the result is the best
@@ -65,22 +58,22 @@ def nevergrad_solver(problem: Problem, rng: np.random.Generator) -> None:
     params = problem.params
     name = str(params.get("optimizer", "NGOpt"))
     check_optimizer(params)
-    encoding = encoding_for(problem, str(params.get("encoding", "auto")), "random-keys", "choice", ENCODINGS[1:])
+    encoding = common.encoding_for(problem, str(params.get("encoding", "auto")), "random-keys", "choice", ENCODINGS[1:])
     workers = int(params.get("workers", 1))
     try:
-        optimizer = _registry()[name](parametrization=_parametrization(problem, encoding, seed_from(rng)),
+        optimizer = _registry()[name](parametrization=_parametrization(problem, encoding, common.seed_from(rng)),
                                       budget=problem.budget, num_workers=workers)
         while True:
             count = max(1, min(workers, int(problem.remaining)))  # at the budget, the problem stops the run
             asked = [optimizer.ask() for _ in range(count)]
-            values = evaluate_encoded(problem, "integer" if encoding == "choice" else encoding,
+            values = common.evaluate_encoded(problem, "integer" if encoding == "choice" else encoding,
                                       np.array([np.asarray(c.value, dtype=float) for c in asked]))
             for candidate, value in zip(asked, values.tolist()):
                 optimizer.tell(candidate, value)
     except BudgetExhausted:
         raise  # the problem ended the run: a clean stop
     except Exception as exc:  # noqa: BLE001 - the library's failure is the run's, named
-        raise library_failed(f"nevergrad {name}", exc) from exc
+        raise common.library_failed(f"nevergrad {name}", exc) from exc
 
 
 def _registry() -> Any:
@@ -91,7 +84,7 @@ def _registry() -> Any:
 def _parametrization(problem: Problem, encoding: str, seed: int) -> Any:
     """The nevergrad parametrization of the encoding, its random state seeded from the run."""
     import nevergrad as ng
-    n_var = encoded_length(problem)
+    n_var = common.encoded_length(problem)
     if encoding == "choice":
         space = ng.p.Choice(list(range(problem.n_uavs)), repetitions=n_var, deterministic=True)
     elif encoding == "rounded":

@@ -20,16 +20,9 @@ from typing import Any
 
 import numpy as np
 
+import allocbench.solvers.libraries.common as common
 from allocbench.core.problem import BudgetExhausted, Problem
 from allocbench.solvers.base import register
-from allocbench.solvers.libraries.common import (
-    accounting,
-    encoded_length,
-    encoding_for,
-    evaluate_encoded,
-    library_failed,
-    seed_from,
-)
 
 # pymoo 0.6's single-objective algorithms (pymoo.algorithms.soo.nonconvex), by class name
 ALGORITHMS = {"GA": "ga", "DE": "de", "BRKGA": "brkga", "PSO": "pso", "EPPSO": "pso_ep", "CMAES": "cmaes",
@@ -46,7 +39,7 @@ _GA_ENCODINGS = ("permutation", "integer")  # pymoo's discrete operators: GA onl
           params={"algorithm": "GA", "pop_size": 100, "encoding": "auto", "crossover": "order"},
           choices={"algorithm": tuple(ALGORITHMS), "encoding": ENCODINGS, "crossover": ("order", "edge")},
           families=("lap", "gap", "bottleneck"), requires=("pymoo",),
-          accounting=accounting("pymoo", "each population is one counted batch; pop_size is passed to the "
+          accounting=common.accounting("pymoo", "each population is one counted batch; pop_size is passed to the "
                                 "algorithms that take one; encoding auto: GA permutation (lap, bottleneck) or "
                                 "integer (gap), other algorithms random-keys or rounded"))
 def pymoo_solver(problem: Problem, rng: np.random.Generator) -> None:
@@ -55,25 +48,25 @@ def pymoo_solver(problem: Problem, rng: np.random.Generator) -> None:
     params = problem.params
     name = str(params.get("algorithm", "GA"))
     genetic = name == "GA"
-    encoding = encoding_for(problem, str(params.get("encoding", "auto")),
+    encoding = common.encoding_for(problem, str(params.get("encoding", "auto")),
                             "permutation" if genetic else "random-keys", "integer" if genetic else "rounded",
                             ENCODINGS[1:] if genetic else ("random-keys", "rounded"))
     try:
         from pymoo.optimize import minimize
         algorithm = _algorithm(name, int(params.get("pop_size", 100)), encoding, str(params.get("crossover", "order")))
-        minimize(_counted(problem, encoding), algorithm, termination=("n_eval", problem.budget), seed=seed_from(rng),
-                 verbose=False)
+        minimize(_counted(problem, encoding), algorithm, termination=("n_eval", problem.budget),
+                 seed=common.seed_from(rng), verbose=False)
     except BudgetExhausted:
         raise  # the problem ended the run: a clean stop
     except Exception as exc:  # noqa: BLE001 - the library's failure is the run's, named
-        raise library_failed(f"pymoo {name}", exc) from exc
+        raise common.library_failed(f"pymoo {name}", exc) from exc
     return None
 
 
 def _counted(problem: Problem, encoding: str) -> Any:
     """A pymoo problem whose vectorised ``_evaluate`` is allocbench's counted ``evaluate_many``."""
     from pymoo.core.problem import Problem as PymooProblem
-    n_var = encoded_length(problem)
+    n_var = common.encoded_length(problem)
     if encoding == "permutation":
         bounds, vtype = (0, n_var - 1), int
     elif encoding == "integer":
@@ -85,7 +78,7 @@ def _counted(problem: Problem, encoding: str) -> Any:
 
     class Counted(PymooProblem):
         def _evaluate(self, x: Any, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-            out["F"] = evaluate_encoded(problem, encoding, x)[:, None]
+            out["F"] = common.evaluate_encoded(problem, encoding, x)[:, None]
 
     return Counted(n_var=n_var, n_obj=1, xl=bounds[0], xu=bounds[1], vtype=vtype)
 
