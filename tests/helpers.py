@@ -35,3 +35,29 @@ def reseal(store_path):
         rows = db.execute(f"SELECT rowid, {', '.join(COLUMNS[:-1])} FROM runs").fetchall()
         for rowid, *values in rows:
             db.execute("UPDATE runs SET digest = ? WHERE rowid = ?", (_digest(list(values)), rowid))
+
+
+def cli_here(*args, cwd=None):
+    """``allocbench ARGS`` through :func:`allocbench.cli.main` in this process: its exit code, stdout and
+    stderr as the command gives them, without a new interpreter's start-up (about 2 s of imports each).
+    For tests of what a command computes and says; the tests of the process itself (exit on a signal,
+    no traceback from the interpreter, a user's module on PYTHONPATH) start a real one (:func:`run_cli`)."""
+    import contextlib
+    import io
+    import os
+    import subprocess
+
+    from allocbench.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as exc:  # argparse's usage errors
+                code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(["allocbench", *map(str, args)], code, out.getvalue(), err.getvalue())

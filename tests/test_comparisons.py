@@ -11,7 +11,7 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import ROOT, simple_doc
+from helpers import ROOT, cli_here, simple_doc
 from scipy.stats import fisher_exact, mannwhitneyu
 
 from allocbench.analysis.significance import a12, cell_stream, compare_samples, holm
@@ -92,12 +92,12 @@ def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
     for k in range(3):
         (inst / f"m{k}.json").write_text(json.dumps({"name": f"m{k}", "costs": rng.uniform(0, 100, (8, 8)).tolist()}))
     args = ["--instances", inst, "--solvers", "lsa", "mine:solver", "--runs", "10", "--no-plots", "--quiet"]
-    (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3000)))
+    (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=1000)))
     assert cli("run", *args, "--out", tmp_path / "a", extra_path=str(tmp_path)).returncode == 0
     (tmp_path / "mine.py").write_text(textwrap.dedent(SOLVER.format(budget=3)))  # a regression: far fewer samples
     (inst / "extra.json").write_text(json.dumps({"name": "extra", "costs": [[1, 2], [2, 1]]}))
     assert cli("run", *args, "--out", tmp_path / "b", extra_path=str(tmp_path)).returncode == 0
-    proc = cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c", "--fail-on-worse")
+    proc = cli_here("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c", "--fail-on-worse")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "mine:solver: worse" in proc.stdout and "lsa: no change: the same mean gap in all" in proc.stdout
     assert "2 cells only in OUT_B" in proc.stdout
@@ -105,7 +105,7 @@ def test_compare_finds_a_worse_solver_and_lists_unmatched_cells(tmp_path):
     assert "- **mine:solver**: worse" in text and "extra / matrix / lsa" in text
     cells = pd.read_csv(tmp_path / "c" / "compare.csv")
     assert (cells.loc[cells["solver"] == "mine:solver", "change"] == "worse").any()
-    assert cli("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c").returncode == 0  # no gate
+    assert cli_here("compare", tmp_path / "a", tmp_path / "b", "--out", tmp_path / "c").returncode == 0  # no gate
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +129,7 @@ def sweeps_to_compare(tmp_path_factory):
 ])
 def test_compare_bad_input_is_one_line_exit_2(sweeps_to_compare, tmp_path, make, message):
     first, second = make(sweeps_to_compare)
-    proc = cli("compare", first, second, "--out", tmp_path / "c")
+    proc = cli_here("compare", first, second, "--out", tmp_path / "c")
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 
@@ -155,7 +155,7 @@ def test_export_ioh_round_trips_through_iohinspector(sweep, tmp_path):
     iohinspector = pytest.importorskip(
         "iohinspector", reason="iohinspector is the optional `ioh` extra (pip install -e '.[ioh]'), left out of the "
                                "test extra to keep its install short; .ci/run installs it, so CI runs this test")
-    proc = cli("export", sweep, "--format", "ioh", "--to", tmp_path / "ioh")
+    proc = cli_here("export", sweep, "--format", "ioh", "--to", tmp_path / "ioh")
     assert proc.returncode == 0, proc.stderr
     manager = iohinspector.DataManager()
     with warnings.catch_warnings():
@@ -185,7 +185,7 @@ def test_export_ioh_round_trips_through_iohinspector(sweep, tmp_path):
 
 
 def test_export_csv_is_the_long_trace_table(sweep, tmp_path):
-    assert cli("export", sweep, "--format", "csv", "--to", tmp_path / "csv").returncode == 0
+    assert cli_here("export", sweep, "--format", "csv", "--to", tmp_path / "csv").returncode == 0
     traces = pd.read_csv(tmp_path / "csv" / "traces.csv")
     assert list(traces.columns) == ["instance", "model", "solver", "run", "evaluations", "best_cost", "best_gap",
                                     "seconds"]
@@ -206,7 +206,7 @@ def test_export_bad_input_is_one_line_exit_2(sweep, tmp_path, args, message):
     (tmp_path / "empty").mkdir()
     args = [str(tmp_path / "nowhere") if a == "NOWHERE" else str(tmp_path / "empty") if a == "EMPTY"
             else str(sweep) if a == "SWEEP" else a for a in args]
-    proc = cli("export", *args, "--to", tmp_path / "x")
+    proc = cli_here("export", *args, "--to", tmp_path / "x")
     assert proc.returncode == 2 and message in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 

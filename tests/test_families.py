@@ -104,10 +104,11 @@ def test_gap_uav_with_no_task_and_infeasible_ranges():
 @pytest.mark.parametrize("solver", GAP_HEURISTICS)
 def test_gap_heuristics_are_feasible_counted_and_reproducible(solver):
     costs, weights, capacities = gap_case(3, m=4, n=12, tight=1.0)
+    budget = 1000 if SOLVERS[solver].requires else 3000  # another library's ask and tell: ms per candidate
     runs = [allocbench.solve(costs, solver=solver, problem="gap", weights=weights, capacities=capacities, seed=7,
-                             budget=3000) for _ in range(2)]
+                             budget=budget) for _ in range(2)]
     assert runs[0].assignment == runs[1].assignment and runs[0].cost == runs[1].cost
-    assert runs[0].nfe <= 3000
+    assert runs[0].nfe <= budget
     if math.isfinite(runs[0].cost):
         checked = check_solution(ProblemData("gap", costs, weights, capacities), runs[0].assignment)
         assert checked.feasible and checked.cost == pytest.approx(runs[0].cost)

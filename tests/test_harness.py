@@ -128,3 +128,21 @@ def test_store_keeps_every_record(tmp_path):
         records = store.records()
     assert {r["solver"] for r in records} == {"lsa", "greedy"}
     assert all(isinstance(r["assignment"], list) for r in records)
+
+
+def test_a_sweep_after_a_highs_solve_in_the_same_process_runs_highs_in_its_workers(tmp_path):
+    """HiGHS keeps one global thread pool per process. A worker forked from a process that had solved
+    with it inherited the pool without its threads, and its first HiGHS solve waited for them forever
+    (the run was killed at its deadline and recorded as a timeout): an API user's `solve` then
+    `run_sweep` in one script, or a test suite."""
+    import allocbench
+    costs = np.random.default_rng(0).uniform(1.0, 10.0, (5, 5))
+    assert allocbench.solve(costs, solver="milp-cvxpy").status == "optimal"  # HiGHS's pool starts here
+    folder = tmp_path / "inst"
+    folder.mkdir()
+    (folder / "m.json").write_text(json.dumps({"name": "m", "costs": costs.tolist()}))
+    run_sweep(SweepConfig(instances=str(folder), out=str(tmp_path / "out"), solvers=("milp-cvxpy", "lsa"), runs=1,
+                          plots=False, workers=1, time_limit_s=2.0))
+    rows = pd.read_csv(tmp_path / "out" / "results.csv").set_index("solver")
+    assert rows.loc["milp-cvxpy", "status"] == "optimal", rows.loc["milp-cvxpy", "message"]
+    assert rows.loc["milp-cvxpy", "cost"] == pytest.approx(rows.loc["lsa", "cost"])

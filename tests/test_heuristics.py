@@ -15,6 +15,12 @@ from allocbench.solvers.heuristics.paper_de import DEConfig, distinct_donors, ra
 
 HEURISTICS = [name for name, spec in SOLVERS.items() if spec.kind == "heuristic" and spec.supports("lap")]
 
+
+def budget_for(solver: str, budget: int) -> int:
+    """The budget of a case, at most 1,321 for another library's optimizer: their ask and tell cost
+    milliseconds per candidate, and these properties do not depend on the budget's size."""
+    return min(budget, 1321) if SOLVERS[solver].requires else budget
+
 PAPER_D = np.array([[9, 5, 3, 2, 3], [3, 5, 6, 7, 2], [3, 2, 8, 9, 6], [4, 1, 3, 7, 4], [3, 7, 8, 3, 1]], float)
 
 
@@ -82,8 +88,9 @@ def test_paper_de_population_must_fit_the_budget():
 @pytest.mark.parametrize("shape", [(6, 6), (4, 7), (7, 4)])
 def test_same_seed_same_result(solver, shape):
     costs = np.random.default_rng(4).uniform(0, 50, shape)
-    first = allocbench.solve(costs, solver=solver, seed=123, budget=1000)
-    second = allocbench.solve(costs, solver=solver, seed=123, budget=1000)
+    budget = 300 if SOLVERS[solver].requires else 1000
+    first = allocbench.solve(costs, solver=solver, seed=123, budget=budget)
+    second = allocbench.solve(costs, solver=solver, seed=123, budget=budget)
     assert first.assignment == second.assignment and first.cost == second.cost
     assert first.nfe == second.nfe and [h[:2] for h in first.history] == [h[:2] for h in second.history]
 
@@ -100,6 +107,7 @@ def test_different_seeds_explore_differently(solver):
 @pytest.mark.parametrize("budget", [100, 1000, 4321])
 def test_budget_is_never_exceeded(solver, budget):
     costs = np.random.default_rng(6).uniform(0, 50, (12, 12))
+    budget = budget_for(solver, budget)
     result = allocbench.solve(costs, solver=solver, seed=0, budget=budget)
     assert 1 <= result.nfe <= budget
     assert all(point[0] <= budget for point in result.history)

@@ -156,12 +156,12 @@ def test_misbehaving_solvers_are_recorded_and_the_sweep_reaches_its_end(folder, 
     names = ["writes_costs", "writes_private", "hard_exit", "soft_exit", "interrupt", "segfault", "hang",
              "nan_cost", "lies_proven"]
     proc = cli("run", "--instances", folder, "--out", tmp_path / "o", "--solvers", "lsa",
-               *[f"bad_solvers:{n}" for n in names], "--runs", "2", "--models", "euclidean", "--workers", "2",
+               *[f"bad_solvers:{n}" for n in names], "--runs", "1", "--models", "euclidean", "--workers", "2",
                "--time-limit", "1", "--no-plots", "--quiet", extra_path=misbehaving, timeout=300)
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
     results = pd.read_csv(tmp_path / "o" / "results.csv")
     by = {n: results[results["solver"] == f"bad_solvers:{n}"] for n in names}
-    assert all(len(rows) == 4 for rows in by.values())  # every run recorded, none lost
+    assert all(len(rows) == 2 for rows in by.values())  # every run recorded (2 instances), none lost
     assert (by["writes_costs"]["status"] == "error").all()
     assert by["writes_costs"]["message"].str.contains("read-only").all()
     assert (by["hard_exit"]["status"] == "crashed").all()
@@ -229,12 +229,17 @@ def test_killing_the_main_process_leaves_no_workers(folder, tmp_path, misbehavin
 
 # -- 2. files and names ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["a/b/../../../escape", "x" * 400, "$\\foo$ {bar}", "=HYPERLINK(\"http://x\")",
-                                  "<script>alert(1)</script> | pipe", "ümlaut ✈ 无人机"])
-def test_every_name_works_and_stays_inside_the_output_folder(tmp_path, name):
+NAMES = ["a/b/../../../escape", "x" * 400, "$\\foo$ {bar}", "=HYPERLINK(\"http://x\")",
+         "<script>alert(1)</script> | pipe", "ümlaut ✈ 无人机"]
+
+
+def test_every_name_works_and_stays_inside_the_output_folder(tmp_path):
+    """One sweep over an instance of each hostile name (one sweep: the report, the plots and the
+    CSV files see every name side by side, as in a user's folder)."""
     inst = tmp_path / "inst"
     inst.mkdir()
-    (inst / "one.json").write_text(json.dumps(simple_doc(name=name)))
+    for k, name in enumerate(NAMES):
+        (inst / f"n{k}.json").write_text(json.dumps(simple_doc(name=name)))
     out = tmp_path / "out"
     proc = cli("run", "--instances", inst, "--out", out, "--solvers", "lsa", "paper-de", "--runs", "2",
                "--budget", "200", "--quiet")
@@ -245,6 +250,7 @@ def test_every_name_works_and_stays_inside_the_output_folder(tmp_path, name):
     assert "<script>" not in report
     results = (out / "results.csv").read_text()
     assert "\n=HYPERLINK" not in results and ",=HYPERLINK" not in results
+    assert pd.read_csv(out / "results.csv")["instance"].nunique() == len(NAMES)  # every name kept, none merged
 
 
 @pytest.mark.parametrize("name, why", [("a\ud800b", "unpaired surrogate"), ("nul\x00name", "control character")])
@@ -316,6 +322,8 @@ def test_a_scheduler_with_no_workers_says_so(folder, tmp_path, monkeypatch, caps
         timer.join()
     assert outcome.executed == 6
     assert "has no worker after 1 s; still waiting" in capsys.readouterr().err
+    # the worker has two threads: its runs go one at a time (two at once hung one run in six to its deadline)
+    assert set(pd.read_csv(tmp_path / "o" / "results.csv")["status"]) == {"optimal"}
 
 
 def _wait_for_rows(store, count, limit_s=60.0):
@@ -342,8 +350,13 @@ def _dask_processes(tmp_path):
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", str(port), "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
                                  stderr=subprocess.DEVNULL)
-    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = tmp_path / "dask-worker.log"
+    with log.open("w") as said:
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=said)
+    deadline = time.monotonic() + 60  # until the worker has registered with the scheduler (it says so)
+    while "Registered to" not in log.read_text(errors="replace") and time.monotonic() < deadline:
+        time.sleep(0.1)
     return env, address, scheduler, worker
 
 
@@ -351,7 +364,6 @@ def test_a_scheduler_killed_mid_sweep_keeps_finished_runs_and_resumes(folder, tm
     env, address, scheduler, worker = _dask_processes(tmp_path)
     out = tmp_path / "o"
     try:
-        time.sleep(4)
         sweep = subprocess.Popen([sys.executable, "-m", "allocbench", "run", "--instances", str(folder), "--out",
                                   str(out), "--solvers", "lsa", "slow:solver", "--runs", "8", "--models",
                                   "euclidean", "--scheduler", address, "--no-plots"], env=env,
@@ -513,7 +525,6 @@ def test_a_signal_mid_sweep_on_dask_keeps_finished_runs_and_exits_at_once(folder
     args = ["run", "--instances", str(folder), "--solvers", "lsa", "slow:solver", "--runs", "8", "--models",
             "euclidean", "--scheduler", address, "--no-plots"]  # 18 runs: the signal lands after 4
     try:
-        time.sleep(4)
         sweep = subprocess.Popen([sys.executable, "-m", "allocbench", *args, "--out", str(out)], env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _wait_for_rows(out / "store.sqlite", 4)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import run_cli
+from helpers import cli_here, run_cli
 from scipy.stats import fisher_exact, mannwhitneyu, permutation_test
 
 from allocbench.analysis.columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS, readme_with_columns
@@ -186,7 +186,7 @@ def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_
     proc = run_cli("run", "--instances", small_sweep.parent / "inst", "--out", other, "--solvers", "lsa", "paper-de",
                    "--runs", "3", "--budget", "60", "--no-plots", "--quiet")
     assert proc.returncode in (0, 1), proc.stderr
-    proc = run_cli("compare", small_sweep, other, "--out", tmp_path / "c")
+    proc = cli_here("compare", small_sweep, other, "--out", tmp_path / "c")
     assert proc.returncode == 0, proc.stderr
     text = (tmp_path / "c" / "compare.md").read_text()
     assert "the sweeps differ in evaluation budget: A 300, B 60" in text

@@ -30,11 +30,16 @@ def cli(*args, cwd=None, extra_path=None):
 def folder(tmp_path):
     inst = tmp_path / "instances"
     inst.mkdir()
+    write_instances(inst)
+    return inst
+
+
+def write_instances(inst):
+    """Three small coordinate instances (4 UAVs, 4 tasks, one zone) into the folder ``inst``."""
     for k in range(3):
         doc = simple_doc(name=f"i{k}", uavs=[[0, 0], [0, 10], [0, 20], [0, 30]],
                          tasks=[[100, 0 + k], [100, 10 + 2 * k], [100, 25], [100, 31 - k]])
         (inst / f"i{k}.json").write_text(json.dumps(doc))
-    return inst
 
 
 def write_module(folder, name, body):
@@ -295,15 +300,44 @@ def _start(args, tmp_path):
                             stderr=subprocess.PIPE, text=True, env=env)
 
 
+SIGNAL_ARGS = ["--solvers", "lsa", "slow:solver", "--runs", "6", "--workers", "2", "--models", "euclidean", "fast",
+               "--no-plots"]  # 3 instances x 2 models x (1 lsa + 6 slow) = 42 runs: a signal lands mid-sweep
+KILL_ARGS = ["--solvers", "lsa", "slow:solver", "--runs", "4", "--models", "euclidean", "--workers", "2"]
+
+
+@pytest.fixture(scope="module")
+def slow_sweeps(tmp_path_factory):
+    """The interruption tests' instances and slow solver, and a function giving the results of a sweep
+    of them run to its end, once per set of options (what an interrupted, resumed sweep must equal)."""
+    where = tmp_path_factory.mktemp("uninterrupted")
+    inst = where / "instances"
+    inst.mkdir()
+    write_instances(inst)
+    write_module(where, "slow", SLOW)
+    finished: dict[tuple[str, ...], pd.DataFrame] = {}
+
+    def whole(options: list[str]) -> pd.DataFrame:
+        if tuple(options) not in finished:
+            out = where / f"whole-{len(finished)}"
+            proc = cli("run", "--instances", inst, *options, "--out", out, extra_path=str(where))
+            assert proc.returncode == 0, proc.stderr
+            finished[tuple(options)] = pd.read_csv(out / "results.csv")
+        return finished[tuple(options)]
+    return inst, where, whole
+
+
+def _same_results(out, whole):
+    drop = ["seconds", "certificate_s", "message"]
+    pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop), whole.drop(columns=drop))
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(folder, tmp_path, sig, code):
-    write_module(tmp_path, "slow", SLOW)
-    runs = 6  # 3 instances x 2 models x (1 lsa + 6 slow) = 42 runs: the signal lands mid-sweep
-    total = 3 * 2 * (1 + runs)
-    args = ["run", "--instances", folder, "--solvers", "lsa", "slow:solver", "--runs", str(runs), "--workers", "2",
-            "--models", "euclidean", "fast", "--no-plots"]
+def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(slow_sweeps, tmp_path, sig, code):
+    inst, modules, whole = slow_sweeps
+    total = 3 * 2 * (1 + 6)
+    args = ["run", "--instances", inst, *SIGNAL_ARGS]
     out = tmp_path / "o"
-    proc = _start([*args, "--out", out], tmp_path)
+    proc = _start([*args, "--out", out], modules)
     deadline = time.monotonic() + 60
     while _stored(out / "store.sqlite") < 5 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -316,22 +350,17 @@ def test_a_signal_mid_sweep_keeps_every_finished_run_and_resumes_exactly(folder,
     assert line.startswith(f"allocbench: interrupted ({signal.Signals(sig).name}): ") and "run the same command" in line
     stored = _stored(out / "store.sqlite")
     assert 5 <= stored < total and f"{stored} runs are stored" in line
-    resumed = cli(*args, "--out", out, extra_path=str(tmp_path))
+    resumed = cli(*args, "--out", out, extra_path=str(modules))
     assert resumed.returncode == 0 and f"{total - stored} new runs ({stored} kept from the store)" in resumed.stderr
-    whole = cli(*args, "--out", tmp_path / "whole", extra_path=str(tmp_path))
-    drop = ["seconds", "certificate_s", "message"]
-    pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop),
-                                  pd.read_csv(tmp_path / "whole" / "results.csv").drop(columns=drop))
-    assert whole.returncode == 0
+    _same_results(out, whole(SIGNAL_ARGS))
 
 
 @pytest.mark.parametrize("moment", ["planning", "mid-sweep", "report"])
-def test_kill_9_at_any_moment_loses_nothing_and_repeats_nothing(folder, tmp_path, moment):
-    write_module(tmp_path, "slow", SLOW)
-    args = ["run", "--instances", folder, "--solvers", "lsa", "slow:solver", "--runs", "4", "--models", "euclidean",
-            "--workers", "2"]
+def test_kill_9_at_any_moment_loses_nothing_and_repeats_nothing(slow_sweeps, tmp_path, moment):
+    inst, modules, whole = slow_sweeps
+    args = ["run", "--instances", inst, *KILL_ARGS]
     out = tmp_path / "o"
-    proc = _start([*args, "--out", out], tmp_path)
+    proc = _start([*args, "--out", out], modules)
     deadline = time.monotonic() + 60
     if moment == "planning":
         time.sleep(0.3)
@@ -344,13 +373,10 @@ def test_kill_9_at_any_moment_loses_nothing_and_repeats_nothing(folder, tmp_path
     proc.kill()
     proc.communicate(timeout=30)
     stored = _stored(out / "store.sqlite")
-    resumed = cli(*args, "--out", out, extra_path=str(tmp_path))
+    resumed = cli(*args, "--out", out, extra_path=str(modules))
     assert resumed.returncode == 0, resumed.stderr
     assert f"{15 - stored} new runs ({stored} kept from the store)" in resumed.stderr
-    cli(*args, "--out", tmp_path / "whole", extra_path=str(tmp_path))
-    drop = ["seconds", "certificate_s", "message"]
-    pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop),
-                                  pd.read_csv(tmp_path / "whole" / "results.csv").drop(columns=drop))
+    _same_results(out, whole(KILL_ARGS))
 
 
 def test_a_row_edited_in_place_fails_its_checksum_and_is_run_again(folder, tmp_path):
@@ -368,11 +394,25 @@ def test_a_row_edited_in_place_fails_its_checksum_and_is_run_again(folder, tmp_p
     pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv").drop(columns=drop), before.drop(columns=drop))
 
 
+@pytest.fixture(scope="module")
+def sound_store(tmp_path_factory):
+    """A sweep's output folder with a sound store, made once; each damage test damages its own copy."""
+    where = tmp_path_factory.mktemp("sound-store")
+    inst = where / "instances"
+    inst.mkdir()
+    write_instances(inst)
+    made = cli("run", "--instances", inst, "--out", where / "o", "--solvers", "lsa", "--no-plots", "--quiet")
+    assert made.returncode == 0, made.stderr
+    return inst, where / "o"
+
+
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "bad-json-row"])
-def test_a_damaged_store_is_one_clear_line(folder, tmp_path, damage):
+def test_a_damaged_store_is_one_clear_line(sound_store, tmp_path, damage):
+    import shutil
+    instances, made = sound_store
     out = tmp_path / "o"
-    args = ["run", "--instances", folder, "--out", out, "--solvers", "lsa", "--no-plots", "--quiet"]
-    assert cli(*args).returncode == 0
+    shutil.copytree(made, out)
+    args = ["run", "--instances", instances, "--out", out, "--solvers", "lsa", "--no-plots", "--quiet"]
     store = out / "store.sqlite"
     if damage == "garbage":
         store.write_bytes(b"this is not a database" * 100)

@@ -116,12 +116,19 @@ def execute_supervised(spec: RunSpec, data: Any) -> dict[str, Any]:
     that kills its process, hangs past its deadline or poisons its interpreter fails this run only,
     and the Dask worker (with the matrix scattered to it) lives on for the next."""
     from allocbench.harness.workers import WorkerPool
-    git_state()
-    prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
-    with _children_allowed():
-        pool = WorkerPool(1, {spec.matrix_hash: data}, execute, failed_record, kill_after, prepare_run,
-                          accepts=_accepts)
-        return list(pool.map([spec]))[0]
+    with _ONE_RUN_AT_A_TIME:
+        git_state()
+        prepare_run(spec, data)  # compiled here once per Dask worker: every child inherits the kernels
+        with _children_allowed():
+            pool = WorkerPool(1, {spec.matrix_hash: data}, execute, failed_record, kill_after, prepare_run,
+                              accepts=_accepts)
+            return list(pool.map([spec]))[0]
+
+
+# A Dask worker with several threads ran several of these at once, and one run in about six then hung
+# to its deadline (a child forked while another thread prepared or supervised its own). Its runs go one
+# at a time instead; a worker's parallelism is its number of processes (dask worker --nworkers N).
+_ONE_RUN_AT_A_TIME = threading.Lock()
 
 
 def kill_after(spec: RunSpec) -> float | None:

@@ -17,6 +17,7 @@ import ctypes
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -40,11 +41,23 @@ def _die_with_parent() -> None:
         pass
 
 
+def _fresh_highs_scheduler() -> None:
+    """HiGHS keeps one global task scheduler per process. A fork of a process that has solved with
+    highspy inherits it without its threads, and the child's first HiGHS solve waits for them forever:
+    start the child's own (the parent's process, such as a script that called solve before run_sweep,
+    is left as it is)."""
+    highspy = sys.modules.get("highspy")
+    if highspy is not None:
+        with contextlib.suppress(Exception):  # an older highspy without the call: nothing to reset
+            highspy.Highs.resetGlobalScheduler(False)
+
+
 def _worker_main(conn: Connection, execute: Callable[[Any, NDArray[np.float64]], dict[str, Any]],
                  prepare: Callable[[Any, Any], None] | None, matrices: dict[str, Any]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what an interrupt means
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
+    _fresh_highs_scheduler()
     with contextlib.suppress(OSError):
         os.setpgrp()  # its own group: what a solver spawns is killed with the worker
     # a worker writes nothing to stdout; a process a solver spawns must not hold the sweep's stdout open
