@@ -31,8 +31,8 @@ def milp_phases(problem):
     model, *_ = build_cvxpy_model(problem)
     model.get_problem_data(cp.HIGHS)  # cvxpy compiles here; solve() reuses the compiled chain
     built = time.perf_counter()
-    from allocbench.solvers.exact.milp_tools import _native_stdout_silenced
-    with _native_stdout_silenced():
+    from allocbench.solvers.exact.milp_tools import native_stdout_silenced
+    with native_stdout_silenced():
         model.solve(solver=cp.HIGHS, output_flag=False)
     out["milp-cvxpy"] = (built - start, model.solver_stats.solve_time)
     start = time.perf_counter()

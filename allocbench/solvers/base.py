@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from allocbench.core.cost_arrays import MAX_ABS_COST, InfeasibleError, as_cost_array, check_cost_matrix  # noqa: F401 - their old home
 from allocbench.core.problem import DEFAULT_BUDGET, Problem  # noqa: F401 - DEFAULT_BUDGET: the registry re-exports it
-from allocbench.core.result import SolveResult  # noqa: F401 - its old home; solvers import it from here
+from allocbench.core.result import SolveResult  # noqa: F401 - its old home, kept for code that imports it from here
 
 AssignmentProblem = Problem  # the name of the first release
 

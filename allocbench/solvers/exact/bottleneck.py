@@ -110,7 +110,7 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         flights = milp.rows_of(served_of, served_count, weights)
         model = cp.Problem(cp.Minimize(peak), [served @ x == 1, milp.rows_of(other_of, other_count) @ x <= 1,
                                                flights @ x <= peak])
-        with milp._native_stdout_silenced():
+        with milp.native_stdout_silenced():
             model.solve(solver=cp.HIGHS, **milp.highs_options(limit, zero_gap=True))
         chosen = None if x.value is None else np.asarray(x.value) > 0.5
         optimal = model.status == cp.OPTIMAL
@@ -129,7 +129,7 @@ def bottleneck_milp(problem: Problem, engine: str) -> SolveResult:
         solver.Minimize(peak_var)
         if limit is not None:
             solver.SetTimeLimit(milp.time_limit_ms(limit))
-        with milp._native_stdout_silenced():
+        with milp.native_stdout_silenced():
             status = solver.Solve(milp.scip_zero_gap())
         has = status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE)
         chosen = np.array([v.solution_value() > 0.5 for v in xs]) if has else None

@@ -23,14 +23,15 @@ from allocbench import families
 from allocbench.core.problem import Problem
 from allocbench.core.result import SolveResult
 from allocbench.solvers.exact.milp_tools import (
-    MILP_INFINITY,
-    _native_stdout_silenced,
-    cvxpy_without_highs,
+    highs_refusal,
+    highs_without_incumbent,
     members_of,
+    native_stdout_silenced,
     rows_of,
     scip_zero_gap,
     solve_with_highs,
     time_limit_ms,
+    too_large_for_milp,
 )
 
 ZERO_GAP = 1e-12  # a relative MIP gap this small is rounding of a zero gap, not a gap
@@ -59,21 +60,12 @@ def _solution(problem: Problem, rows: NDArray[np.int64], cols: NDArray[np.int64]
                        family="gap")
 
 
-def _refused(problem: Problem, engine: str) -> SolveResult | None:
-    for name, array in (("costs", problem.costs), ("weights", problem.weights)):
-        finite = array[np.isfinite(array)]
-        if finite.size and float(np.abs(finite).max()) >= MILP_INFINITY:
-            return _failure(problem, "error", f"{engine} treats {name} of {MILP_INFINITY:g} or more as infinite")
-    return None
-
-
 def gap_cvxpy(problem: Problem) -> SolveResult:
     """The GAP MILP in cvxpy, solved by HiGHS with mip_rel_gap = mip_abs_gap = 0."""
     import cvxpy as cp
-    missing = cvxpy_without_highs()
-    refused = _failure(problem, "unavailable", missing) if missing else _refused(problem, "HiGHS")
-    if refused:
-        return refused
+    refusal = highs_refusal(costs=problem.costs, weights=problem.weights)
+    if refusal:
+        return _failure(problem, *refusal)
     start = time.perf_counter()
     rows, cols = usable_pairs(problem)
     x = cp.Variable(len(rows), boolean=True)
@@ -88,11 +80,11 @@ def gap_cvxpy(problem: Problem) -> SolveResult:
     bound = float(getattr(info, "mip_dual_bound", math.nan)) if info is not None else math.nan
     gap = float(getattr(info, "mip_gap", math.nan)) if info is not None else math.nan
     timing = f"{time.perf_counter() - start:.3f} s"
-    if model.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        return _failure(problem, "infeasible", f"HiGHS: no assignment within the capacities ({timing})")
-    if x.value is None:
-        status = "time_limit" if problem.time_limit_s is not None else "error"
-        return _failure(problem, status, f"HiGHS status {model.status}, no incumbent ({timing})", bound)
+    stopped = highs_without_incumbent(model, x, problem.time_limit_s)
+    if stopped == "infeasible":
+        return _failure(problem, stopped, f"HiGHS: no assignment within the capacities ({timing})")
+    if stopped:
+        return _failure(problem, stopped, f"HiGHS status {model.status}, no incumbent ({timing})", bound)
     # HiGHS reports (primal - dual) / primal, which rounding leaves at ~1e-16 after a zero-gap solve;
     # a NaN gap (not reported) is not a nonzero gap
     optimal = model.status == cp.OPTIMAL and not gap > ZERO_GAP
@@ -103,9 +95,9 @@ def gap_cvxpy(problem: Problem) -> SolveResult:
 def gap_ortools(problem: Problem) -> SolveResult:
     """The GAP MILP in OR-Tools' linear solver, solved by SCIP with a relative gap of 0."""
     from ortools.linear_solver import pywraplp
-    refused = _refused(problem, "SCIP")
-    if refused:
-        return refused
+    too_large = too_large_for_milp("SCIP", costs=problem.costs, weights=problem.weights)
+    if too_large:
+        return _failure(problem, "error", too_large)
     solver = pywraplp.Solver.CreateSolver("SCIP")
     if solver is None:
         return _failure(problem, "unavailable", "OR-Tools has no SCIP backend")
@@ -125,7 +117,7 @@ def gap_ortools(problem: Problem) -> SolveResult:
     objective.SetMinimization()
     if problem.time_limit_s is not None:
         solver.SetTimeLimit(time_limit_ms(problem.time_limit_s))
-    with _native_stdout_silenced():
+    with native_stdout_silenced():
         status = solver.Solve(scip_zero_gap())
     timing = f"{time.perf_counter() - start:.3f} s"
     if status == pywraplp.Solver.INFEASIBLE:

@@ -16,26 +16,15 @@ from allocbench.core.problem import Problem as AssignmentProblem
 from allocbench.core.result import SolveResult
 from allocbench.solvers.base import assignment_cost
 from allocbench.solvers.exact.milp_tools import (
-    MILP_INFINITY,
-    _native_stdout_silenced,
-    cvxpy_without_highs,
+    highs_refusal,
+    highs_without_incumbent,
     members_of,
+    native_stdout_silenced,
     rows_of,
     solve_with_highs,
     time_limit_ms,
+    too_large_for_milp,
 )
-
-
-def _too_large_for_milp(problem: AssignmentProblem, engine: str) -> SolveResult | None:
-    """A MILP engine would read a coefficient >= 1e20 as infinity and fail or mislead: refuse it."""
-    costs = problem.costs
-    finite = costs[np.isfinite(costs)]
-    largest = float(np.abs(finite).max()) if finite.size else 0.0
-    if largest >= MILP_INFINITY:
-        return _failure(problem, "error", f"{engine} treats costs of {MILP_INFINITY:g} or more as infinite and this "
-                                          f"matrix has one of {largest:.3g}; give a forbidden pair as null instead "
-                                          "of a big number")
-    return None
 
 
 def _assignment_from_pairs(n_uavs: int, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> tuple[int | None, ...]:
@@ -82,10 +71,9 @@ def build_cvxpy_model(problem: AssignmentProblem):  # -> (cvxpy.Problem, variabl
 def lap_cvxpy(problem: AssignmentProblem) -> SolveResult:
     """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check)."""
     import cvxpy as cp
-    missing = cvxpy_without_highs()
-    refused = _failure(problem, "unavailable", missing) if missing else _too_large_for_milp(problem, "HiGHS")
-    if refused:
-        return refused
+    refusal = highs_refusal(costs=problem.costs)
+    if refusal:
+        return _failure(problem, *refusal)
     start = time.perf_counter()
     model, x, rows, cols = build_cvxpy_model(problem)
     built = time.perf_counter()
@@ -97,11 +85,10 @@ def lap_cvxpy(problem: AssignmentProblem) -> SolveResult:
     engine = total if engine is None else engine
     # cvxpy compiles the model inside solve(): count that compilation as model building
     timing = f"build {built - start + total - engine:.3f} s, solve {engine:.3f} s"
-    if model.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        return _failure(problem, "infeasible", f"HiGHS: infeasible ({timing})")
-    if x.value is None:
-        status = "time_limit" if problem.time_limit_s is not None else "error"
-        return _failure(problem, status, f"HiGHS status {model.status} ({timing})")
+    stopped = highs_without_incumbent(model, x, problem.time_limit_s)
+    if stopped:
+        reason = "HiGHS: infeasible" if stopped == "infeasible" else f"HiGHS status {model.status}"
+        return _failure(problem, stopped, f"{reason} ({timing})")
     assignment = _assignment_from_x(problem, rows, cols, x.value)
     status = "optimal" if model.status == cp.OPTIMAL else "time_limit"
     return _result(problem, assignment, status, f"HiGHS {model.status}; {timing}")
@@ -133,9 +120,9 @@ def build_ortools_model(problem: AssignmentProblem, backend: str = "SCIP"):  # -
 def lap_ortools(problem: AssignmentProblem) -> SolveResult:
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from HiGHS, so the two cross-check each other."""
-    refused = _too_large_for_milp(problem, "SCIP")
-    if refused:
-        return refused
+    too_large = too_large_for_milp("SCIP", costs=problem.costs)
+    if too_large:
+        return _failure(problem, "error", too_large)
     try:
         from ortools.linear_solver import pywraplp
         start = time.perf_counter()
@@ -145,7 +132,7 @@ def lap_ortools(problem: AssignmentProblem) -> SolveResult:
     built = time.perf_counter()
     if problem.time_limit_s is not None:
         solver.SetTimeLimit(time_limit_ms(problem.time_limit_s))  # 0 would mean no limit
-    with _native_stdout_silenced():
+    with native_stdout_silenced():
         status = solver.Solve()
     timing = f"build {built - start:.3f} s, solve {time.perf_counter() - built:.3f} s"
     names = {pywraplp.Solver.OPTIMAL: "OPTIMAL", pywraplp.Solver.FEASIBLE: "FEASIBLE",

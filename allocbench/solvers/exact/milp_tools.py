@@ -16,7 +16,7 @@ MILP_INFINITY = 1e20  # HiGHS (infinite_cost) and SCIP treat coefficients this l
 
 
 @contextlib.contextmanager
-def _native_stdout_silenced() -> Iterator[None]:
+def native_stdout_silenced() -> Iterator[None]:
     """HiGHS prints its banner and SCIP its errors from C/C++ straight to file descriptors 1 and 2,
     before any option applies; keep them out of ``--json`` output and the terminal by pointing both
     at /dev/null for the duration (the solver's status says what went wrong)."""
@@ -85,8 +85,40 @@ def solve_with_highs(model: Any, time_limit_s: float | None, zero_gap: bool = Fa
     """Solve a cvxpy model with HiGHS, its native output silenced: '' or what the engine raised."""
     import cvxpy as cp
     try:
-        with _native_stdout_silenced():
+        with native_stdout_silenced():
             model.solve(solver=cp.HIGHS, **highs_options(time_limit_s, zero_gap=zero_gap))
     except cp.error.SolverError as exc:
         return f"HiGHS via cvxpy: {exc}"
+    return ""
+
+
+def too_large_for_milp(engine: str, **coefficients: NDArray[np.float64]) -> str:
+    """Why ``engine`` would misread a coefficient (one of 1e20 or more reads as infinite), or ''."""
+    for name, array in coefficients.items():
+        finite = array[np.isfinite(array)]
+        largest = float(np.abs(finite).max()) if finite.size else 0.0
+        if largest >= MILP_INFINITY:
+            return (f"{engine} treats {name} of {MILP_INFINITY:g} or more as infinite and this problem has one of "
+                    f"{largest:.3g}; give a forbidden pair as null instead of a big number")
+    return ""
+
+
+def highs_refusal(**coefficients: NDArray[np.float64]) -> tuple[str, str] | None:
+    """(status, reason) when cvxpy cannot solve this model with HiGHS here: 'unavailable' without
+    the solver, 'error' for a coefficient HiGHS would read as infinite; None when it can."""
+    missing = cvxpy_without_highs()
+    if missing:
+        return "unavailable", missing
+    too_large = too_large_for_milp("HiGHS", **coefficients)
+    return ("error", too_large) if too_large else None
+
+
+def highs_without_incumbent(model: Any, x: Any, time_limit_s: float | None) -> str:
+    """The status of a solved cvxpy model that has no assignment to read ('infeasible', 'time_limit'
+    under a limit, else 'error'), or '' when ``x`` holds one."""
+    import cvxpy as cp
+    if model.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return "infeasible"
+    if x.value is None:
+        return "time_limit" if time_limit_s is not None else "error"
     return ""
