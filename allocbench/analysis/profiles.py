@@ -341,8 +341,6 @@ def friedman(results: pd.DataFrame, hits: pd.DataFrame,
     different assignments tie), with Nemenyi's all-pairs post-hoc test (scikit-posthocs) and the
     critical difference at alpha = 0.05. None when fewer than three solvers or two blocks are
     comparable."""
-    from scipy.stats import friedmanchisquare
-
     from allocbench.analysis.metrics import flags
     if hits.empty:
         return None
@@ -368,6 +366,7 @@ def friedman(results: pd.DataFrame, hits: pd.DataFrame,
     if np.all(ranks.to_numpy() == ranks.to_numpy()[:, :1]):  # every block a complete tie: no evidence
         statistic, p = 0.0, 1.0
     else:
+        from scipy.stats import friedmanchisquare
         statistic, p = (float(v) for v in friedmanchisquare(*finite.T))
     import scikit_posthocs as sp
     nemenyi = sp.posthoc_nemenyi_friedman(pd.DataFrame(finite, columns=solvers))

@@ -4,6 +4,7 @@ record (a failure too), signals deferred, and every finished run kept in the sto
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import sys
@@ -143,8 +144,22 @@ class SchedulerError(RuntimeError):
     """The Dask scheduler cannot be used (not installed, not reachable, or lost)."""
 
 
-DASK_CONNECT_S = 10.0
+DASK_CONNECT_S = 10.0  # the default wait for a scheduler's answer; ALLOCBENCH_DASK_CONNECT_S sets another
 DASK_NO_WORKER_NOTICE_S = 20.0
+
+
+def _dask_connect_s() -> float:
+    """How long to wait for a Dask scheduler to answer: ``ALLOCBENCH_DASK_CONNECT_S`` or 10 s."""
+    text = os.environ.get("ALLOCBENCH_DASK_CONNECT_S", "").strip()
+    if not text:
+        return DASK_CONNECT_S
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = math.nan
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise SchedulerError(f"ALLOCBENCH_DASK_CONNECT_S must be a positive number of seconds, got {text!r}")
+    return seconds
 
 
 def _dask_client(scheduler: str) -> Any:
@@ -158,22 +173,23 @@ def _dask_client(scheduler: str) -> Any:
     except ImportError:
         raise SchedulerError("--scheduler needs dask.distributed: pip install 'allocbench[dask]'") from None
     outcome: dict[str, Any] = {}
+    wait_s = _dask_connect_s()
 
     def connect() -> None:
         try:
-            outcome["client"] = Client(scheduler, timeout=f"{DASK_CONNECT_S:g}s")
+            outcome["client"] = Client(scheduler, timeout=f"{wait_s:g}s")
         except Exception as exc:  # noqa: BLE001 - any failure to connect is one line for the user
             outcome["error"] = exc
     thread = threading.Thread(target=connect, daemon=True)
     thread.start()
-    thread.join(DASK_CONNECT_S + 5.0)
+    thread.join(wait_s + 5.0)
     if "error" in outcome:
         exc = outcome["error"]
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise SchedulerError(f"--scheduler: cannot connect to {scheduler}: {detail}") from None
     if "client" not in outcome:
         raise SchedulerError(f"--scheduler: no Dask scheduler answered at {scheduler} within "
-                             f"{DASK_CONNECT_S + 5:g} s (is it a Dask scheduler?)")
+                             f"{wait_s + 5:g} s (is it a Dask scheduler?)")
     client = outcome["client"]
     waited = 0.0
     while not client.scheduler_info().get("workers"):

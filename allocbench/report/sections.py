@@ -16,6 +16,13 @@ from allocbench.report.document import ReportContext
 from allocbench.report.markdown import interval_cell, markdown_table, md_text, success_cell
 
 
+def _table_section(frame: pd.DataFrame, title: str, intro: str, columns: dict[str, tuple[str, str]]) -> list[str]:
+    """A section that is one table: its heading, its intro and the table; nothing when the table is empty."""
+    if frame.empty:
+        return []
+    return [f"## {title}", "", intro, "", markdown_table(frame, columns)]
+
+
 def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame, alpha: float = 0.05) -> list[str]:
     """Per solver: in how many cells it differs significantly from the reference, which way, and in
     how many no difference was detected, with what power; cells whose sizes cannot reach the level
@@ -162,42 +169,34 @@ def ecdf(context: ReportContext) -> list[str]:
 
 def random_suite(context: ReportContext) -> list[str]:
     """The generated suite's heuristics by generator layout and size."""
-    tables = context.tables
-    if tables.suite.empty:
-        return []
-    out = ["## Random suite: heuristics by source and size", "",
-           "The instances that record where they come from (the generated `instances/random/` by their "
-           "layout, and problems converted from a published set, such as `gap or-library`), each run measured "
-           "against its instance's proven optimum, per source: problem family and layout (never pooled: their "
-           "gaps differ by orders of magnitude). `instance mean gaps` is the spread of the per-instance mean "
-           "gaps behind the pooled mean. Evaluations follow each solver's declared accounting (memetic-de "
-           "charges a swap delta 4/n of an evaluation), so read them with the wall time beside them.", ""]
-    out.append(markdown_table(tables.suite, {
-        "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
-        "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
-        "feasible": ("feasible", ""), "gap_mean": ("mean gap (feasible runs)", "%"),
-        "gap_at_most_mean": ("mean gap at most (no optimum)", "%"),
-        "instance_gap_min": ("instance mean gaps: min", "%"),
-        "instance_gap_median": ("median", "%"), "instance_gap_max": ("max", "%"), "gap_max": ("max gap", "%"),
-        "seconds_mean": ("mean s", ".4f")}))
-    return out
+    return _table_section(
+        context.tables.suite, "Random suite: heuristics by source and size",
+        "The instances that record where they come from (the generated `instances/random/` by their "
+        "layout, and problems converted from a published set, such as `gap or-library`), each run measured "
+        "against its instance's proven optimum, per source: problem family and layout (never pooled: their "
+        "gaps differ by orders of magnitude). `instance mean gaps` is the spread of the per-instance mean "
+        "gaps behind the pooled mean. Evaluations follow each solver's declared accounting (memetic-de "
+        "charges a swap delta 4/n of an evaluation), so read them with the wall time beside them.", {
+            "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+            "instances": ("instances", ""), "runs": ("runs", ""), "success_rate": ("success (gap <= 1e-9)", "%1"),
+            "feasible": ("feasible", ""), "gap_mean": ("mean gap (feasible runs)", "%"),
+            "gap_at_most_mean": ("mean gap at most (no optimum)", "%"),
+            "instance_gap_min": ("instance mean gaps: min", "%"),
+            "instance_gap_median": ("median", "%"), "instance_gap_max": ("max", "%"), "gap_max": ("max gap", "%"),
+            "seconds_mean": ("mean s", ".4f")})
 
 
 def equal_time(context: ReportContext) -> list[str]:
     """The suite's heuristics at the reference's wall time."""
-    tables = context.tables
-    if tables.equal_time.empty:
-        return []
-    out = ["## Random suite at equal wall time", "",
-           "Each heuristic's best-so-far at the same wall time: in every instance x model, the median time "
-           "paper-de's runs took there (`seconds`), read from the time-stamped best-so-far histories. "
-           "`no result` counts runs that had no feasible assignment by then.", ""]
-    out.append(markdown_table(tables.equal_time, {
-        "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
-        "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
-        "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
-        "no_result": ("no result", "")}))
-    return out
+    return _table_section(
+        context.tables.equal_time, "Random suite at equal wall time",
+        "Each heuristic's best-so-far at the same wall time: in every instance x model, the median time "
+        "paper-de's runs took there (`seconds`), read from the time-stamped best-so-far histories. "
+        "`no result` counts runs that had no feasible assignment by then.", {
+            "source": ("source", ""), "n_uavs": ("n", ""), "model": ("model", ""), "solver": ("solver", ""),
+            "runs": ("runs", ""), "seconds_median": ("seconds", ".4f"),
+            "success_rate": ("success (gap <= 1e-9) at that time", "%1"), "gap_mean": ("mean gap", "%"),
+            "no_result": ("no result", "")})
 
 
 def ert(context: ReportContext) -> list[str]:
@@ -223,21 +222,18 @@ def ranks(context: ReportContext) -> list[str]:
 
 def accounting(context: ReportContext) -> list[str]:
     """How each solver's work is counted."""
-    tables = context.tables
-    if tables.accounting.empty:
-        return []
-    out = ["## How each solver's work is counted", "",
-           "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
-           "no solver reports its own evaluations. Solvers marked *reads the matrix* also look at the cost "
-           "matrix directly; what they charge for that is their declared accounting, so compare them "
-           "with their wall time beside their evaluations.", ""]
-    frame = tables.accounting.copy()
+    frame = context.tables.accounting.copy()
     frame["reads"] = ["yes (declared)" if r["reads_costs"] and r["declared"] else
                       "yes (undeclared: not counted)" if r["reads_costs"] else "no"
                       for _, r in frame.iterrows()]
-    out.append(markdown_table(frame, {"solver": ("solver", ""), "kind": ("kind", ""),
-                                      "reads": ("reads the matrix", ""), "accounting": ("accounting", "")}))
-    return out
+    return _table_section(
+        frame, "How each solver's work is counted",
+        "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
+        "no solver reports its own evaluations. Solvers marked *reads the matrix* also look at the cost "
+        "matrix directly; what they charge for that is their declared accounting, so compare them "
+        "with their wall time beside their evaluations.", {
+            "solver": ("solver", ""), "kind": ("kind", ""), "reads": ("reads the matrix", ""),
+            "accounting": ("accounting", "")})
 
 
 def families(context: ReportContext) -> list[str]:
@@ -280,22 +276,26 @@ def every_cell(context: ReportContext) -> list[str]:
 
 def maps(context: ReportContext) -> list[str]:
     """Appendix: the allocation maps."""
-    if not context.plot_files.get("maps"):
-        return []
-    out = ["## Allocation maps", "", "Optimal assignments with the paths flown around the zones "
-           "(exact model where the instance has it; the paper's instances under the model the paper used, "
-           "with straight flights for the fast and euclidean models).", ""]
-    return out + [f"![map]({p})" for p in context.plot_files["maps"]] + [""]
+    return _plots_section(context, "maps", "Allocation maps",
+                          "Optimal assignments with the paths flown around the zones (exact model where the instance "
+                          "has it; the paper's instances under the model the paper used, with straight flights for "
+                          "the fast and euclidean models).")
 
 
 def convergence(context: ReportContext) -> list[str]:
     """Appendix: best-so-far convergence."""
-    if not context.plot_files.get("convergence"):
+    return _plots_section(context, "convergence", "Convergence",
+                          "Best-so-far relative gap to the proven optimum (log) against evaluations (log), from each "
+                          "solver's first evaluation: the median over its runs (line) and the quartiles (shaded); a "
+                          "run counts as infinitely far before its first evaluation and at 1e-10 once optimal.")
+
+
+def _plots_section(context: ReportContext, kind: str, title: str, intro: str) -> list[str]:
+    """A section that is a list of plots of one kind (``kind`` is also their alt text); nothing without any."""
+    files = context.plot_files.get(kind)
+    if not files:
         return []
-    out = ["## Convergence", "", "Best-so-far relative gap to the proven optimum (log) against evaluations "
-           "(log), from each solver's first evaluation: the median over its runs (line) and the quartiles "
-           "(shaded); a run counts as infinitely far before its first evaluation and at 1e-10 once optimal.", ""]
-    return out + [f"![convergence]({p})" for p in context.plot_files["convergence"]] + [""]
+    return [f"## {title}", "", intro, ""] + [f"![{kind}]({p})" for p in files] + [""]
 
 
 BEFORE_STUDIES = (header, figure_failures, time_limited, headline, failures, cross_checks, ecdf, random_suite,

@@ -132,10 +132,21 @@ def attainability_many(costs: NDArray[np.float64] | None, values: list[float], h
     # holds at least 50 assignments, or the widest
     start = np.maximum(np.maximum(half_width * 100, np.abs(nearest - v) * 2), 1e-12)
     ladder = start[:, None] * 2.0 ** np.arange(32)[None, :]
-    counts = enumerated.count_many((v[:, None] - ladder).ravel(), (v[:, None] + ladder).ravel()).reshape(ladder.shape)
-    enough = counts >= 50
-    pick = np.where(enough.any(axis=1), enough.argmax(axis=1), ladder.shape[1] - 1)
+    # climb the ladder a rung at a time, counting only the values that have not yet reached 50
+    # (each window is counted on its own, so this is the full ladder's result at a fraction of its cost)
+    pick = np.full(len(v), ladder.shape[1] - 1)
+    picked = np.zeros(len(v))
+    open_rows = np.arange(len(v))
+    for rung in range(ladder.shape[1]):
+        width = ladder[open_rows, rung]
+        counts = enumerated.count_many(v[open_rows] - width, v[open_rows] + width)
+        done = (counts >= 50) | (rung == ladder.shape[1] - 1)
+        pick[open_rows[done]] = rung
+        picked[open_rows[done]] = counts[done]
+        open_rows = open_rows[~done]
+        if not open_rows.size:
+            break
     rows = np.arange(len(v))
-    expected = counts[rows, pick] / (2 * ladder[rows, pick]) * (2 * half_width)
+    expected = picked / (2 * ladder[rows, pick]) * (2 * half_width)
     return [Attainability(float(v[k]), half_width, bool(matches[k] > 0), int(matches[k]), float(nearest[k]),
                           float(expected[k])) for k in range(len(v))]
