@@ -1,4 +1,5 @@
-"""The command line as a user meets it: real processes, exit codes, one-line errors, files written."""
+"""The command line as a user meets it: exit codes, one-line errors, files written. The entry point and
+the environment are tested in real processes; the rest call the same ``main`` in this process."""
 
 from __future__ import annotations
 
@@ -10,12 +11,14 @@ import sys
 
 import pandas as pd
 import pytest
-from helpers import PAPER, ROOT, simple_doc
+from helpers import PAPER, ROOT, cli_here, simple_doc
 
 EXACT = ["lsa", "ortools-lsa", "milp-cvxpy", "milp-ortools"]
 
 
-def cli(*args, cwd=None, env_extra=None):
+def cli(*args, cwd=None, env_extra=None, process=False):
+    if env_extra is None and not process:
+        return cli_here(*args, cwd=cwd)
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.update(env_extra or {})
     return subprocess.run([sys.executable, "-m", "allocbench.cli", *map(str, args)], capture_output=True,
@@ -59,7 +62,8 @@ def test_solve_json_uses_null_for_idle_uavs(write_instance):
 
 
 def test_solve_paper_de_json_reproducible(write_instance):
-    a = json.loads(cli("solve", PAPER / "simple-r5.json", "--solver", "paper-de", "--seed", "7", "--json").stdout)
+    a = json.loads(cli("solve", PAPER / "simple-r5.json", "--solver", "paper-de", "--seed", "7", "--json",
+                       process=True).stdout)
     b = json.loads(cli("solve", PAPER / "simple-r5.json", "--solver", "paper-de", "--seed", "7", "--json").stdout)
     assert a["cost"] == b["cost"] and a["assignment"] == b["assignment"] and a["nfe"] == 20000
 
@@ -209,7 +213,7 @@ def test_matrix_and_solve_start_up_without_heavy_packages(verb):
 
 
 def test_bare_allocbench_prints_the_usage_and_every_verb():
-    proc = cli()
+    proc = cli(process=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     for verb in ("run", "solve", "matrix", "generate", "check", "solvers", "compare", "export", "scaling"):
         assert verb in proc.stderr

@@ -18,6 +18,9 @@ from allocbench.analysis.significance import a12, cell_stream, compare_samples, 
 
 
 def cli(*args, extra_path=None):
+    """The command in this process, or as a new interpreter when it must import plug-in modules."""
+    if extra_path is None:
+        return cli_here(*args)
     path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
     return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
                           env=dict(os.environ, PYTHONPATH=path), timeout=600)

@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import itertools
-import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import ROOT, simple_doc
+from helpers import ROOT, cli_here, simple_doc
 
 import allocbench
 from allocbench.studies.attainability import AssignmentCosts, attainability_many, printed_half_width
@@ -19,9 +15,7 @@ from allocbench.studies.rounding import check_summary
 
 
 def cli(*args):
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
-                          env=env, timeout=600)
+    return cli_here(*args)
 
 
 def all_costs(costs):

@@ -10,12 +10,13 @@ import pytest
 from helpers import PAPER, simple_doc
 
 from allocbench import cli
+from allocbench.core.result import SolveResult
 from allocbench.harness.execution import execute
 from allocbench.harness.planning import derive_seed, find_instance_files, plan_runs
 from allocbench.harness.store import ResultStore
 from allocbench.harness.sweep import SweepConfig, run_sweep
 from allocbench.solvers import SOLVERS
-from allocbench.solvers.base import SolveResult, register
+from allocbench.solvers.base import register
 
 
 @pytest.fixture

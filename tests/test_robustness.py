@@ -17,16 +17,20 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import ROOT, reseal, simple_doc
+from helpers import ROOT, cli_here, reseal, simple_doc
 
 import allocbench
 from allocbench.certify.certificate import certify, potentials, verify
 
 
-def cli(*args, extra_path=None, cwd=None, timeout=600):
+def cli(*args, extra_path=None, cwd=None, timeout=600, env_extra=None, process=False):
+    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter for tests of the
+    process itself, of its environment, or of plug-in modules it must import (``extra_path``)."""
+    if extra_path is None and env_extra is None and not process:
+        return cli_here(*args, cwd=cwd)
     path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
     return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, env=dict(os.environ, PYTHONPATH=path), timeout=timeout)
+                          cwd=cwd, env=dict(os.environ, PYTHONPATH=path, **(env_extra or {})), timeout=timeout)
 
 
 @pytest.fixture
@@ -292,14 +296,28 @@ def test_a_tcp_service_that_is_not_dask_is_one_line_not_a_hang(folder, tmp_path)
     thread.start()
     try:
         start = time.monotonic()
+        # a short wait for the answer (10 s by default): the hard deadline is what is tested
         proc = cli("run", "--instances", folder, "--out", tmp_path / "o", "--solvers", "lsa",
-                   "--scheduler", f"tcp://127.0.0.1:{port}", "--no-plots", timeout=120)
-        assert time.monotonic() - start < 60
+                   "--scheduler", f"tcp://127.0.0.1:{port}", "--no-plots", timeout=120,
+                   env_extra={"ALLOCBENCH_DASK_CONNECT_S": "2"})
+        assert time.monotonic() - start < 40
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--scheduler" in proc.stderr, proc.stderr
+        assert held, "the service was never reached"
     finally:
         stop.set()
         thread.join()
         server.close()
+
+
+@pytest.mark.parametrize("value", ["soon", "0", "-3", "nan"])
+def test_a_bad_dask_connect_wait_is_one_line_naming_it(folder, tmp_path, monkeypatch, value):
+    pytest.importorskip("distributed")
+    monkeypatch.setenv("ALLOCBENCH_DASK_CONNECT_S", value)
+    proc = cli_here("run", "--instances", folder, "--out", tmp_path / "o", "--solvers", "lsa",
+                    "--scheduler", "tcp://127.0.0.1:9", "--no-plots")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "ALLOCBENCH_DASK_CONNECT_S must be a positive number of seconds" in proc.stderr
+    assert repr(value) in proc.stderr
 
 
 def test_tls_without_a_configuration_is_one_line(folder, tmp_path):

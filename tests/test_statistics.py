@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import cli_here, run_cli
+from helpers import cli_here
 from scipy.stats import fisher_exact, mannwhitneyu, permutation_test
 
 from allocbench.analysis.columns import RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS, readme_with_columns
@@ -151,7 +151,7 @@ def small_sweep(tmp_path_factory):
         (inst / f"m{k}.json").write_text(json.dumps({"name": f"m{k}", "costs": rng.uniform(1, 50, (6, 6)).tolist()}))
     (inst / "g.json").write_text(json.dumps({"name": "g", "problem": "gap", "costs": rng.uniform(1, 9, (2, 5)).tolist(),
                                              "weights": rng.uniform(1, 4, (2, 5)).tolist(), "capacities": [7, 7]}))
-    proc = run_cli("run", "--instances", inst, "--out", root / "o", "--solvers", "lsa", "paper-de", "greedy",
+    proc = cli_here("run", "--instances", inst, "--out", root / "o", "--solvers", "lsa", "paper-de", "greedy",
                    "random-search", "gap-tabu", "milp-cvxpy", "--runs", "3", "--budget", "300", "--quiet")
     assert proc.returncode in (0, 1), proc.stderr
     return root / "o"
@@ -163,7 +163,7 @@ def test_integer_columns_read_back_as_integers_and_seed_pastes(small_sweep):
         assert pd.api.types.is_integer_dtype(results[column]), column
     assert "." not in (small_sweep / "results.csv").read_text().split("\n")[1].split(",")[3]
     run = results[(results["solver"] == "paper-de") & (results["instance"] == "m1")].iloc[1]
-    proc = run_cli("solve", small_sweep.parent / "inst" / "m1.json", "--solver", "paper-de", "--budget", "300",
+    proc = cli_here("solve", small_sweep.parent / "inst" / "m1.json", "--solver", "paper-de", "--budget", "300",
                    "--seed", str(run["seed"]), "--model", run["model"])
     assert proc.returncode == 0, proc.stderr
     assert f"{run['cost']:.6f}" in proc.stdout  # the pasted seed reproduces the run
@@ -183,7 +183,7 @@ def test_report_opens_with_the_summary_and_keeps_the_paper_apart(small_sweep):
 
 def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_sweep, tmp_path):
     other = tmp_path / "b"
-    proc = run_cli("run", "--instances", small_sweep.parent / "inst", "--out", other, "--solvers", "lsa", "paper-de",
+    proc = cli_here("run", "--instances", small_sweep.parent / "inst", "--out", other, "--solvers", "lsa", "paper-de",
                    "--runs", "3", "--budget", "60", "--no-plots", "--quiet")
     assert proc.returncode in (0, 1), proc.stderr
     proc = cli_here("compare", small_sweep, other, "--out", tmp_path / "c")

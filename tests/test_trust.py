@@ -14,13 +14,17 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import ROOT, reseal, simple_doc
+from helpers import ROOT, cli_here, reseal, simple_doc
 
 import allocbench
 from allocbench.core.problem import BudgetExhausted, Problem, private_copy
 
 
-def cli(*args, cwd=None, extra_path=None):
+def cli(*args, cwd=None, extra_path=None, process=False):
+    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter when the test is
+    of the process itself or of plug-in modules it must import afresh (``extra_path``, ``process``)."""
+    if extra_path is None and not process:
+        return cli_here(*args, cwd=cwd)
     path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
     return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, env=dict(os.environ, PYTHONPATH=path), timeout=600)
@@ -155,8 +159,8 @@ def test_lsa_solves_its_own_copy_and_leaves_the_problem_alone():
 def test_solvers_list_shows_every_accounting():
     out = cli("solvers")
     assert out.returncode == 0
-    # the built-in ones: a test module may have registered solvers of its own in this process
-    assert out.stdout.count("accounting:") == sum(spec.builtin for spec in allocbench.SOLVERS.values())
+    # every solver registered in this process: the built-in ones and those test modules registered
+    assert out.stdout.count("accounting:") == len(allocbench.SOLVERS)
     assert "charged 4/n of an evaluation" in out.stdout and "reads the matrix directly" in out.stdout
 
 
