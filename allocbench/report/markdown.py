@@ -95,3 +95,12 @@ def interval_cell(value: Any, low: Any, high: Any, spec: str) -> str:
     if low is None or (isinstance(low, float) and math.isnan(low)):
         return text
     return f"{text} [{fmt(low, spec)}, {fmt(high, spec)}]"
+
+
+def table_section(frame: pd.DataFrame, title: str, intro: str, columns: dict[str, tuple[str, str]],
+                  level: int = 2) -> list[str]:
+    """A section that opens with one table: its heading (``level`` #'s), its intro and the table;
+    nothing when the table is empty."""
+    if frame.empty:
+        return []
+    return [f"{'#' * level} {title}", "", intro, "", markdown_table(frame, columns)]

@@ -13,14 +13,7 @@ from allocbench.analysis.significance import GAP_TESTS
 from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
 from allocbench.report import anytime as anytime_report
 from allocbench.report.document import ReportContext
-from allocbench.report.markdown import interval_cell, markdown_table, md_text, success_cell
-
-
-def _table_section(frame: pd.DataFrame, title: str, intro: str, columns: dict[str, tuple[str, str]]) -> list[str]:
-    """A section that is one table: its heading, its intro and the table; nothing when the table is empty."""
-    if frame.empty:
-        return []
-    return [f"## {title}", "", intro, "", markdown_table(frame, columns)]
+from allocbench.report.markdown import interval_cell, markdown_table, md_text, success_cell, table_section
 
 
 def _tests_lines(tests: pd.DataFrame, reference: str, results: pd.DataFrame, alpha: float = 0.05) -> list[str]:
@@ -169,7 +162,7 @@ def ecdf(context: ReportContext) -> list[str]:
 
 def random_suite(context: ReportContext) -> list[str]:
     """The generated suite's heuristics by generator layout and size."""
-    return _table_section(
+    return table_section(
         context.tables.suite, "Random suite: heuristics by source and size",
         "The instances that record where they come from (the generated `instances/random/` by their "
         "layout, and problems converted from a published set, such as `gap or-library`), each run measured "
@@ -188,7 +181,7 @@ def random_suite(context: ReportContext) -> list[str]:
 
 def equal_time(context: ReportContext) -> list[str]:
     """The suite's heuristics at the reference's wall time."""
-    return _table_section(
+    return table_section(
         context.tables.equal_time, "Random suite at equal wall time",
         "Each heuristic's best-so-far at the same wall time: in every instance x model, the median time "
         "paper-de's runs took there (`seconds`), read from the time-stamped best-so-far histories. "
@@ -226,7 +219,7 @@ def accounting(context: ReportContext) -> list[str]:
     frame["reads"] = ["yes (declared)" if r["reads_costs"] and r["declared"] else
                       "yes (undeclared: not counted)" if r["reads_costs"] else "no"
                       for _, r in frame.iterrows()]
-    return _table_section(
+    return table_section(
         frame, "How each solver's work is counted",
         "The harness counts every `evaluate` a solver makes and records the best-so-far history itself; "
         "no solver reports its own evaluations. Solvers marked *reads the matrix* also look at the cost "

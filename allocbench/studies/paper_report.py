@@ -9,7 +9,7 @@ from typing import Any
 
 import pandas as pd
 
-from allocbench.report.markdown import markdown_table, md_text, success_cell
+from allocbench.report.markdown import markdown_table, md_text, success_cell, table_section
 
 
 def _paper_sentences(reference: pd.DataFrame, verdicts: pd.DataFrame) -> list[str]:
@@ -77,19 +77,19 @@ def _attainability_lines(paper: Any) -> list[str]:
 
 def _summary_check_lines(checks: pd.DataFrame) -> list[str]:
     """The paper's summary rows against what rounding its per-run values can explain."""
-    if checks.empty:
+    out = table_section(
+        checks, "The paper's summary rows against its own per-run values",
+        "Each stated statistic is recomputed from the per-run values it summarises. Those values are printed "
+        "to a few decimals, so a statistic may differ from them by as much as rounding can cause: `bound` is "
+        "that largest difference (half a unit in the last decimal for best, worst, mean and median; for the "
+        "variance, the exact bound from the values' spread). Means and variances are tried as written; the "
+        "variance both as sample (n - 1) and population (n); the median under each common convention.", {
+            "instance": ("instance", ""), "statistic": ("statistic", ""), "stated": ("stated", ".4f"),
+            "computed": ("recomputed", ".4f"), "convention": ("convention that fits best", ""),
+            "difference": ("difference", "+.4f"), "bound": ("rounding bound", ".4f"),
+            "consistent": ("within the bound", "")}, level=3)
+    if not out:
         return []
-    out = ["### The paper's summary rows against its own per-run values", "",
-           "Each stated statistic is recomputed from the per-run values it summarises. Those values are printed "
-           "to a few decimals, so a statistic may differ from them by as much as rounding can cause: `bound` is "
-           "that largest difference (half a unit in the last decimal for best, worst, mean and median; for the "
-           "variance, the exact bound from the values' spread). Means and variances are tried as written; the "
-           "variance both as sample (n - 1) and population (n); the median under each common convention.", ""]
-    out.append(markdown_table(checks, {
-        "instance": ("instance", ""), "statistic": ("statistic", ""), "stated": ("stated", ".4f"),
-        "computed": ("recomputed", ".4f"), "convention": ("convention that fits best", ""),
-        "difference": ("difference", "+.4f"), "bound": ("rounding bound", ".4f"),
-        "consistent": ("within the bound", "")}))
     for _, c in checks[~checks["consistent"].astype(bool)].iterrows():
         out.append(f"- **{md_text(c['instance'])}**: the stated {c['statistic']} {c['stated']:.4f} is not the "
                    f"{c['convention']} of its {c['runs']} printed values ({c['computed']:.4f}): the difference "
@@ -107,16 +107,17 @@ def _summary_check_lines(checks: pd.DataFrame) -> list[str]:
 def _sensitivity_lines(frame: pd.DataFrame) -> list[str]:
     if frame.empty:
         return []
-    out = ["## Which reading of the paper's DE changes the result", "",
-           "The paper leaves some choices of its DE open. Each reading ran beside the faithful default on the "
-           "paper's instances, with its own seeds. Success is reaching the proven optimum within 1e-9 (relative); "
-           "`p` is Fisher's exact test of the difference from the default's success count.", ""]
     frame = frame.copy()
     frame["success"] = [success_cell(r) for _, r in frame.iterrows()]
-    out.append(markdown_table(frame, {
-        "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "reading": ("reading", ""),
-        "runs": ("runs", ""), "success": ("success (gap <= 1e-9) [95% CI]", ""), "gap_mean": ("mean gap", "%"),
-        "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"), "fisher_p": ("p vs default", ".3g")}))
+    out = table_section(
+        frame, "Which reading of the paper's DE changes the result",
+        "The paper leaves some choices of its DE open. Each reading ran beside the faithful default on the "
+        "paper's instances, with its own seeds. Success is reaching the proven optimum within 1e-9 (relative); "
+        "`p` is Fisher's exact test of the difference from the default's success count.", {
+            "instance": ("instance", ""), "model": ("model", ""), "solver": ("solver", ""), "reading": ("reading", ""),
+            "runs": ("runs", ""), "success": ("success (gap <= 1e-9) [95% CI]", ""), "gap_mean": ("mean gap", "%"),
+            "nfe_mean": ("mean evals", ".0f"), "seconds_mean": ("mean s", ".4f"),
+            "fisher_p": ("p vs default", ".3g")})
     significant = frame[frame["fisher_p"] < 0.05]
     if significant.empty:
         from allocbench.analysis.significance import power_large
