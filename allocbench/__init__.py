@@ -9,10 +9,10 @@ __version__ = "0.2.0"
 
 # Where each public name lives. They load on first use, so `allocbench matrix` does not pay for the
 # solvers' imports (scipy.optimize, the registry) it never calls.
-_PUBLIC = {"solve": "api", "cost_matrix": "instances.cost_matrix", "ProblemData": "core.family",
-           "problem_data": "families", "Family": "core.family", "register_family": "core.family",
-           "get_family": "core.family", "Checked": "core.family", "Verdict": "core.family",
-           "check_solution": "families", "Instance": "instances.instance_file",
+_PUBLIC = {"solve": "api", "cost_matrix": "instances.cost_matrix", "leg_matrix": "instances.cost_matrix",
+           "ProblemData": "core.family", "problem_data": "families", "Family": "core.family",
+           "register_family": "core.family", "get_family": "core.family", "Checked": "core.family",
+           "Verdict": "core.family", "check_solution": "families", "Instance": "instances.instance_file",
            "InstanceError": "instances.instance_file", "load_instance": "instances.instance_file",
            "BudgetExhausted": "core.problem", "Problem": "core.problem",
            "SOLVERS": "solvers", "AssignmentProblem": "solvers", "SolveResult": "solvers"}

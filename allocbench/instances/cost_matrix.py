@@ -50,6 +50,35 @@ def one_way_matrix(instance: Instance, model: str = "exact", clearance: float | 
         if clearance:
             raise ValueError(f"{instance.path}: clearance: has no meaning for a matrix-only instance")
         return np.array(instance.costs, dtype=float)
+    return _flights(instance, model, clearance, instance.uavs, instance.tasks)
+
+
+def leg_matrix(instance: Instance, model: str = "exact", clearance: float | None = None) -> NDArray[np.float64]:
+    """Every leg a tour can fly: the square matrix over the bases, then the tasks, under ``model``.
+
+    Row and column ``i < n_uavs`` is UAV i's base (``uavs[i]``), ``n_uavs + j`` is task j; entry
+    (a, b) is the flight from point a to point b under the same geometry as :func:`cost_matrix`
+    (straight line, the paper's Eq. (9), or the exact shortest path around every zone), so a
+    base-to-task entry equals the one-way cost of that pair. Flights are symmetric: each entry is
+    the shorter of the two directions as computed (they differ by rounding, ~1e-12 relative), and
+    the diagonal is 0.
+
+    Raises ValueError ``FILE: field: problem`` for a matrix-only instance (it has no points to fly
+    between) and for the same bad models and clearances as :func:`cost_matrix`.
+    """
+    if instance.is_matrix:
+        raise ValueError(f"{instance.path}: costs: a matrix-only instance has no points to fly legs between "
+                         "(give uavs and tasks)")
+    points = np.vstack([instance.uavs, instance.tasks])
+    legs = _flights(instance, model, clearance, points, points)
+    legs = np.minimum(legs, legs.T)
+    np.fill_diagonal(legs, 0.0)
+    return legs
+
+
+def _flights(instance: Instance, model: str, clearance: float | None, starts: NDArray[np.float64],
+             ends: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The flight lengths from each of ``starts`` (rows) to each of ``ends`` of a coordinate instance."""
     margin = instance.clearance if clearance is None else float(clearance)
     radii = instance.zone_radii + margin
     if margin:
@@ -60,19 +89,19 @@ def one_way_matrix(instance: Instance, model: str = "exact", clearance: float | 
     # Work at unit scale: squared distances neither overflow nor underflow at any magnitude, and a
     # power-of-two scale is exact, so every relative tolerance means the same at every scale.
     scale = _unit_scale(instance.uavs, instance.tasks, instance.zone_centers, radii)
-    uavs, tasks, centers = instance.uavs / scale, instance.tasks / scale, instance.zone_centers / scale
+    starts, ends, centers = starts / scale, ends / scale, instance.zone_centers / scale
     if model == "euclidean":
         from allocbench.geometry.straight import euclidean_matrix
-        return euclidean_matrix(uavs, tasks) * scale
+        return euclidean_matrix(starts, ends) * scale
     if model == "fast":
         from allocbench.geometry.straight import fast_matrix
-        return fast_matrix(uavs, tasks, centers, radii / scale) * scale
+        return fast_matrix(starts, ends, centers, radii / scale) * scale
     if model == "exact":
         if instance.n_zones > MAX_EXACT_ZONES:
             raise ValueError(f"{instance.path}: zones: the exact model handles at most {MAX_EXACT_ZONES} zones "
                              f"(this instance has {instance.n_zones}; at 300 it already takes about 20 s); use "
                              "model fast, or fewer zones")
         from allocbench.geometry.shortest_paths import exact_matrix
-        return exact_matrix(uavs, tasks, centers, radii / scale) * scale
+        return exact_matrix(starts, ends, centers, radii / scale) * scale
     raise ValueError(f"{instance.path}: model: unknown model {model!r} "
                      f"(expected one of {', '.join(GEOMETRIC_MODELS)})")
