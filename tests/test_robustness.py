@@ -23,10 +23,10 @@ import allocbench
 from allocbench.certify.certificate import certify, potentials, verify
 
 
-def cli(*args, extra_path=None, cwd=None, timeout=600, env_extra=None, process=False):
-    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter for tests of the
-    process itself, of its environment, or of plug-in modules it must import (``extra_path``)."""
-    if extra_path is None and env_extra is None and not process:
+def cli(*args, extra_path=None, cwd=None, timeout=600, env_extra=None):
+    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter for tests of its
+    environment (``env_extra``) or of plug-in modules it must import (``extra_path``)."""
+    if extra_path is None and env_extra is None:
         return cli_here(*args, cwd=cwd)
     path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
     return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,

@@ -20,10 +20,10 @@ import allocbench
 from allocbench.core.problem import BudgetExhausted, Problem, private_copy
 
 
-def cli(*args, cwd=None, extra_path=None, process=False):
-    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter when the test is
-    of the process itself or of plug-in modules it must import afresh (``extra_path``, ``process``)."""
-    if extra_path is None and not process:
+def cli(*args, cwd=None, extra_path=None):
+    """The command in this process (:func:`helpers.cli_here`), or as a new interpreter when it must
+    import plug-in modules afresh (``extra_path``); the process tests here start their own."""
+    if extra_path is None:
         return cli_here(*args, cwd=cwd)
     path = os.pathsep.join(p for p in (str(ROOT), extra_path, os.environ.get("PYTHONPATH")) if p)
     return subprocess.run([sys.executable, "-m", "allocbench", *map(str, args)], capture_output=True, text=True,
