@@ -179,3 +179,29 @@ def test_open_tours_need_only_the_way_out():
     from allocbench.instances.instance_file import InstanceError
     with pytest.raises(InstanceError, match=r"tasks\[1\]"):
         parse(ranges=[7.3, 7.3])  # there and back: 11.3 at the least
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan", "prize"])
+def test_the_milp_agrees_with_the_exhaustive_optimum(objective):
+    from allocbench.solvers.exact.routing_milp import solve_routing_milp
+    rng = np.random.default_rng(5)
+    for case in range(8):
+        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(2, 7))
+        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
+        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        # ranges tight enough that tasks are skipped or instances infeasible; a time limit on some
+        data = RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
+                           ranges=np.full(n_uavs, 14.0) if case % 4 else None,
+                           time_limits=np.full(n_uavs, 12.0) if case % 3 == 0 else None,
+                           prizes=rng.integers(1, 10, n_tasks).astype(float),
+                           speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+        exhaustive = enumerate_best(data)
+        milp = solve_routing_milp(data)
+        if exhaustive is None:
+            assert milp.status == "infeasible", milp
+            continue
+        assert milp.status == "optimal", milp
+        checked = check_tours(data, milp.entries)  # the engine's solution, scored by the independent check
+        assert checked.feasible, (milp, checked)
+        assert checked.cost == pytest.approx(exhaustive[0].cost, rel=1e-7, abs=1e-9), (case, milp, exhaustive)
+        assert checked.total == pytest.approx(exhaustive[0].total, rel=1e-7, abs=1e-9), (case, milp, exhaustive)
