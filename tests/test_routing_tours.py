@@ -205,3 +205,36 @@ def test_the_milp_agrees_with_the_exhaustive_optimum(objective):
         assert checked.feasible, (milp, checked)
         assert checked.cost == pytest.approx(exhaustive[0].cost, rel=1e-7, abs=1e-9), (case, milp, exhaustive)
         assert checked.total == pytest.approx(exhaustive[0].total, rel=1e-7, abs=1e-9), (case, milp, exhaustive)
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan"])
+def test_the_split_is_the_best_of_every_cut_of_the_giant_tour(objective):
+    from allocbench.solvers.heuristics.routing_split import split
+    rng = np.random.default_rng(21)
+    for case in range(30):
+        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(1, 8))
+        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
+        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        data = RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
+                           ranges=np.full(n_uavs, 20.0) if case % 3 else None,
+                           time_limits=np.full(n_uavs, 15.0) if case % 4 == 0 else None,
+                           speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+        order = [int(j) for j in rng.permutation(n_tasks)]
+        naive = None
+        for cuts in itertools.combinations_with_replacement(range(n_tasks + 1), n_uavs - 1):
+            bounds = [0, *cuts, n_tasks]
+            entries = encode([order[a:b] for a, b in zip(bounds[:-1], bounds[1:])], n_tasks)
+            checked = check_tours(data, entries)
+            if checked.feasible and (naive is None or better(data, checked, naive)):
+                naive = checked
+        found = split(data, order)
+        if naive is None:
+            assert found is None, case
+            continue
+        checked = check_tours(data, found)
+        assert checked.feasible, (case, found, checked)
+        assert checked.cost == pytest.approx(naive.cost, rel=1e-12), case
+        assert checked.total == pytest.approx(naive.total, rel=1e-12), case
+        # the tours keep the giant tour's order
+        flown = [j for j in found if j != -1]
+        assert flown == order
