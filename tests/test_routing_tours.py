@@ -238,3 +238,27 @@ def test_the_split_is_the_best_of_every_cut_of_the_giant_tour(objective):
         # the tours keep the giant tour's order
         flown = [j for j in found if j != -1]
         assert flown == order
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan"])
+def test_cpsat_agrees_with_the_exhaustive_optimum_to_its_rounding(objective):
+    from allocbench.solvers.exact.routing_cpsat import solve_routing_cpsat
+    rng = np.random.default_rng(9)
+    for case in range(8):
+        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(2, 7))
+        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
+        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        data = RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
+                           ranges=np.full(n_uavs, 14.0) if case % 4 else None,
+                           time_limits=np.full(n_uavs, 12.0) if case % 3 == 0 else None,
+                           speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+        exhaustive = enumerate_best(data)
+        found = solve_routing_cpsat(data)
+        if exhaustive is None:
+            assert found.status == "infeasible", found
+            continue
+        assert found.status == "optimal", found
+        checked = check_tours(data, found.entries)
+        assert checked.feasible and found.value == checked.cost
+        assert checked.cost == pytest.approx(exhaustive[0].cost, rel=max(found.exact_to, 1e-12)), (case, found)
+        assert found.bound <= exhaustive[0].cost  # the reported bound holds for the true legs

@@ -1,0 +1,141 @@
+"""Routing with CP-SAT's circuit constraint (issue 25, work in progress): one ``AddCircuit`` per UAV over
+its base (node 0) and the tasks, a self-loop marking a task the UAV does not fly (or, on the base, a UAV
+that stays home).
+
+CP-SAT needs integers: every leg is scaled so that the longest is ``RESOLUTION`` and rounded. The
+solution is scored again from the true legs by :func:`allocbench.families.routing_tours.check_tours`;
+limits use the legs rounded *up*, so a tour CP-SAT accepts is within its true limits (one that lies
+within rounding of a limit may be refused: the engine is then not exact there, and says so in
+``exact_to``). A bound on the scaled problem bounds the true optimum only up to the rounding of the
+arcs a solution uses, so CP-SAT's optimality is reported with that tolerance, never as a zero gap.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from allocbench.families.routing_tours import RoutingData, check_tours, encode
+
+RESOLUTION = 10 ** 7  # the longest leg in scaled units
+WORKERS = 2  # this machine's cores; CP-SAT is a portfolio
+
+
+@dataclass(frozen=True)
+class RoutingCpsatResult:
+    """The engine's claim: status, encoded solution, its true value, a true lower bound on the first
+    objective (upper for prize), and the relative tolerance to which "optimal" holds."""
+
+    status: str
+    entries: tuple[int, ...] | None
+    value: float
+    bound: float
+    exact_to: float
+    message: str
+
+
+def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) -> RoutingCpsatResult:
+    """Routing by CP-SAT (total and makespan; see the module docstring)."""
+    from ortools.sat.python import cp_model
+    if data.objective not in ("total", "makespan"):
+        return RoutingCpsatResult("error", None, math.nan, math.nan, math.nan,
+                                  f"objective {data.objective!r} is not modelled in CP-SAT yet")
+    start = time.perf_counter()
+    m, n = data.n_tasks, data.n_uavs
+    finite = data.legs[np.isfinite(data.legs)]
+    scale = RESOLUTION / max(float(finite.max()) if finite.size else 1.0, 1e-300)
+    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
+    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
+    model = cp_model.CpModel()
+    visits = [[None] * m for _ in range(n)]
+    lengths, times, slack = [], [], 0.0
+    chosen_arcs: list[list[tuple[int, int, object]]] = []
+    for k in range(n):
+        nodes = [k] + [n + j for j in range(m)]
+        legs = data.legs[np.ix_(nodes, nodes)].astype(float)
+        if data.open:
+            legs[1:, 0] = 0.0
+        arcs, length_terms, limit_terms, time_terms = [], [], [], []
+        for a in range(m + 1):
+            for b in range(m + 1):
+                if a == b or not math.isfinite(legs[a, b]):
+                    continue
+                literal = model.NewBoolVar(f"x{k}_{a}_{b}")
+                arcs.append((a, b, literal))
+                length_terms.append(round(legs[a, b] * scale) * literal)
+                limit_terms.append(math.ceil(legs[a, b] * scale) * literal)
+                time_terms.append(round(legs[a, b] * scale / speeds[k]) * literal)
+        home = model.NewBoolVar(f"home{k}")
+        arcs.append((0, 0, home))
+        for j in range(m):
+            skip = model.NewBoolVar(f"skip{k}_{j}")
+            arcs.append((j + 1, j + 1, skip))
+            visits[k][j] = skip.Not()
+            model.AddImplication(home, skip)
+        model.AddCircuit(arcs)
+        chosen_arcs.append([(a, b, lit) for a, b, lit in arcs if a != b])
+        length = sum(length_terms)
+        service = sum(round(services[j] * scale) * visits[k][j] for j in range(m))
+        lengths.append(length)
+        times.append(sum(time_terms) + service)
+        if data.ranges is not None:
+            model.Add(sum(limit_terms) <= math.floor(float(data.ranges[k]) * scale))
+        if data.time_limits is not None:
+            ceil_time = sum(math.ceil(legs[a, b] * scale / speeds[k]) * lit for a, b, lit in arcs if a != b)
+            ceil_service = sum(math.ceil(services[j] * scale) * visits[k][j] for j in range(m))
+            model.Add(ceil_time + ceil_service <= math.floor(float(data.time_limits[k]) * scale))
+        slack += 0.5 * (m + 1) * max(1.0, 1.0 / speeds[k])
+    for j in range(m):
+        model.AddExactlyOne(visits[k][j] for k in range(n))
+    total = sum(lengths)
+    if data.objective == "total":
+        first = total
+    else:
+        first = model.NewIntVar(0, 10 ** 15, "makespan")
+        for t in times:
+            model.Add(first >= t)
+    model.Minimize(first)
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = WORKERS
+    if time_limit_s is not None:
+        solver.parameters.max_time_in_seconds = float(time_limit_s)
+    status = solver.Solve(model)
+    if status == cp_model.INFEASIBLE:
+        return RoutingCpsatResult("infeasible", None, math.nan, math.nan, math.nan,
+                                  "CP-SAT: no tours within the limits (rounded up)")
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        stopped = "time_limit" if time_limit_s is not None else "error"
+        return RoutingCpsatResult(stopped, None, math.nan, math.nan, math.nan, f"CP-SAT {solver.StatusName(status)}")
+    optimal = status == cp_model.OPTIMAL
+    # a true bound: the scaled bound less what rounding the used arcs can have taken off
+    bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
+    if data.objective == "makespan" and optimal:
+        model.Add(first <= round(solver.ObjectiveValue()))
+        model.Minimize(total)
+        remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
+        if remaining is not None:
+            solver.parameters.max_time_in_seconds = remaining
+        status = solver.Solve(model)
+        optimal = status == cp_model.OPTIMAL
+        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            return RoutingCpsatResult("error", None, math.nan, bound, math.nan, "CP-SAT: the tie-break found nothing")
+    tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
+    entries = encode(tours, m)
+    checked = check_tours(data, entries)
+    exact_to = slack / max(1.0, abs(checked.cost) * scale)
+    message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}); "
+               f"{time.perf_counter() - start:.3f} s")
+    return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
+
+
+def _tour(solver, arcs: list[tuple[int, int, object]], m: int) -> list[int]:
+    """A UAV's tasks in flying order, read from its chosen arcs (node 0 its base)."""
+    successor = {a: b for a, b, literal in arcs if solver.BooleanValue(literal)}
+    tour, node = [], successor.get(0, 0)
+    while node != 0 and len(tour) <= m:
+        tour.append(node - 1)
+        node = successor[node]
+    return tour
