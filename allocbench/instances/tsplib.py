@@ -1,0 +1,71 @@
+"""TSPLIB coordinate files (EUC_2D, NODE_COORD_SECTION) as routing instances (issue 25, work in
+progress): mTSPLib's min-max multiple TSP puts every salesman at node 1 and flies the other nodes,
+with unrounded Euclidean distances (Necula et al., 2015)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+SUPPORTED_EDGE_TYPES = ("EUC_2D",)
+
+
+def read_tsplib(path: str | Path) -> tuple[str, list[tuple[float, float]]]:
+    """(name, coordinates in node order) of a TSPLIB file; ValueError ``FILE: KEY: problem``."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="ascii").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read it as a TSPLIB file ({exc.__class__.__name__})") from None
+    header: dict[str, str] = {}
+    coords: dict[int, tuple[float, float]] = {}
+    in_coords = False
+    for number, raw in enumerate(lines, start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line == "EOF":
+            break
+        if line == "NODE_COORD_SECTION":
+            in_coords = True
+            continue
+        if not in_coords:
+            key, colon, value = line.partition(":")
+            if not colon:
+                raise ValueError(f"{path}: line {number}: expected 'KEY : VALUE' or NODE_COORD_SECTION, got {line!r}")
+            header[key.strip().upper()] = value.strip()
+            continue
+        parts = line.split()
+        try:
+            node, x, y = int(parts[0]), float(parts[1]), float(parts[2])
+        except (IndexError, ValueError):
+            raise ValueError(f"{path}: line {number}: expected 'node x y', got {line!r}") from None
+        if node in coords:
+            raise ValueError(f"{path}: line {number}: node {node} is given twice")
+        coords[node] = (x, y)
+    kind = header.get("EDGE_WEIGHT_TYPE", "")
+    if kind not in SUPPORTED_EDGE_TYPES:
+        raise ValueError(f"{path}: EDGE_WEIGHT_TYPE: {kind or 'missing'}; only {', '.join(SUPPORTED_EDGE_TYPES)} "
+                         "coordinates are read")
+    if "DIMENSION" in header and header["DIMENSION"] != str(len(coords)):
+        raise ValueError(f"{path}: DIMENSION: says {header['DIMENSION']}, the file has {len(coords)} nodes")
+    if sorted(coords) != list(range(1, len(coords) + 1)):
+        raise ValueError(f"{path}: NODE_COORD_SECTION: nodes must be numbered 1..{len(coords)}")
+    return header.get("NAME", path.stem), [coords[k] for k in range(1, len(coords) + 1)]
+
+
+def min_max_mtsp(path: str | Path, salesmen: int, depot: int = 1) -> dict[str, Any]:
+    """The routing instance document of mTSPLib's min-max case: ``salesmen`` UAVs at node ``depot``,
+    every other node a task, closed tours, objective makespan, no zones."""
+    name, coords = read_tsplib(path)
+    if salesmen < 1:
+        raise ValueError(f"salesmen: must be >= 1, got {salesmen}")
+    if not 1 <= depot <= len(coords):
+        raise ValueError(f"depot: node {depot} does not exist (1..{len(coords)})")
+    base = list(coords[depot - 1])
+    tasks = [list(c) for k, c in enumerate(coords, start=1) if k != depot]
+    return {"name": f"{name}-m{salesmen}", "problem": "routing", "objective": "makespan", "open": False,
+            "uavs": [base] * salesmen, "tasks": tasks,
+            "description": f"mTSPLib min-max {name} with {salesmen} salesmen at node {depot} (TSPLIB coordinates, "
+                           "unrounded Euclidean distances)",
+            "generator": {"collection": "mtsplib", "source": name, "salesmen": salesmen, "depot": depot}}
