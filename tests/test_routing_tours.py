@@ -262,3 +262,19 @@ def test_cpsat_agrees_with_the_exhaustive_optimum_to_its_rounding(objective):
         assert checked.feasible and found.value == checked.cost
         assert checked.cost == pytest.approx(exhaustive[0].cost, rel=max(found.exact_to, 1e-12)), (case, found)
         assert found.bound <= exhaustive[0].cost  # the reported bound holds for the true legs
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan"])
+def test_cpsat_orders_interchangeable_uavs_without_losing_the_optimum(objective):
+    """Three UAVs at one base (mTSPLib's common depot): the symmetry break keeps the optimum."""
+    from allocbench.solvers.exact.routing_cpsat import solve_routing_cpsat
+    rng = np.random.default_rng(17)
+    for _ in range(4):
+        tasks = rng.uniform(0, 10, (6, 2))
+        points = np.vstack([np.full((3, 2), 5.0), tasks])
+        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        data = RoutingData(legs=legs, n_uavs=3, objective=objective)
+        exhaustive = enumerate_best(data)
+        found = solve_routing_cpsat(data)
+        assert found.status == "optimal"
+        assert found.value == pytest.approx(exhaustive[0].cost, rel=max(found.exact_to, 1e-12))

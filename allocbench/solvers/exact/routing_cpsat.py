@@ -90,6 +90,7 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         slack += 0.5 * (m + 1) * max(1.0, 1.0 / speeds[k])
     for j in range(m):
         model.AddExactlyOne(visits[k][j] for k in range(n))
+    _break_symmetry(data, model, visits)
     total = sum(lengths)
     if data.objective == "total":
         first = total
@@ -129,6 +130,23 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
     message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}); "
                f"{time.perf_counter() - start:.3f} s")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
+
+
+def _break_symmetry(data: RoutingData, model, visits) -> None:
+    """UAVs that are interchangeable (same base point, speed and limits) may be ordered by the
+    lowest task each flies: then task j is flown by one of the first j + 1 of them. Valid for every
+    objective, since swapping two such UAVs' tours changes nothing."""
+    def profile(k: int) -> tuple:
+        return (tuple(data.legs[k]), None if data.speeds is None else float(data.speeds[k]),
+                None if data.ranges is None else float(data.ranges[k]),
+                None if data.time_limits is None else float(data.time_limits[k]))
+    groups: dict[tuple, list[int]] = {}
+    for k in range(data.n_uavs):
+        groups.setdefault(profile(k), []).append(k)
+    for members in groups.values():
+        for rank, k in enumerate(members):
+            for j in range(min(rank, data.n_tasks)):
+                model.Add(visits[k][j] == 0)
 
 
 def _tour(solver, arcs: list[tuple[int, int, object]], m: int) -> list[int]:
