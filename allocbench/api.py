@@ -195,6 +195,8 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
     offered = value.multipliers if isinstance(value, SolveResult) else ()
     verdict = family.certify(data, assignment, cost, spec.kind, status, offered)
     proven, bound = verdict.proven, verdict.lower_bound
+    if family.engine_bounds and math.isnan(bound) and isinstance(value, SolveResult) and spec.kind == "exact":
+        bound = value.lower_bound  # the engine's claim, said as such in the report; nothing certifies it
     certificate_s = time.perf_counter() - start
     return SolveResult(cost=cost, status=status, proven=proven, message="; ".join(messages + [verdict.message]),
                        certificate_s=certificate_s, total=checked.total, lower_bound=bound, **common)

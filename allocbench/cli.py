@@ -271,7 +271,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     return _print_written(lambda: write_layout(
         args.layout, args.n_uavs, args.n_tasks, args.zones, args.seed, args.count, args.out, side=args.field,
-        radius=(args.radius[0], args.radius[1]), problem=args.problem, tightness=args.tightness), "--out", args.out)
+        radius=(args.radius[0], args.radius[1]), problem=args.problem, tightness=args.tightness,
+        objective=args.objective), "--out", args.out)
 
 
 def _print_written(write: Callable[[], list[Path]], flag: str, folder: str) -> int:
@@ -305,6 +306,15 @@ def cmd_convert_gap(args: argparse.Namespace) -> int:
     for line in errors:
         print(f"allocbench: error: {line}", file=sys.stderr)
     return 2 if errors else 0
+
+
+def cmd_convert_tsplib(args: argparse.Namespace) -> int:
+    from allocbench.instances.tsplib import write_min_max_mtsp
+    if not Path(args.file).is_file():
+        raise UsageError(f"{args.file}: no such file")
+    if Path(args.to).exists() and not Path(args.to).is_dir():
+        raise UsageError(f"--to: {args.to} is a file, not a folder")
+    return _print_written(lambda: [write_min_max_mtsp(args.file, args.salesmen, args.to, args.depot)], "--to", args.to)
 
 
 def cmd_solvers(args: argparse.Namespace) -> int:
@@ -436,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "compare":
             return cmd_compare(args, argv)
         return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "convert-gap": cmd_convert_gap,
+                "convert-tsplib": cmd_convert_tsplib,
                 "check": cmd_check,
                 "solvers": cmd_solvers, "export": cmd_export}[args.command](args)
     except UsageError as exc:

@@ -201,6 +201,8 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
     gen.add_argument("--tightness", type=_positive_float, default=0.8,
                      help="gap: each range is this share of the UAV's mean load (type C; 1 is loose), raised where "
                           "needed so a feasible assignment exists")
+    gen.add_argument("--objective", choices=["total", "makespan"], default="total",
+                     help="routing: the summed tour lengths or the longest tour time")
     gen.add_argument("--out", required=True, help="folder to write into")
 
     conv = sub.add_parser("convert-gap",
@@ -225,6 +227,16 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                       help="the published optimum of each problem, in the file's sense, written as a reference "
                            "(default: the optima stated in the file, if any)")
     conv.add_argument("--to", required=True, help="folder to write into")
+
+    tsp = sub.add_parser("convert-tsplib", formatter_class=_Help,
+                         help="write a TSPLIB EUC_2D file as mTSPLib's min-max multiple TSP (a routing instance)",
+                         description="Every salesman (UAV) at node DEPOT, every other node a task, closed tours, "
+                                     "objective makespan, unrounded Euclidean distances, as mTSPLib states its "
+                                     "optima; written as NAME-mK.json.")
+    tsp.add_argument("file", metavar="FILE", help="a TSPLIB file (NODE_COORD_SECTION, EDGE_WEIGHT_TYPE EUC_2D)")
+    tsp.add_argument("--salesmen", type=_int_at_least(1), required=True, help="UAVs, all at the depot")
+    tsp.add_argument("--depot", type=_int_at_least(1), default=1, help="the depot's TSPLIB node number")
+    tsp.add_argument("--to", required=True, help="folder to write into")
 
     check = sub.add_parser("check", help="re-run the quality suite of a baseline; exit 1 if quality regressed",
                            formatter_class=_Help)

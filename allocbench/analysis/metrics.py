@@ -288,7 +288,7 @@ def bounds_only(results: pd.DataFrame) -> list[str]:
         known, lower = cell["best_known"].iloc[0], cell["lower_bound"].iloc[0]
         lines.append(f"{name} / {model}: {cell['problem'].iloc[0]}: no engine proved the optimum within the time limit "
                      f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
-                     f"{known:.10g}, certified lower bound {lower:.10g} (gap at most "
+                     f"{known:.10g}, {get_family(cell['problem'].iloc[0]).bound_words} {lower:.10g} (gap at most "
                      f"{relative_gap(known, lower):.3%}); "
                      "it is never called optimal")
     return lines

@@ -22,12 +22,14 @@ CAPACITY_RTOL = 1e-9  # a load may exceed its capacity by this share (at least 1
 @dataclass(frozen=True)
 class ProblemData:
     """A family and its arrays: ``costs`` (n_uavs x n_tasks, inf = forbidden); for gap also
-    ``weights`` (n_uavs x n_tasks) and ``capacities`` (n_uavs)."""
+    ``weights`` (n_uavs x n_tasks) and ``capacities`` (n_uavs); ``extra`` is a family's own
+    frozen data beyond them (routing: every leg, the limits and the objective)."""
 
     family: str
     costs: NDArray[np.float64]
     weights: NDArray[np.float64] | None = None
     capacities: NDArray[np.float64] | None = None
+    extra: Any = None
 
     @property
     def n_uavs(self) -> int:
@@ -39,7 +41,7 @@ class ProblemData:
 
     @property
     def length(self) -> int:
-        """Entries of an assignment: one per task (gap) or one per UAV, as the family says."""
+        """Entries of an assignment: one per task (gap), one per UAV, or as the family says."""
         return entries(get_family(self.family), self.n_uavs, self.n_tasks)
 
     @property
@@ -94,8 +96,8 @@ class FieldGenerator:
     refuses bad options (ValueError naming the flag), ``fields(doc, instance, rng, side, options)``
     adds the fields, their parameters and words to the document."""
 
-    check: Callable[[Mapping[str, float]], None]
-    fields: Callable[[dict[str, Any], Any, np.random.Generator, float, Mapping[str, float]], None]
+    check: Callable[[Mapping[str, Any]], None]
+    fields: Callable[[dict[str, Any], Any, np.random.Generator, float, Mapping[str, Any]], None]
 
 
 def always_reachable(instance: Any, model: str, costs: NDArray[np.float64]) -> str | None:
@@ -180,6 +182,17 @@ class Family:
         A heuristic may end with no feasible solution (an outcome, ``no_feasible``, not a failure).
     qualifier : str
         What prefixes the family's sources and headings in the report ("" for the paper's lap).
+    solution_length : callable, optional
+        ``(n_uavs, n_tasks) -> int``: the entries of a solution where they are neither one per task
+        nor one per UAV (routing: ``n_tasks + n_uavs``, its tours separated by ``-1``).
+    legs : bool
+        Its data is made from every leg (:func:`allocbench.leg_matrix`, bases then tasks) rather
+        than the base-to-task matrix: ``from_instance`` receives that square matrix.
+    engine_bounds : bool
+        Where its certificate computes no bound, the bound an exact engine reports is shown (as the
+        engine's claim, in words), so an unclosed instance shows its best known value and bound.
+    bound_words : str
+        What its results' ``lower_bound`` is, in the report's words.
     """
 
     name: str
@@ -210,6 +223,10 @@ class Family:
     round_trip: bool = False
     may_find_nothing: bool = False
     qualifier: str | None = None
+    solution_length: Callable[[int, int], int] | None = None
+    legs: bool = False
+    engine_bounds: bool = False
+    bound_words: str = "certified lower bound"
 
     @property
     def prefix(self) -> str:
@@ -247,5 +264,7 @@ def family_names() -> tuple[str, ...]:
 
 
 def entries(family: Family, n_uavs: int, n_tasks: int) -> int:
-    """Entries of an assignment of ``family``: one per task or one per UAV."""
+    """Entries of an assignment of ``family``: one per task, one per UAV, or its own length."""
+    if family.solution_length is not None:
+        return family.solution_length(n_uavs, n_tasks)
     return n_tasks if family.per_task else n_uavs

@@ -118,11 +118,14 @@ class Problem:
     weights, capacities : array_like, optional
         ``gap``: ``n_uavs x n_tasks`` weights (``inf`` where forbidden) and ``n_uavs`` capacities.
         :meth:`from_data` builds a problem from a :class:`allocbench.ProblemData`.
+    extra : optional
+        A family's own frozen data (``routing``: its
+        :class:`allocbench.families.routing_tours.RoutingData`); reading it is recorded like ``costs``.
     """
 
     def __init__(self, costs: ArrayLike, budget: int = DEFAULT_BUDGET, time_limit_s: float | None = None,
                  family: str = DEFAULT_FAMILY, params: dict[str, Any] | None = None, weights: ArrayLike | None = None,
-                 capacities: ArrayLike | None = None) -> None:
+                 capacities: ArrayLike | None = None, extra: Any = None) -> None:
         matrix = private_copy(costs)  # nothing a solver does reaches the caller
         if matrix.ndim != 2:
             raise ValueError(f"costs must be a 2-D matrix, got shape {matrix.shape}")
@@ -144,7 +147,8 @@ class Problem:
             raise ValueError(f"a {family} problem needs {' and '.join(spec.arrays)}")
         self._family = spec
         self._costs = matrix
-        self._data = ProblemData(family, matrix, load if spec.arrays else None, budgets if spec.arrays else None)
+        self._data = ProblemData(family, matrix, load if spec.arrays else None, budgets if spec.arrays else None,
+                                 extra)
         self._evaluator: Evaluator | None = None  # built on the first evaluation
         self.family = family
         self.budget = int(budget)
@@ -158,7 +162,7 @@ class Problem:
                   params: dict[str, Any] | None = None) -> Problem:
         """The counted problem of a :class:`allocbench.ProblemData`."""
         return cls(data.costs, budget=budget, time_limit_s=time_limit_s, family=data.family,
-                   params=dict(params or {}), weights=data.weights, capacities=data.capacities)
+                   params=dict(params or {}), weights=data.weights, capacities=data.capacities, extra=data.extra)
 
     def __repr__(self) -> str:
         return (f"Problem(family={self.family!r}, shape={self._costs.shape}, budget={self.budget}, "
@@ -218,6 +222,14 @@ class Problem:
         if self._data.capacities is None:
             raise AttributeError(f"a {self.family} problem has no capacities")
         return self._data.capacities
+
+    @property
+    def extra(self) -> Any:
+        """A family's own data (routing: every leg, the limits); reading it is recorded like ``costs``."""
+        if self._data.extra is None:
+            raise AttributeError(f"a {self.family} problem has no data beyond its arrays")
+        self._log.read_costs = True
+        return self._data.extra
 
     @property
     def penalty(self) -> float:

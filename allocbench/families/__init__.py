@@ -1,4 +1,4 @@
-"""The built-in problem families, one module each (lap, gap, bottleneck), registered on import, and
+"""The built-in problem families, one module each (lap, gap, bottleneck, routing), registered on import, and
 the family-blind entry points: data from arrays or from an instance, and the independent check.
 
 :func:`check_solution` recomputes feasibility and cost from the data alone; it shares no code with
@@ -13,10 +13,10 @@ from typing import Any
 from numpy.typing import ArrayLike
 
 from allocbench.core.family import Checked, Family, ProblemData, family_names, get_family, register_family
-from allocbench.families import bottleneck, gap, lap
+from allocbench.families import bottleneck, gap, lap, routing
 from allocbench.families.gap import usable_pairs
 
-for _module in (lap, gap, bottleneck):
+for _module in (lap, gap, bottleneck, routing):
     register_family(_module.FAMILY)
 
 __all__ = ["Checked", "Family", "ProblemData", "as_data", "check_solution", "family_names", "get_family",
@@ -29,6 +29,8 @@ def as_data(data: Any, family: str | None = None, weights: ArrayLike | None = No
     if isinstance(data, ProblemData):
         if family not in (None, data.family) or weights is not None or capacities is not None:
             raise ValueError("give either a ProblemData or costs with problem/weights/capacities, not both")
+        if data.extra is not None:  # a family's own data is validated when it is made
+            return get_family(data.family).from_arrays(data, None, None)
         family, weights, capacities, data = data.family, data.weights, data.capacities, data.costs
     return get_family(family or "lap").from_arrays(data, weights, capacities)
 
@@ -41,9 +43,10 @@ def problem_data(instance: Any, model: str, clearance: float | None = None) -> P
     the ``ranges``. Raises ValueError ``FILE: tasks[j]: ...`` when no UAV can fly a task within its
     range under ``model``.
     """
-    from allocbench.instances.cost_matrix import cost_matrix
-    costs = cost_matrix(instance, model, clearance=clearance)
-    return get_family(instance.problem).from_instance(instance, costs, model)
+    from allocbench.instances.cost_matrix import cost_matrix, leg_matrix
+    family = get_family(instance.problem)
+    costs = (leg_matrix if family.legs else cost_matrix)(instance, model, clearance=clearance)
+    return family.from_instance(instance, costs, model)
 
 
 def unreachable_problem(instance: Any, model: str, costs: Any) -> str | None:

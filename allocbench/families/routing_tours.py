@@ -1,4 +1,4 @@
-"""Tours for the routing family (issue 25, work in progress): the data, the flat encoding of a list of
+"""Tours for the routing family: the data, the flat encoding of a list of
 tours, the independent check that recomputes every length, time and prize, and an exhaustive optimum
 for small instances. Nothing here is shared with a solver.
 
@@ -14,9 +14,10 @@ tasks. ``ranges[i]`` limits UAV i's length and ``time_limits[i]`` its time. Obje
   total length (team orienteering). This is a maximisation and is reported as one.
 
 The encoding. A solution is a tuple of ``n_tasks + n_uavs`` integers: UAV 0's tour, ``-1``, UAV 1's
-tour, ``-1``, ... UAV n-1's tour, ``-1``, then the skipped tasks. Every task appears exactly once and
-there are exactly ``n_uavs`` separators, so every solution of an instance has the same length and a
-batch of them is a matrix, as the counted problem of the other families scores them.
+tour, ``-1``, ... UAV n-1's tour, ``-1``, then the skipped tasks (a record holds each ``-1`` as
+None). Every task appears exactly once and there are exactly ``n_uavs`` separators, so every
+solution of an instance has the same length and a batch of them is a matrix, as the counted problem
+of the other families scores them.
 """
 
 from __future__ import annotations
@@ -77,6 +78,8 @@ def decode(entries: Sequence[Any], n_uavs: int, n_tasks: int) -> tuple[list[list
         raise ValueError(f"it has {len(entries)} entries, expected n_tasks + n_uavs ({n_tasks + n_uavs})")
     tours: list[list[int]] = [[]]
     for entry in entries:
+        if entry is None:  # the harness's records hold a separator as None, like an idle UAV elsewhere
+            entry = SEPARATOR
         if isinstance(entry, (bool, np.bool_)) or not isinstance(entry, (int, np.integer)):
             raise ValueError(f"an entry is not a task index or the separator -1 ({entry!r})")
         if entry == SEPARATOR:

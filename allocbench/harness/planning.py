@@ -3,6 +3,7 @@ the instance files a folder holds."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import zlib
@@ -74,6 +75,9 @@ def data_hash(data: Any) -> str:
         return matrix_hash(data.costs)
     parts = [data.family, matrix_hash(data.costs)]
     parts += [matrix_hash(np.atleast_2d(a)) for a in (data.weights, data.capacities) if a is not None]
+    if data.extra is not None:  # a family's own frozen data: every field, arrays by content
+        parts += [matrix_hash(np.atleast_2d(value)) if isinstance(value, np.ndarray) else f"{f.name}={value!r}"
+                  for f in dataclasses.fields(data.extra) for value in [getattr(data.extra, f.name)]]
     return hashlib.sha256("/".join(parts).encode()).hexdigest()[:16]
 
 

@@ -64,18 +64,19 @@ TIGHTNESS = 0.8  # gap ranges: this share of a UAV's mean round trip load, as in
 
 def generate_instance(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, index: int,
                       side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE, problem: str = DEFAULT_FAMILY,
-                      tightness: float = TIGHTNESS) -> dict[str, Any]:
+                      tightness: float = TIGHTNESS, objective: str = "total") -> dict[str, Any]:
     """One instance document; instance ``index`` of a layout and seed is independent of how many are drawn.
 
     ``side`` is the field's edge (the field is [0, side]^2) and ``radius`` the (low, high) range the
     zone radii are drawn from uniformly; both are recorded in the document when not the defaults.
     ``problem`` is the family written (lap, gap, bottleneck, or a registered one); a family with
-    fields of its own adds them (for gap see :func:`allocbench.families.gap_generate.gap_ranges`).
+    fields of its own adds them (for gap see :func:`allocbench.families.gap_generate.gap_ranges`;
+    routing writes its ``objective``).
     """
     if problem not in family_names():
         raise ValueError(f"--problem: unknown problem {problem!r} (expected one of {', '.join(family_names())})")
     spec = get_family(problem)
-    options = {"tightness": tightness}
+    options: dict[str, Any] = {"tightness": tightness, "objective": objective}
     if spec.generate is not None:
         spec.generate.check(options)
     from allocbench.instances.cost_matrix import cost_matrix
@@ -128,7 +129,7 @@ def generate_instance(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed
 
 def write_layout(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int, count: int,
                  out: str | Path, side: float = SIDE, radius: tuple[float, float] = RADIUS_RANGE,
-                 problem: str = DEFAULT_FAMILY, tightness: float = TIGHTNESS) -> list[Path]:
+                 problem: str = DEFAULT_FAMILY, tightness: float = TIGHTNESS, objective: str = "total") -> list[Path]:
     """Write ``count`` instance files into ``out``; the same arguments write the same files."""
     if count < 1:
         raise ValueError(f"--count: must be at least 1, got {count}")
@@ -136,7 +137,8 @@ def write_layout(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed: int
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for index in range(count):
-        doc = generate_instance(layout, n_uavs, n_tasks, n_zones, seed, index, side, radius, problem, tightness)
+        doc = generate_instance(layout, n_uavs, n_tasks, n_zones, seed, index, side, radius, problem, tightness,
+                                objective)
         path = folder / f"{doc['name']}.json"
         path.write_text(json.dumps(doc, indent=1) + "\n")
         paths.append(path)

@@ -238,7 +238,10 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
     matrix_only = "costs" in data
     for owner in families:
         for key, needs in owner.instance_keys.items():
-            if key in data and (owner is not family or (needs == "matrix-only") != matrix_only):
+            own = family.instance_keys.get(key)  # a key two families share (services) is either's
+            if key in data and (own is None or (own == "matrix-only") != matrix_only):
+                if own is not None:
+                    owner, needs = family, own
                 raise check.fail(key, f"belongs only to a {needs} {owner.name} instance (problem \"{owner.name}\" "
                                       f"with {'costs' if needs == 'matrix-only' else 'uavs and tasks'})")
 
@@ -282,8 +285,8 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
                     tasks=_frozen(tasks), zone_centers=_frozen(centers), zone_radii=_frozen(radii),
                     models=models, reference=reference,
                     costs=None if costs is None else _frozen(costs), generator=generator, clearance=clearance,
-                    problem=problem, **{key: _frozen(value) for key,
-                                        value in own_fields.items() if key in _FAMILY_FIELDS},
+                    problem=problem, **{key: _frozen(value) for key, value in own_fields.items()
+                                        if key in _FAMILY_FIELDS and value is not None},
                     extra={key: value for key, value in own_fields.items() if key not in _FAMILY_FIELDS})
 
 

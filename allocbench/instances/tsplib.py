@@ -1,6 +1,6 @@
-"""TSPLIB coordinate files (EUC_2D, NODE_COORD_SECTION) as routing instances (issue 25, work in
-progress): mTSPLib's min-max multiple TSP puts every salesman at node 1 and flies the other nodes,
-with unrounded Euclidean distances (Necula et al., 2015)."""
+"""TSPLIB coordinate files (EUC_2D, NODE_COORD_SECTION) as routing instances: mTSPLib's min-max
+multiple TSP puts every salesman at node 1 and flies the other nodes, with unrounded Euclidean
+distances (Necula et al., 2015)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 SUPPORTED_EDGE_TYPES = ("EUC_2D",)
+# mTSPLib's published min-max optima (Necula et al., 2015), by (TSPLIB name, salesmen)
+PUBLISHED_MIN_MAX = {("eil51", 2): 222.73, ("eil76", 2): 280.85}
 
 
 def read_tsplib(path: str | Path) -> tuple[str, list[tuple[float, float]]]:
@@ -65,7 +67,20 @@ def min_max_mtsp(path: str | Path, salesmen: int, depot: int = 1) -> dict[str, A
     base = list(coords[depot - 1])
     tasks = [list(c) for k, c in enumerate(coords, start=1) if k != depot]
     return {"name": f"{name}-m{salesmen}", "problem": "routing", "objective": "makespan", "open": False,
-            "uavs": [base] * salesmen, "tasks": tasks,
+            "uavs": [base] * salesmen, "tasks": tasks, "models": ["euclidean"],
             "description": f"mTSPLib min-max {name} with {salesmen} salesmen at node {depot} (TSPLIB coordinates, "
                            "unrounded Euclidean distances)",
-            "generator": {"collection": "mtsplib", "source": name, "salesmen": salesmen, "depot": depot}}
+            "generator": {"collection": "mtsplib", "source": name, "salesmen": salesmen, "depot": depot,
+                          **({"published_optimum": PUBLISHED_MIN_MAX[(name, salesmen)]}
+                             if depot == 1 and (name, salesmen) in PUBLISHED_MIN_MAX else {})}}
+
+
+def write_min_max_mtsp(path: str | Path, salesmen: int, folder: str | Path, depot: int = 1) -> Path:
+    """Write :func:`min_max_mtsp`'s document as ``NAME-mK.json`` into ``folder``; returns its path."""
+    import json
+    doc = min_max_mtsp(path, salesmen, depot)
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    target = out / f"{doc['name']}.json"
+    target.write_text(json.dumps(doc, indent=1) + "\n")
+    return target

@@ -1,4 +1,4 @@
-"""The report's section per problem family beyond lap (gap, bottleneck): what "proven" means there,
+"""The report's section per problem family beyond lap (gap, bottleneck, routing): what "proven" means there,
 each instance's evidence (engines, agreement, certified bound), and the heuristics against it."""
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ def _fmt(value: float, spec: str = ".6g") -> str:
     return "inf" if math.isinf(float(value)) else format(float(value), spec)
 
 
-def _evidence_rows(ran: pd.DataFrame) -> list[str]:
+def _evidence_rows(ran: pd.DataFrame, bound_words: str) -> list[str]:
     lines = ["| instance | model | n_uavs x n_tasks | optimum | proven by | engines (status, cost) | best known | "
-             "certified lower bound | bound gap |", "|---|---|---|---|---|---|---|---|---|"]
+             f"{bound_words} | bound gap |", "|---|---|---|---|---|---|---|---|---|"]
     for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
         exact = cell[cell["kind"] == "exact"]
         optimum = float(cell["optimum"].iloc[0])
@@ -144,6 +144,59 @@ def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
+def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
+    """Per routing instance and model (by size): where the engines stop proving, the best known value
+    beside the engines' bound and any published optimum, and each heuristic's median distance from
+    them; the uncounted solvers (which evaluate inside compiled code) are marked as such."""
+    from allocbench.solvers import registered
+    lines = ["### Routing: where the engines stop proving, and the heuristics against the best known", "",
+             "Per instance x model, by size. *Engines* lists each exact engine's status and seconds; the bound is the "
+             "highest the engines reported (their claim, not recomputed); *published* is mTSPLib's optimum where the "
+             "instance is one of its cases. A heuristic's gap is its median over feasible runs against the proven "
+             "optimum where there is one, else against the best known (*at most* against the bound is then the "
+             "figure that bounds its distance from the optimum).", "",
+             "| instance | model | n_uavs x n_tasks | objective | engines (status, s) | proven optimum | best known | "
+             "engines' bound | published |", "|---|---|---|---|---|---|---|---|---|"]
+    sized = ran.assign(pairs=ran["n_uavs"] * ran["n_tasks"])
+    order = sized.drop_duplicates(["instance", "model"]).sort_values(["pairs", "instance", "model"], kind="stable")
+    heuristic_lines = []
+    for _, first in order.iterrows():
+        cell = sized[(sized["instance"] == first["instance"]) & (sized["model"] == first["model"])]
+        instance = tables.instances.get(str(first["instance"]))
+        objective = instance.extra.get("objective", "total") if instance is not None else "-"
+        published = _published_best(instance.generator) if instance is not None else math.nan
+        exact = cell[cell["kind"] == "exact"]
+        engines = "; ".join(f"{r['solver']} {r['status']} {_fmt(r['seconds'], '.1f')}" for _, r in exact.iterrows())
+        optimum, known = float(first["optimum"]), float(first["best_known"])
+        lines.append(f"| {first['instance']} | {first['model']} | {first['n_uavs']} x {first['n_tasks']} | "
+                     f"{objective} | "
+                     f"{engines or '-'} | {_fmt(optimum, '.10g')} | {_fmt(known, '.10g')} | "
+                     f"{_fmt(float(first['lower_bound']), '.10g')} | {_fmt(published, '.10g')} |")
+        target = optimum if math.isfinite(optimum) else known
+        for solver, runs in cell[cell["kind"] == "heuristic"].groupby("solver", sort=True):
+            spec = registered(str(solver))
+            counted = "uncounted" if spec is not None and spec.accounting.startswith("uncounted") else "counted"
+            feasible = runs[runs["feasible"].astype("boolean").fillna(False).to_numpy(bool)]
+            costs = feasible["cost"].astype(float)
+            to_target = pd.Series([relative_gap(c, target) for c in costs]) if math.isfinite(target) else pd.Series([])
+            at_most = feasible["gap_at_most"].astype(float)
+            heuristic_lines.append(
+                f"| {first['instance']} | {first['model']} | {solver} ({counted}) | {len(runs)} | {len(feasible)} | "
+                f"{_median(costs, '.10g')} | {_median(to_target, '.3%')} | {_median(at_most, '.3%')} | "
+                f"{_median(runs['seconds'].astype(float), '.3f')} |")
+    lines += ["", "Heuristics per instance x model, against the proven optimum, else the best known:", "",
+              "| instance | model | solver | runs | feasible | median cost | median gap | "
+              "median gap at most (vs bound) | median s |", "|---|---|---|---|---|---|---|---|---|"]
+    return lines + heuristic_lines + ["", "Counted solvers spend the evaluation budget the harness counts; an "
+                                      "*uncounted* one (OR-Tools routing) evaluates inside compiled code and runs "
+                                      "for a wall time instead (its `seconds` parameter), so it is compared at wall "
+                                      "time, not at evaluations (its median s beside the others').", ""]
+
+
+# the tables a family's section adds beyond the shared ones
+FAMILY_TABLES = {"gap": frontier_lines, "routing": routing_lines}
+
+
 def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
     """One section per problem family other than the default (lap) that the sweep ran, in the
     registry's order; each opens with its family's summary."""
@@ -161,11 +214,11 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
         out += [f"## Problem family: {family}", "", spec.summary, "",
                 f"{proven} of {len(cells)} instance x models have a proven optimum"
                 + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
-                   "certified lower bound, and are never called optimal."), ""]
-        out += _evidence_rows(ran)
+                   f"{spec.bound_words}, and are never called optimal."), ""]
+        out += _evidence_rows(ran, spec.bound_words)
         out += _published_rows(tables.published, set(ran["instance"]))
-        if spec.bounded:
-            out += frontier_lines(tables, ran)
+        if family in FAMILY_TABLES:
+            out += FAMILY_TABLES[family](tables, ran)
         out += [f"Heuristics on {family} (cost: {spec.cost_words}; "
                 "success = within 1e-9 of a proven optimum; every row from summary.csv):", ""]
         out += _heuristic_rows(summary[summary["problem"] == family], results[results["problem"] == family], tables)

@@ -102,7 +102,7 @@ def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -
         claimed = [ref.model for ref in inst.reference if ref.model in models]
         if not inst.is_matrix and claimed:
             model = claimed[0]
-        if not inst.is_matrix and not get_family(inst.problem).per_task:  # a map draws one flight per UAV
+        if not inst.is_matrix and not get_family(inst.problem).per_task:  # a map draws each UAV's flights
             assignment = optimal_assignment(results, name, model)
             if assignment is not None:
                 path = folder / f"map-{file_stem(name)}.png"

@@ -19,7 +19,8 @@ def _pyplot():
 
 def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model: str, path: Path,
                    title: str = "") -> None:
-    """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones)."""
+    """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones): one
+    flight per UAV, or for routing every leg of every tour."""
     from allocbench.geometry.shortest_paths import Arc, ZoneGraph
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
@@ -27,10 +28,7 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
     for (cx, cy), r in zip(instance.zone_centers, instance.zone_radii):
         ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", alpha=0.25, lw=0))
         ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", fill=False, lw=0.8))
-    for i, j in enumerate(assignment):
-        if j is None:
-            continue
-        start, end = instance.uavs[i], instance.tasks[j]
+    for start, end in flights(instance, assignment):
         pieces = graph.path(start, end) if graph is not None else None
         if pieces is None:
             points = np.array([start, end])
@@ -55,6 +53,25 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
     ax.legend(loc="best", fontsize=7)
     ax.tick_params(labelsize=7)
     save_figure(fig, path, margins=(0.1, 0.98, 0.92, 0.1))
+
+
+def flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[tuple[Any, Any]]:
+    """The (start, end) points of every flight of a solution: UAV i to its task, or for routing each
+    leg of each tour (None separates the tours), back to the base unless the tours are open."""
+    if instance.problem != "routing":
+        return [(instance.uavs[i], instance.tasks[j]) for i, j in enumerate(assignment) if j is not None]
+    out, uav, points = [], 0, [instance.uavs[0]]
+    for entry in list(assignment) + [None]:
+        if entry is not None and entry >= 0:
+            points.append(instance.tasks[entry])
+            continue
+        if uav < len(instance.uavs):
+            if len(points) > 1 and not instance.extra.get("open", False):
+                points.append(instance.uavs[uav])
+            out += list(zip(points[:-1], points[1:]))
+        uav += 1
+        points = [instance.uavs[uav]] if uav < len(instance.uavs) else []
+    return out
 
 
 #: one colour per solver name in every report: the built-in solvers fixed, any other name hashed

@@ -111,7 +111,10 @@ def _warm_solve(solver: Any, family: str, say: Callable[[str], None], solve: Cal
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                solve(**_small_problem(family), solver=solver.name, seed=0, budget=2_000)
+                # a solver that runs for a wall time (OR-Tools routing) is warmed for a moment, not its run's time
+                name, params = (solver.name.split("[", 1)[0], {"seconds": 0.05}) if "seconds" in solver.params \
+                    else (solver.name, None)
+                solve(**_small_problem(family), solver=name, params=params, seed=0, budget=2_000)
             return
         except Exception as exc:  # noqa: BLE001 - the real run records whatever else goes wrong
             if attempt or not _is_numba_error(exc) or switched_off():

@@ -22,12 +22,15 @@ from allocbench.solvers.exact.bottleneck import bottleneck_milp
 from allocbench.solvers.exact.gap_exact import gap_cpsat, gap_cvxpy, gap_ortools
 from allocbench.solvers.exact.lap_milp import _assignment_from_pairs, _failure, _result, lap_cvxpy, lap_ortools
 from allocbench.solvers.exact.milp_tools import MILP_MAX_PAIRS
+from allocbench.solvers.exact.routing_exact import routing_cpsat, routing_cvxpy
 
 # each engine's formulation per family: a family brings its own, no engine tests a family's name
 FORMULATIONS: dict[str, dict[str, Callable[[AssignmentProblem], SolveResult]]] = {
-    "cvxpy": {"lap": lap_cvxpy, "gap": gap_cvxpy, "bottleneck": lambda problem: bottleneck_milp(problem, "cvxpy")},
+    "cvxpy": {"lap": lap_cvxpy, "gap": gap_cvxpy, "bottleneck": lambda problem: bottleneck_milp(problem, "cvxpy"),
+              "routing": routing_cvxpy},
     "ortools": {"lap": lap_ortools, "gap": gap_ortools,
                 "bottleneck": lambda problem: bottleneck_milp(problem, "ortools")},
+    "cpsat": {"gap": gap_cpsat, "routing": routing_cpsat},
 }
 
 
@@ -95,11 +98,12 @@ def ortools_lsa(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRe
                    f"integer costs round((c - {shift:.6g}) * 2^{int(math.log2(scale))})")
 
 
-@register("milp-cvxpy", "exact", "boolean MILP through cvxpy, solved by HiGHS (zero gap for gap)",
-          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck"))
+@register("milp-cvxpy", "exact", "boolean MILP through cvxpy, solved by HiGHS (zero gap for gap and routing)",
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing"))
 def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check); for gap the GAP
-    MILP, for bottleneck the min-max MILP then the least total at that value."""
+    MILP, for bottleneck the min-max MILP then the least total at that value, for routing the MTZ
+    tour MILP (:mod:`allocbench.solvers.exact.routing_milp`)."""
     try:
         import cvxpy  # noqa: F401 - only whether it is there: a missing cvxpy is an outcome
     except ImportError as exc:  # pragma: no cover
@@ -116,8 +120,9 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
     return FORMULATIONS["ortools"][problem.family](problem)
 
 
-@register("cpsat", "exact", "the GAP as an OR-Tools CP-SAT model (a third engine; exact on integral data)",
-          max_pairs_in_run=MILP_MAX_PAIRS, families=("gap",))
+@register("cpsat", "exact", "OR-Tools CP-SAT: the GAP (exact on integral data), routing by one circuit per UAV",
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("gap", "routing"))
 def cpsat(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
-    """CP-SAT on the GAP; see :func:`allocbench.solvers.exact.gap_exact.gap_cpsat`."""
-    return gap_cpsat(problem)
+    """CP-SAT on the GAP (:func:`allocbench.solvers.exact.gap_exact.gap_cpsat`) or on routing
+    (:mod:`allocbench.solvers.exact.routing_cpsat`: integer legs, optimal to their rounding)."""
+    return FORMULATIONS["cpsat"][problem.family](problem)

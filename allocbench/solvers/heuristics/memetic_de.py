@@ -379,11 +379,18 @@ def run_memetic_de_steady(problem: Problem, rng: np.random.Generator,
 @register("memetic-de", "heuristic",
           "random-key DE (current-to-pbest/1, JADE-adaptive F and CR) + 2-exchange local search",
           params={"population": 20, "p_best": 0.2},
-          reads_costs=True,
+          reads_costs=True, families=("lap", "routing"),
           accounting="full evaluations counted by the harness; each swap delta of its local search reads "
-                     "4 matrix entries directly and is charged 4/n of an evaluation (declared)", compiled=True)
+                     "4 matrix entries directly and is charged 4/n of an evaluation (declared); routing: the "
+                     "paper's DE on giant tours with a local search whose every neighbour is split and counted",
+          compiled=True)
 def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
-    """A strong permutation DE: every trial is polished to a 2-exchange local optimum."""
+    """A strong permutation DE: every trial is polished to a 2-exchange local optimum. routing: the
+    DE on giant tours with relocate, exchange and 2-opt moves on its best each generation
+    (:func:`allocbench.solvers.heuristics.routing_heuristics.run_memetic_routing`)."""
+    if problem.family == "routing":
+        from allocbench.solvers.heuristics.routing_heuristics import run_memetic_routing
+        return run_memetic_routing(problem, rng, int(problem.params.get("population", 20)))
     config = MemeticConfig(population=int(problem.params.get("population", 20)),
                            p_best=float(problem.params.get("p_best", 0.2)))
     if config.population < 4 or not 0 < config.p_best <= 1:

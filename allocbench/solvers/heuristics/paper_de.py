@@ -166,9 +166,10 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
                   "generations": "auto", "constraints": "penalty"},
           choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
                    "generations": ("auto", int), "constraints": ("penalty", "repair")},
-          families=("lap", "gap", "bottleneck"), compiled=True,
+          families=("lap", "gap", "bottleneck", "routing"), compiled=True,
           accounting="every trial is scored by the counted evaluate; gap with constraints=repair also pays "
-                     "for what the repair reads (entries / n_tasks evaluations)")
+                     "for what the repair reads (entries / n_tasks evaluations); routing: a giant tour's split "
+                     "and its score are one evaluation")
 def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
     """The paper's DE with its parameters (Np = 100, F = 0.5, CR = 0.9, faithful open choices).
 
@@ -176,8 +177,15 @@ def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
     gap: integer task -> UAV vectors (:func:`allocbench.solvers.heuristics.gap_heuristics.run_gap_de`) with
     the same DE/rand/1, crossover and selection; ``constraints`` is ``penalty`` (the counted,
     penalised evaluate) or ``repair`` (tasks moved off overloaded UAVs before evaluating; the
-    repair reads the weights, which the run records). ``tie_break`` has no meaning there."""
+    repair reads the weights, which the run records). ``tie_break`` has no meaning there.
+    routing: giant tours (gene p the task flown p-th) with the same DE/rand/1, rank repair, crossover
+    and selection, each trial split into the UAVs' tours under their limits
+    (:func:`allocbench.solvers.heuristics.routing_heuristics.run_routing_de`)."""
     config = DEConfig.from_params(problem.params)
+    if problem.family == "routing":
+        from allocbench.solvers.heuristics.routing_heuristics import run_routing_de
+        return run_routing_de(problem, rng, config.population, config.scale_factor, config.crossover,
+                              config.generations)
     if problem.family == "gap":
         from allocbench.solvers.heuristics.gap_heuristics import run_gap_de
         if problem.budget < config.population:
