@@ -145,7 +145,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             print(f"{instance.name} [{model}, {data.family}] {result.solver}: no cost: the solver found no complete, "
                   f"feasible assignment, status {result.status}")
-        if family.per_task:
+        if family.solution_length is not None:  # routing: each UAV's tour, tasks in flying order
+            tours, current = [], []
+            for entry in result.assignment:
+                if entry is None:
+                    tours.append(current)
+                    current = []
+                else:
+                    current.append(entry + offset)
+            print("tours (1-based tasks in flying order): "
+                  + "; ".join(f"UAV {i + 1}: [{' '.join(map(str, tour))}]" for i, tour in enumerate(tours)))
+        elif family.per_task:
             print(f"assignment (1-based UAV of task 1..{instance.n_tasks}): [{shown}]")
         else:
             print(f"assignment (1-based task of UAV 1..{instance.n_uavs}): [{shown}]")

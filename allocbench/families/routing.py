@@ -231,13 +231,14 @@ FAMILY = Family(
     evidence="agreeing zero-gap engines checked independently (routing)",
     summary=("Each UAV flies an ordered tour of tasks from its base, task to task, and back to its base (or, with "
              "`open`, ends at its last task); a leg is the flight between two points under the distance model, so "
-             "tours go around the zones. `total` minimises the summed tour lengths (a multi-depot VRP with distance "
-             "limits); `makespan` the longest tour time (legs / speed + services; min-max multiple TSP), ties broken "
-             "by the total. An optimum is **proven** only when an engine (CP-SAT's circuit constraints, the MTZ "
-             "MILP through cvxpy/HiGHS) reports optimality at zero gap, the independent check (every length, time "
-             "and limit recomputed from the legs by code that shares nothing with the solvers) accepts it, and "
-             "every engine that claims an optimum there agrees. No certificate of its own bounds a tour: where no "
-             "engine closes an instance the report shows the best known value and the engine's bound (its claim, "
-             "not recomputed), and heuristic gaps are *at most* figures."),
+             "tours go around the zones. `total` minimises the summed tour lengths (a multi-depot VRP with "
+             "distance limits); `makespan` the longest tour time (legs / speed + services; min-max multiple TSP), "
+             "ties broken by the total. An optimum is **proven** only when an engine (CP-SAT's circuit "
+             "constraints, the MTZ MILP through cvxpy/HiGHS and through OR-Tools/SCIP) reports optimality at zero "
+             "gap, the independent check (every length, time and limit recomputed from the legs by code that "
+             "shares nothing with the solvers) accepts it, and every engine that claims an optimum there agrees. "
+             "No certificate of its own bounds a tour: where no engine closes an instance the report shows the "
+             "best known value and the engines' bound (their claim, not recomputed), and heuristic gaps are *at "
+             "most* figures."),
     from_arrays=from_arrays, from_instance=from_instance, check=check,
     evaluator=lambda data, costs: TourEvaluator(data), certify=certify, proof_holds=proof_holds)

@@ -31,6 +31,7 @@ from allocbench.solvers.libraries import nevergrad_adapter  # noqa: F401 - regis
 from allocbench.solvers.heuristics import paper_de  # noqa: F401 - registers its solvers
 from allocbench.solvers.libraries import pymoo_adapter  # noqa: F401 - registers its solvers
 from allocbench.solvers.heuristics import routing_ortools  # noqa: F401 - registers its solvers
+from allocbench.solvers.heuristics import routing_pyvrp  # noqa: F401 - registers its solvers
 
 # isort: on
 

@@ -22,14 +22,14 @@ from allocbench.solvers.exact.bottleneck import bottleneck_milp
 from allocbench.solvers.exact.gap_exact import gap_cpsat, gap_cvxpy, gap_ortools
 from allocbench.solvers.exact.lap_milp import _assignment_from_pairs, _failure, _result, lap_cvxpy, lap_ortools
 from allocbench.solvers.exact.milp_tools import MILP_MAX_PAIRS
-from allocbench.solvers.exact.routing_exact import routing_cpsat, routing_cvxpy
+from allocbench.solvers.exact.routing_exact import routing_cpsat, routing_cvxpy, routing_scip
 
 # each engine's formulation per family: a family brings its own, no engine tests a family's name
 FORMULATIONS: dict[str, dict[str, Callable[[AssignmentProblem], SolveResult]]] = {
     "cvxpy": {"lap": lap_cvxpy, "gap": gap_cvxpy, "bottleneck": lambda problem: bottleneck_milp(problem, "cvxpy"),
               "routing": routing_cvxpy},
     "ortools": {"lap": lap_ortools, "gap": gap_ortools,
-                "bottleneck": lambda problem: bottleneck_milp(problem, "ortools")},
+                "bottleneck": lambda problem: bottleneck_milp(problem, "ortools"), "routing": routing_scip},
     "cpsat": {"gap": gap_cpsat, "routing": routing_cpsat},
 }
 
@@ -111,8 +111,8 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
     return FORMULATIONS["cvxpy"][problem.family](problem)
 
 
-@register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP (zero gap for gap)",
-          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck"))
+@register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP (zero gap for gap "
+          "and routing)", max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing"))
 def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from ``milp-cvxpy`` (HiGHS), so the two cross-check each other (CP-SAT cannot

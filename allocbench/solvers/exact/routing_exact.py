@@ -1,5 +1,5 @@
-"""The routing engines as the registry's exact solvers see them: the MTZ MILP through cvxpy/HiGHS
-(:mod:`.routing_milp`) and CP-SAT's circuits (:mod:`.routing_cpsat`), each answer a SolveResult
+"""The routing engines as the registry's exact solvers see them: the MTZ MILP through cvxpy/HiGHS and
+through OR-Tools/SCIP (:mod:`.routing_milp`) and CP-SAT's circuits (:mod:`.routing_cpsat`), each answer a SolveResult
 whose tours the harness re-checks and whose bound is the engine's claim."""
 
 from __future__ import annotations
@@ -24,6 +24,13 @@ def routing_cvxpy(problem: Problem) -> SolveResult:
     """The routing MILP (MTZ positions, limits linear in the arcs) through cvxpy and HiGHS at zero gap."""
     from allocbench.solvers.exact.routing_milp import solve_routing_milp
     claim = solve_routing_milp(problem.extra, problem.time_limit_s)
+    return _answer(problem, claim.status, claim.entries, claim.bound, claim.message)
+
+
+def routing_scip(problem: Problem) -> SolveResult:
+    """The same MTZ MILP through OR-Tools' linear solver, solved by SCIP at zero gap."""
+    from allocbench.solvers.exact.routing_milp import solve_routing_scip
+    claim = solve_routing_scip(problem.extra, problem.time_limit_s)
     return _answer(problem, claim.status, claim.entries, claim.bound, claim.message)
 
 

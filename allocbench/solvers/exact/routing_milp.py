@@ -141,3 +141,90 @@ def _tour(x: np.ndarray) -> list[int]:
         tour.append(node - 1)
         node = int(np.argmax(chosen[node]))
     return tour
+
+
+def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> RoutingMilpResult:
+    """The same MTZ model in OR-Tools' linear solver, solved by SCIP at zero gap (total and makespan):
+    a different modelling layer and MIP engine from the cvxpy/HiGHS path, so the two cross-check."""
+    from ortools.linear_solver import pywraplp
+
+    from allocbench.solvers.exact.milp_tools import native_stdout_silenced, scip_zero_gap, time_limit_ms
+    if data.objective not in ("total", "makespan"):
+        return RoutingMilpResult("error", None, math.nan, math.nan,
+                                 f"objective {data.objective!r} is not modelled here")
+    solver = pywraplp.Solver.CreateSolver("SCIP")
+    if solver is None:
+        return RoutingMilpResult("unavailable", None, math.nan, math.nan, "OR-Tools has no SCIP backend")
+    start = time.perf_counter()
+    m, n = data.n_tasks, data.n_uavs
+    legs = [_uav_legs(data, k) for k in range(n)]
+    if not all(np.isfinite(d).all() for d in legs):
+        return RoutingMilpResult("error", None, math.nan, math.nan, "a leg that cannot be flown: not modelled yet")
+    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
+    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
+    xs = [[[solver.BoolVar(f"x{k}_{a}_{b}") if a != b else None for b in range(m + 1)] for a in range(m + 1)]
+          for k in range(n)]
+    ys = [[solver.BoolVar(f"y{k}_{j}") for j in range(m)] for k in range(n)]
+    us = [solver.BoolVar(f"u{k}") for k in range(n)]
+    lengths, times = [], []
+    for k in range(n):
+        x, y = xs[k], ys[k]
+        p = [solver.NumVar(0, m, f"p{k}_{j}") for j in range(m)]
+        for j in range(m):
+            solver.Add(solver.Sum([x[a][j + 1] for a in range(m + 1) if a != j + 1]) == y[j])
+            solver.Add(solver.Sum([x[j + 1][b] for b in range(m + 1) if b != j + 1]) == y[j])
+            solver.Add(y[j] <= us[k])
+            for i in range(m):
+                if i != j:
+                    solver.Add(p[j] - p[i] >= 1 - m * (1 - x[i + 1][j + 1]))
+        solver.Add(solver.Sum([x[0][b] for b in range(1, m + 1)]) == us[k])
+        solver.Add(solver.Sum([x[a][0] for a in range(1, m + 1)]) == us[k])
+        length = solver.Sum([float(legs[k][a, b]) * x[a][b] for a in range(m + 1) for b in range(m + 1) if a != b])
+        lengths.append(length)
+        times.append(length * (1.0 / float(speeds[k])) + solver.Sum([float(services[j]) * y[j] for j in range(m)]))
+        if data.ranges is not None:
+            solver.Add(length <= float(data.ranges[k]))
+        if data.time_limits is not None:
+            solver.Add(times[-1] <= float(data.time_limits[k]))
+    for j in range(m):
+        solver.Add(solver.Sum([ys[k][j] for k in range(n)]) == 1)
+    total = solver.Sum(lengths)
+    if data.objective == "total":
+        first = total
+    else:
+        first = solver.NumVar(0, solver.infinity(), "makespan")
+        for t in times:
+            solver.Add(first >= t)
+        solver.Add(n * first >= solver.Sum(times))
+    solver.Minimize(first)
+
+    def run(limit: float | None) -> int:
+        if limit is not None:
+            solver.SetTimeLimit(time_limit_ms(limit))
+        with native_stdout_silenced():
+            return solver.Solve(scip_zero_gap())
+    status = run(time_limit_s)
+    if status == pywraplp.Solver.INFEASIBLE:
+        return RoutingMilpResult("infeasible", None, math.nan, math.nan, "SCIP: no tours within the limits")
+    if status not in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
+        stopped = "time_limit" if time_limit_s is not None else "error"
+        return RoutingMilpResult(stopped, None, math.nan, math.nan, f"SCIP status {status}, no incumbent")
+    bound = float(solver.Objective().BestBound())
+    optimal = status == pywraplp.Solver.OPTIMAL
+
+    def chosen(k: int) -> np.ndarray:
+        return np.array([[0.0 if a == b else xs[k][a][b].solution_value() for b in range(m + 1)]
+                         for a in range(m + 1)])
+    incumbent = check_tours(data, encode([_tour(chosen(k)) for k in range(n)], m))
+    value = incumbent.cost if incumbent.feasible else float(solver.Objective().Value())
+    if data.objective == "makespan" and optimal:
+        solver.Add(first <= value + TIE_RTOL * max(1.0, abs(value)))
+        solver.Minimize(total)
+        remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
+        status = run(remaining)
+        if status not in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
+            return RoutingMilpResult("error", None, value, bound, "SCIP: the tie-break found nothing")
+        optimal = status == pywraplp.Solver.OPTIMAL
+    tours = [_tour(chosen(k)) for k in range(n)]
+    message = f"SCIP {'OPTIMAL' if optimal else 'FEASIBLE'}, bound {bound:.10g}; {time.perf_counter() - start:.3f} s"
+    return RoutingMilpResult("optimal" if optimal else "time_limit", encode(tours, m), value, bound, message)

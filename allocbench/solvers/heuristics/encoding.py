@@ -52,3 +52,23 @@ def padded_costs(problem: Problem) -> NDArray[np.float64]:
     padded = np.zeros((size, size))
     padded[:n_uavs, :n_tasks] = np.where(np.isfinite(costs), costs, problem.penalty)
     return padded
+
+
+def rank_repair(mutant: NDArray[np.float64], rng: np.random.Generator | None = None,
+                keys: NDArray[np.float64] | None = None) -> NDArray[np.int64]:
+    """Ranks (0-based) of each row's values in ascending order: the paper's repair. Ties keep
+    dimension order, or, given ``rng`` (or drawn ``keys`` of the same shape), are broken uniformly
+    at random.
+
+    >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
+    [[5, 2, 1, 3, 4]]
+    """
+    if keys is None and rng is not None:
+        keys = rng.random(mutant.shape)
+    if keys is None:
+        order = np.argsort(mutant, axis=1, kind="stable")
+    else:
+        order = np.lexsort((keys, mutant), axis=1)
+    ranks = np.empty_like(order)
+    ranks[np.arange(len(mutant))[:, None], order] = np.arange(mutant.shape[1])
+    return ranks

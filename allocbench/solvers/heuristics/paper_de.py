@@ -37,12 +37,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from allocbench.core.problem import Problem
 from allocbench.solvers.base import register
 from allocbench.solvers.heuristics.donors import any_distinct_donors, distinct_donors, donor_draws, step_over  # noqa: F401 - DE/rand/1
-from allocbench.solvers.heuristics.encoding import permutations
+from allocbench.solvers.heuristics.encoding import permutations, rank_repair  # noqa: F401 - rank_repair: its old home
 
 
 @dataclass(frozen=True)
@@ -70,26 +69,6 @@ class DEConfig:
         if config.generations is not None and config.generations < 0:
             raise ValueError(f"solver paper-de: parameter generations must be >= 0, got {config.generations}")
         return config
-
-
-def rank_repair(mutant: NDArray[np.float64], rng: np.random.Generator | None = None,
-                keys: NDArray[np.float64] | None = None) -> NDArray[np.int64]:
-    """Ranks (0-based) of each row's values in ascending order: the paper's repair. Ties keep
-    dimension order, or, given ``rng`` (or drawn ``keys`` of the same shape), are broken uniformly
-    at random.
-
-    >>> (rank_repair(np.array([[5, 1, 0.5, 4, 4.5]])) + 1).tolist()
-    [[5, 2, 1, 3, 4]]
-    """
-    if keys is None and rng is not None:
-        keys = rng.random(mutant.shape)
-    if keys is None:
-        order = np.argsort(mutant, axis=1, kind="stable")
-    else:
-        order = np.lexsort((keys, mutant), axis=1)
-    ranks = np.empty_like(order)
-    ranks[np.arange(len(mutant))[:, None], order] = np.arange(mutant.shape[1])
-    return ranks
 
 
 # The paper leaves these choices of its DE open. A sweep that asks for them (`run --open-readings`,

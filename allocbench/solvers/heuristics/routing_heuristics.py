@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from allocbench.core.problem import Problem
 from allocbench.families.routing_tours import RoutingData
 from allocbench.solvers.heuristics.donors import donor_draws, step_over
+from allocbench.solvers.heuristics.encoding import rank_repair
 
 _BATCH = 100  # random search splits and evaluates this many orders at a time
 
@@ -65,7 +66,6 @@ class GiantTours:
 
 def _de(problem: Problem, rng: np.random.Generator, population: int, scale_factor: float, crossover: float,
         generations: int | None, local_search: bool) -> None:
-    from allocbench.solvers.heuristics.paper_de import rank_repair
     tours = GiantTours(problem)
     size = tours.n_tasks
     if problem.budget < population:

@@ -1,0 +1,164 @@
+"""The routing family through the harness: the counted evaluator against the independent check, the
+engines against the exhaustive optimum, the heuristics counted and reproducible, and bad inputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import allocbench
+from allocbench.families.routing import TourEvaluator, routing_data
+from allocbench.families.routing_tours import check_tours, enumerate_best
+from allocbench.instances.instance_file import InstanceError, parse_instance
+
+from helpers import ROOT, cli_here
+
+
+def _legs(rng: np.random.Generator, points: int) -> np.ndarray:
+    xy = rng.uniform(0, 100, (points, 2))
+    return np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+
+
+def _random_rows(rng: np.random.Generator, n: int, m: int, count: int) -> np.ndarray:
+    return np.array([rng.permutation(np.concatenate([np.full(n, -1), np.arange(m)])) for _ in range(count)])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_counted_evaluator_scores_as_the_independent_check(seed):
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 4)), int(rng.integers(1, 8))
+    legs = _legs(rng, n + m)
+    legs[0, n] = legs[n, 0] = np.inf  # one leg that cannot be flown
+    data = routing_data(legs, n, ["total", "makespan"][seed % 2], open=bool(seed % 3 == 0),
+                        speeds=rng.uniform(0.5, 2, n), services=rng.uniform(0, 5, m),
+                        ranges=rng.uniform(150, 400, n), time_limits=rng.uniform(150, 400, n))
+    evaluator = TourEvaluator(data)
+    rows = _random_rows(rng, n, m, 200)
+    values, totals = evaluator.score(rows)
+    feasible_limit = (evaluator.penalty - 1) / 2
+    for row, value, total in zip(rows, values, totals):
+        checked = check_tours(data.extra, list(row))
+        assert checked.feasible == (value <= feasible_limit)
+        if checked.feasible:
+            assert value == pytest.approx(checked.cost, rel=1e-12)
+            assert total == pytest.approx(checked.total, rel=1e-12)
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan"])
+@pytest.mark.parametrize("seed", range(3))
+def test_both_engines_reach_the_exhaustive_optimum(objective, seed):
+    rng = np.random.default_rng(100 + seed)
+    n, m = 2 + seed % 2, 6
+    open_tours = seed == 2
+    data = routing_data(_legs(rng, n + m), n, objective, open=open_tours)
+    best, _ = enumerate_best(data.extra)
+    for solver in ("cpsat", "milp-cvxpy", "milp-ortools"):
+        result = allocbench.solve(data, solver=solver, time_limit_s=60)
+        assert result.status == "optimal" and result.proven
+        assert result.cost == pytest.approx(best.cost, rel=1e-6)
+        assert result.total == pytest.approx(best.total, rel=1e-6)  # the tie-break by the total
+
+
+def test_a_uav_with_no_tour_and_a_task_only_one_uav_reaches():
+    # UAV 1 sits far away and its range reaches only task 2; UAV 0 has no range
+    xy = np.array([[0, 0], [500, 0], [10, 0], [20, 0], [480, 0]], dtype=float)
+    legs = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    data = routing_data(legs, 2, "total", ranges=[10_000, 50])
+    best, entries = enumerate_best(data.extra)
+    for solver in ("cpsat", "milp-cvxpy", "milp-ortools", "memetic-de", "pyvrp", "ortools-routing[seconds=0.5]"):
+        result = allocbench.solve(data, solver=solver, seed=1, budget=2_000)
+        assert result.cost == pytest.approx(best.cost, rel=1e-9)
+    # flying task 2 from UAV 0 and back costs 960; UAV 1 flies it as 40 within its range 50
+    assert best.cost == pytest.approx(2 * 20 + 40)
+
+
+def test_heuristics_are_counted_and_reproducible():
+    rng = np.random.default_rng(7)
+    data = routing_data(_legs(rng, 2 + 10), 2, "makespan")
+    for solver in ("paper-de", "memetic-de", "random-search"):
+        first = allocbench.solve(data, solver=solver, seed=3, budget=1_500)
+        again = allocbench.solve(data, solver=solver, seed=3, budget=1_500)
+        assert first.nfe == 1_500 and first.assignment == again.assignment and first.cost == again.cost
+        assert check_tours(data.extra, first.assignment).cost == pytest.approx(first.cost)
+    greedy = allocbench.solve(data, solver="greedy")
+    assert greedy.nfe == 1 and greedy.status == "feasible"
+
+
+def test_the_checker_refuses_a_tour_over_its_range_and_a_missed_task():
+    xy = np.array([[0, 0], [30, 0], [0, 40]], dtype=float)
+    legs = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    data = routing_data(legs, 1, "total", ranges=[100])
+    assert not check_tours(data.extra, [0, 1, -1]).feasible  # 30 + 50 + 40 = 120 > 100
+    assert "not visited" in check_tours(data.extra, [0, -1, 1]).why
+    assert check_tours(data.extra, [0, None, 1]).why == check_tours(data.extra, [0, -1, 1]).why
+
+
+def test_solve_refuses_a_bare_matrix_for_routing():
+    with pytest.raises(ValueError, match="needs every leg"):
+        allocbench.solve([[1.0, 2.0]], problem="routing")
+
+
+def _instance(**fields):
+    doc = {"name": "r", "problem": "routing", "uavs": [[0, 0], [10, 0]], "tasks": [[5, 5], [6, 1], [3, 2]]}
+    doc.update(fields)
+    return doc
+
+
+@pytest.mark.parametrize("fields, where", [
+    ({"speeds": [1, 0]}, "speeds"),
+    ({"speeds": [1]}, "speeds"),
+    ({"objective": "longest"}, "objective"),
+    ({"ranges": [1, 1]}, "tasks[0]"),
+    ({"prizes": [1, 2, 3]}, "prizes"),
+    ({"objective": "prize", "prizes": [1, -2, 3], "ranges": [50, 50]}, "prizes"),
+    ({"open": "yes"}, "open"),
+])
+def test_bad_routing_fields_are_one_line_errors_naming_the_field(fields, where):
+    with pytest.raises(InstanceError) as caught:
+        parse_instance(_instance(**fields), "bad.json")
+    line = str(caught.value)
+    assert line.startswith(f"bad.json: {where}") and "\n" not in line
+
+
+def test_the_command_line_solves_a_routing_file_and_refuses_prize_with_exit_2(tmp_path):
+    good = tmp_path / "r.json"
+    good.write_text(json.dumps(_instance(objective="makespan")))
+    done = cli_here("solve", good, "--model", "euclidean", "--json")
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out["status"] == "optimal" and out["proven"]
+    shown = cli_here("solve", good, "--model", "euclidean")
+    assert "tours (1-based tasks in flying order): UAV 1: [" in shown.stdout
+    prize = tmp_path / "p.json"
+    prize.write_text(json.dumps(_instance(objective="prize", prizes=[1, 2, 3], ranges=[100, 100])))
+    refused = cli_here("solve", prize, "--model", "euclidean")
+    assert refused.returncode == 2 and "p.json: objective:" in refused.stderr and "Traceback" not in refused.stderr
+
+
+def test_mtsplib_conversion_records_its_published_optimum(tmp_path):
+    done = cli_here("convert-tsplib", ROOT / "data/tsplib/eil51.tsp", "--salesmen", "2", "--to", tmp_path)
+    assert done.returncode == 0, done.stderr
+    doc = json.loads((tmp_path / "eil51-m2.json").read_text())
+    assert doc["generator"]["published_optimum"] == 222.73 and len(doc["tasks"]) == 50
+    instance = parse_instance(doc, "eil51-m2.json")
+    data = allocbench.problem_data(instance, "euclidean")
+    result = allocbench.solve(data, solver="memetic-de", seed=1, budget=5_000)
+    assert result.status == "feasible" and result.cost >= 222.73 - 0.01  # never below the published optimum
+
+
+def test_generated_routing_instances_carry_their_objective(tmp_path):
+    done = cli_here("generate", "--layout", "uniform", "--problem", "routing", "--objective", "makespan",
+                    "--n-uavs", "2", "--n-tasks", "5", "--zones", "1", "--seed", "4", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    (path,) = tmp_path.glob("*.json")
+    doc = json.loads(path.read_text())
+    assert doc["objective"] == "makespan" and doc["generator"]["objective"] == "makespan"
+    data = allocbench.problem_data(parse_instance(doc, str(path)), "exact")
+    exact = allocbench.solve(data, solver="cpsat")
+    best, _ = enumerate_best(data.extra)
+    assert exact.cost == pytest.approx(best.cost, rel=1e-6)
+    # the exact model's legs go around the zone: never shorter than the straight line
+    straight = allocbench.problem_data(parse_instance(doc, str(path)), "euclidean")
+    assert (data.extra.legs >= straight.extra.legs - 1e-9).all()
