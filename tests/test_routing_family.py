@@ -162,3 +162,21 @@ def test_generated_routing_instances_carry_their_objective(tmp_path):
     # the exact model's legs go around the zone: never shorter than the straight line
     straight = allocbench.problem_data(parse_instance(doc, str(path)), "euclidean")
     assert (data.extra.legs >= straight.extra.legs - 1e-9).all()
+
+
+def test_a_sweep_over_routing_files_proves_reports_and_marks_the_uncounted(tmp_path):
+    folder = tmp_path / "instances"
+    folder.mkdir()
+    (folder / "r.json").write_text(json.dumps(_instance(objective="makespan", models=["euclidean"])))
+    done = cli_here("run", "--instances", folder, "--solvers", "cpsat", "milp-cvxpy", "milp-ortools", "paper-de",
+                    "ortools-routing[seconds=0.2]", "--runs", "2", "--budget", "300", "--no-plots", "--quiet",
+                    "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    import pandas as pd
+    results = pd.read_csv(tmp_path / "out" / "results.csv")
+    exact = results[results["kind"] == "exact"]
+    assert set(exact["status"]) == {"optimal"} and exact["proven"].all() and exact["cost"].nunique() == 1
+    assert (results.loc[results["solver"] == "paper-de", "nfe"] == 300).all()
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## Problem family: routing" in report and "ortools-routing[seconds=0.2] (uncounted)" in report
+    assert "paper-de (counted)" in report

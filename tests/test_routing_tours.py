@@ -19,6 +19,18 @@ from allocbench.families.routing_tours import (
 )
 
 
+
+def _limited_case(rng, case, objective, uavs, tasks, range_value, range_off_every, time_value, time_every):
+    """A random instance of ``case``: a range unless ``case % range_off_every == 0``, a time limit when
+    ``case % time_every == 0``, open on odd cases; speeds 1 or 2, services up to 2."""
+    n_uavs, n_tasks = int(rng.integers(1, uavs)), int(rng.integers(*tasks))
+    points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
+    legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    return RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
+                       ranges=np.full(n_uavs, range_value) if case % range_off_every else None,
+                       time_limits=np.full(n_uavs, time_value) if case % time_every == 0 else None,
+                       speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+
 def on_a_line(bases, tasks, **fields):
     """Routing data on the x axis with straight legs, so that optima can be worked out by hand."""
     xs = np.array([*bases, *tasks], dtype=float)
@@ -212,13 +224,8 @@ def test_the_split_is_the_best_of_every_cut_of_the_giant_tour(objective):
     from allocbench.solvers.heuristics.routing_split import split
     rng = np.random.default_rng(21)
     for case in range(30):
-        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(1, 8))
-        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
-        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-        data = RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
-                           ranges=np.full(n_uavs, 20.0) if case % 3 else None,
-                           time_limits=np.full(n_uavs, 15.0) if case % 4 == 0 else None,
-                           speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+        data = _limited_case(rng, case, objective, 4, (1, 8), 20.0, 3, 15.0, 4)
+        n_uavs, n_tasks = data.n_uavs, data.n_tasks
         order = [int(j) for j in rng.permutation(n_tasks)]
         naive = None
         for cuts in itertools.combinations_with_replacement(range(n_tasks + 1), n_uavs - 1):
@@ -245,13 +252,7 @@ def test_cpsat_agrees_with_the_exhaustive_optimum_to_its_rounding(objective):
     from allocbench.solvers.exact.routing_cpsat import solve_routing_cpsat
     rng = np.random.default_rng(9)
     for case in range(8):
-        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(2, 7))
-        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
-        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-        data = RoutingData(legs=legs, n_uavs=n_uavs, objective=objective, open=bool(case % 2),
-                           ranges=np.full(n_uavs, 14.0) if case % 4 else None,
-                           time_limits=np.full(n_uavs, 12.0) if case % 3 == 0 else None,
-                           speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
+        data = _limited_case(rng, case, objective, 4, (2, 7), 14.0, 4, 12.0, 3)
         exhaustive = enumerate_best(data)
         found = solve_routing_cpsat(data)
         if exhaustive is None:
