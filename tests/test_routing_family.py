@@ -180,3 +180,6 @@ def test_a_sweep_over_routing_files_proves_reports_and_marks_the_uncounted(tmp_p
     report = (tmp_path / "out" / "report.md").read_text()
     assert "## Problem family: routing" in report and "ortools-routing[seconds=0.2] (uncounted)" in report
     assert "paper-de (counted)" in report
+    # the by-size table: the one 2 x 3 makespan cell is closed by each of the three engines (one run each)
+    assert ("| 2 x 3 | makespan | 1 | 1 | cpsat 1/1, " in report and "milp-cvxpy 1/1, " in report
+            and "milp-ortools 1/1, " in report)

@@ -144,6 +144,36 @@ def frontier_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
+def _objective(tables: Tables, name: str) -> str:
+    instance = tables.instances.get(name)
+    return str(instance.extra.get("objective", "total")) if instance is not None else "-"
+
+
+def _proving_by_size(sized: pd.DataFrame, tables: Tables) -> list[str]:
+    """Per size and objective: how many instance x models an engine closed, each engine's count of
+    zero-gap optimal claims and its median seconds; where none closed, the median engines' bound gap."""
+    sized = sized.assign(objective=[_objective(tables, str(name)) for name in sized["instance"]])
+    lines = ["### Routing: where the exact engines stop proving, by size", "",
+             "| n_uavs x n_tasks | objective | instance x models | proven | each engine: optimal claims / runs, "
+             "median s | median bound gap where not proven |", "|---|---|---|---|---|---|"]
+    for (pairs, shape, objective), group in sized.assign(shape=sized["n_uavs"].astype(str) + " x "
+                                                         + sized["n_tasks"].astype(str)).groupby(
+            ["pairs", "shape", "objective"], sort=True):
+        cells = group.drop_duplicates(["instance", "model"])
+        proven = cells["optimum"].astype(float).map(math.isfinite)
+        exact = group[group["kind"] == "exact"]
+        engines = "; ".join(f"{solver} {int((runs['status'] == 'optimal').sum())}/{len(runs)}, "
+                            f"{_median(runs['seconds'].astype(float), '.1f')}"
+                            for solver, runs in exact.groupby("solver", sort=True))
+        open_cells = cells[~proven.to_numpy(bool)]
+        gaps = pd.Series([relative_gap(float(k), float(b)) for k, b in zip(open_cells["best_known"],
+                                                                          open_cells["lower_bound"])
+                          if math.isfinite(float(k)) and math.isfinite(float(b))], dtype=float)
+        lines.append(f"| {shape} | {objective} | {len(cells)} | {int(proven.sum())} | {engines or '-'} | "
+                     f"{_median(gaps, '.3%') if len(open_cells) else '-'} |")
+    return lines + [""]
+
+
 def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     """Per routing instance and model (by size): where the engines stop proving, the best known value
     beside the engines' bound and any published optimum, and each heuristic's median distance from
@@ -159,11 +189,12 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
              "engines' bound | published |", "|---|---|---|---|---|---|---|---|---|"]
     sized = ran.assign(pairs=ran["n_uavs"] * ran["n_tasks"])
     order = sized.drop_duplicates(["instance", "model"]).sort_values(["pairs", "instance", "model"], kind="stable")
+    lines = _proving_by_size(sized, tables) + lines
     heuristic_lines = []
     for _, first in order.iterrows():
         cell = sized[(sized["instance"] == first["instance"]) & (sized["model"] == first["model"])]
         instance = tables.instances.get(str(first["instance"]))
-        objective = instance.extra.get("objective", "total") if instance is not None else "-"
+        objective = _objective(tables, str(first["instance"]))
         published = _published_best(instance.generator) if instance is not None else math.nan
         exact = cell[cell["kind"] == "exact"]
         engines = "; ".join(f"{r['solver']} {r['status']} {_fmt(r['seconds'], '.1f')}" for _, r in exact.iterrows())
