@@ -40,9 +40,6 @@ class RoutingCpsatResult:
 def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) -> RoutingCpsatResult:
     """Routing by CP-SAT (total and makespan; see the module docstring)."""
     from ortools.sat.python import cp_model
-    if data.objective not in ("total", "makespan"):
-        return RoutingCpsatResult("error", None, math.nan, math.nan, math.nan,
-                                  f"objective {data.objective!r} is not modelled in CP-SAT yet")
     start = time.perf_counter()
     m, n = data.n_tasks, data.n_uavs
     finite = data.legs[np.isfinite(data.legs)]
@@ -89,10 +86,21 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
             model.Add(ceil_time + ceil_service <= math.floor(float(data.time_limits[k]) * scale))
         slack += 0.5 * (m + 1) * max(1.0, 1.0 / speeds[k])
     for j in range(m):
-        model.AddExactlyOne(visits[k][j] for k in range(n))
+        if data.objective == "prize":
+            model.AddAtMostOne(visits[k][j] for k in range(n))
+        else:
+            model.AddExactlyOne(visits[k][j] for k in range(n))
     _break_symmetry(data, model, visits)
     total = sum(lengths)
-    if data.objective == "total":
+    prize_scale = 1.0
+    if data.objective == "prize":
+        assert data.prizes is not None
+        prizes = np.asarray(data.prizes, float)
+        # integral prizes (the domain benchmark's 1-10) are exact; others are scaled and rounded
+        integral = bool(np.all(prizes == np.rint(prizes)) and prizes.max(initial=0.0) < 2 ** 40)
+        prize_scale = 1.0 if integral else RESOLUTION / max(float(prizes.max(initial=0.0)), 1e-300)
+        first = -sum(int(round(prizes[j] * prize_scale)) * visits[k][j] for k in range(n) for j in range(m))
+    elif data.objective == "total":
         first = total
     else:
         first = model.NewIntVar(0, 10 ** 15, "makespan")
@@ -112,8 +120,11 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         return RoutingCpsatResult(stopped, None, math.nan, math.nan, math.nan, f"CP-SAT {solver.StatusName(status)}")
     optimal = status == cp_model.OPTIMAL
     # a true bound: the scaled bound less what rounding the used arcs can have taken off
-    bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
-    if data.objective == "makespan" and optimal:
+    if data.objective == "prize":  # an upper bound on the collected prize
+        bound = -solver.BestObjectiveBound() / prize_scale
+    else:
+        bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
+    if data.objective != "total" and optimal:
         model.Add(first <= round(solver.ObjectiveValue()))
         model.Minimize(total)
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
@@ -126,7 +137,8 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
     tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
     entries = encode(tours, m)
     checked = check_tours(data, entries)
-    exact_to = slack / max(1.0, abs(checked.cost) * scale)
+    exact_to = (slack / max(1.0, abs(checked.cost) * scale) if data.objective != "prize"
+                else 0.0 if prize_scale == 1.0 else 0.5 * m / max(1.0, abs(checked.cost) * prize_scale))
     message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}); "
                f"{time.perf_counter() - start:.3f} s")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)

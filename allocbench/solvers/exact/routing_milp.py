@@ -144,14 +144,11 @@ def _tour(x: np.ndarray) -> list[int]:
 
 
 def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> RoutingMilpResult:
-    """The same MTZ model in OR-Tools' linear solver, solved by SCIP at zero gap (total and makespan):
+    """The same MTZ model in OR-Tools' linear solver, solved by SCIP at zero gap (every objective):
     a different modelling layer and MIP engine from the cvxpy/HiGHS path, so the two cross-check."""
     from ortools.linear_solver import pywraplp
 
     from allocbench.solvers.exact.milp_tools import native_stdout_silenced, scip_zero_gap, time_limit_ms
-    if data.objective not in ("total", "makespan"):
-        return RoutingMilpResult("error", None, math.nan, math.nan,
-                                 f"objective {data.objective!r} is not modelled here")
     solver = pywraplp.Solver.CreateSolver("SCIP")
     if solver is None:
         return RoutingMilpResult("unavailable", None, math.nan, math.nan, "OR-Tools has no SCIP backend")
@@ -187,9 +184,15 @@ def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> 
         if data.time_limits is not None:
             solver.Add(times[-1] <= float(data.time_limits[k]))
     for j in range(m):
-        solver.Add(solver.Sum([ys[k][j] for k in range(n)]) == 1)
+        served = solver.Sum([ys[k][j] for k in range(n)])
+        solver.Add(served <= 1 if data.objective == "prize" else served == 1)
     total = solver.Sum(lengths)
-    if data.objective == "total":
+    sense = 1.0
+    if data.objective == "prize":
+        assert data.prizes is not None
+        sense = -1.0  # SCIP minimises: the negated prize, and its bound negated back
+        first = solver.Sum([-float(data.prizes[j]) * ys[k][j] for k in range(n) for j in range(m)])
+    elif data.objective == "total":
         first = total
     else:
         first = solver.NumVar(0, solver.infinity(), "makespan")
@@ -209,16 +212,16 @@ def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> 
     if status not in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
         stopped = "time_limit" if time_limit_s is not None else "error"
         return RoutingMilpResult(stopped, None, math.nan, math.nan, f"SCIP status {status}, no incumbent")
-    bound = float(solver.Objective().BestBound())
+    bound = sense * float(solver.Objective().BestBound())
     optimal = status == pywraplp.Solver.OPTIMAL
 
     def chosen(k: int) -> np.ndarray:
         return np.array([[0.0 if a == b else xs[k][a][b].solution_value() for b in range(m + 1)]
                          for a in range(m + 1)])
     incumbent = check_tours(data, encode([_tour(chosen(k)) for k in range(n)], m))
-    value = incumbent.cost if incumbent.feasible else float(solver.Objective().Value())
-    if data.objective == "makespan" and optimal:
-        solver.Add(first <= value + TIE_RTOL * max(1.0, abs(value)))
+    value = incumbent.cost if incumbent.feasible else sense * float(solver.Objective().Value())
+    if data.objective != "total" and optimal:
+        solver.Add(first <= sense * value + TIE_RTOL * max(1.0, abs(value)))
         solver.Minimize(total)
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
         status = run(remaining)
