@@ -165,7 +165,9 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
     else:
         if returned is not None:
             checked = check_solution(data, returned)
-            if checked.feasible and problem._better(checked.cost, checked.total) or log.best_tasks is None:
+            # the counted problem minimises sense * cost (a maximised prize is evaluated negated)
+            if checked.feasible and problem._better(family.sense * checked.cost, checked.total) \
+                    or log.best_tasks is None:
                 # a result the solver never evaluated through the problem: the harness counts it
                 if problem.remaining >= 1 - log.tolerance:
                     problem.evaluate(returned)
@@ -182,6 +184,8 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
         history = tuple(log.history)
         if log.history and log.history[-1][0] < nfe:
             history += ((nfe, log.best_cost, elapsed),)
+        if family.maximise:  # recorded as the cost itself: the prize collected so far
+            history = tuple((at, -value, *rest) for at, value, *rest in history)
     checked = check_solution(data, assignment)
     common = dict(assignment=assignment, nfe=nfe, nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history,
                   solver=spec.name, seed=seed, read_costs=log.read_costs, family=data.family)

@@ -4,6 +4,7 @@ engines against the exhaustive optimum, the heuristics counted and reproducible,
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -31,9 +32,11 @@ def test_the_counted_evaluator_scores_as_the_independent_check(seed):
     n, m = int(rng.integers(1, 4)), int(rng.integers(1, 8))
     legs = _legs(rng, n + m)
     legs[0, n] = legs[n, 0] = np.inf  # one leg that cannot be flown
-    data = routing_data(legs, n, ["total", "makespan"][seed % 2], open=bool(seed % 3 == 0),
+    objective = ["total", "makespan", "prize"][seed % 3]
+    data = routing_data(legs, n, objective, open=bool(seed % 3 == 0),
                         speeds=rng.uniform(0.5, 2, n), services=rng.uniform(0, 5, m),
-                        ranges=rng.uniform(150, 400, n), time_limits=rng.uniform(150, 400, n))
+                        ranges=rng.uniform(150, 400, n), time_limits=rng.uniform(150, 400, n),
+                        prizes=rng.uniform(0, 10, m) if objective == "prize" else None)
     evaluator = TourEvaluator(data)
     rows = _random_rows(rng, n, m, 200)
     values, totals = evaluator.score(rows)
@@ -41,24 +44,28 @@ def test_the_counted_evaluator_scores_as_the_independent_check(seed):
     for row, value, total in zip(rows, values, totals):
         checked = check_tours(data.extra, list(row))
         assert checked.feasible == (value <= feasible_limit)
-        if checked.feasible:
-            assert value == pytest.approx(checked.cost, rel=1e-12)
+        if checked.feasible:  # a prize is evaluated negated: the counted problem minimises
+            assert value == pytest.approx(-checked.cost if objective == "prize" else checked.cost, rel=1e-12)
             assert total == pytest.approx(checked.total, rel=1e-12)
 
 
-@pytest.mark.parametrize("objective", ["total", "makespan"])
+@pytest.mark.parametrize("objective", ["total", "makespan", "prize"])
 @pytest.mark.parametrize("seed", range(3))
 def test_both_engines_reach_the_exhaustive_optimum(objective, seed):
     rng = np.random.default_rng(100 + seed)
     n, m = 2 + seed % 2, 6
     open_tours = seed == 2
-    data = routing_data(_legs(rng, n + m), n, objective, open=open_tours)
+    prize = objective == "prize"
+    data = routing_data(_legs(rng, n + m), n, objective, open=open_tours, ranges=[150.0] * n if prize else None,
+                        prizes=rng.integers(1, 10, m).astype(float) if prize else None)
     best, _ = enumerate_best(data.extra)
     for solver in ("cpsat", "milp-cvxpy", "milp-ortools"):
         result = allocbench.solve(data, solver=solver, time_limit_s=60)
         assert result.status == "optimal" and result.proven
         assert result.cost == pytest.approx(best.cost, rel=1e-6)
         assert result.total == pytest.approx(best.total, rel=1e-6)  # the tie-break by the total
+        # the engines' bound: below a minimised optimum, above a maximised prize
+        assert (result.lower_bound >= best.cost - 1e-6) if prize else (result.lower_bound <= best.cost + 1e-6)
 
 
 def test_a_uav_with_no_tour_and_a_task_only_one_uav_reaches():
@@ -122,7 +129,7 @@ def test_bad_routing_fields_are_one_line_errors_naming_the_field(fields, where):
     assert line.startswith(f"bad.json: {where}") and "\n" not in line
 
 
-def test_the_command_line_solves_a_routing_file_and_refuses_prize_with_exit_2(tmp_path):
+def test_the_command_line_solves_routing_files_of_every_objective(tmp_path):
     good = tmp_path / "r.json"
     good.write_text(json.dumps(_instance(objective="makespan")))
     done = cli_here("solve", good, "--model", "euclidean", "--json")
@@ -131,10 +138,17 @@ def test_the_command_line_solves_a_routing_file_and_refuses_prize_with_exit_2(tm
     assert out["status"] == "optimal" and out["proven"]
     shown = cli_here("solve", good, "--model", "euclidean")
     assert "tours (1-based tasks in flying order): UAV 1: [" in shown.stdout
+    # UAV 1 (range 8) reaches nothing; UAV 0 (range 14.5) flies (5, 5) and (3, 2) in 14.29 for 8, skipping (6, 1)
     prize = tmp_path / "p.json"
-    prize.write_text(json.dumps(_instance(objective="prize", prizes=[1, 2, 3], ranges=[100, 100])))
-    refused = cli_here("solve", prize, "--model", "euclidean")
-    assert refused.returncode == 2 and "p.json: objective:" in refused.stderr and "Traceback" not in refused.stderr
+    doc = _instance(objective="prize", prizes=[5, 2, 3], ranges=[14.5, 8])
+    prize.write_text(json.dumps(doc))
+    solved = cli_here("solve", prize, "--model", "euclidean", "--json")
+    assert solved.returncode == 0, solved.stderr
+    answer = json.loads(solved.stdout)
+    data = allocbench.problem_data(parse_instance(doc, str(prize)), "euclidean")
+    best, _ = enumerate_best(data.extra)
+    assert answer["proven"] and answer["cost"] == pytest.approx(best.cost) == 8 and data.family == "routing-prize"
+    assert answer["assignment"][-1] == 1  # the skipped task after the last separator
 
 
 def test_mtsplib_conversion_records_its_published_optimum(tmp_path):
@@ -183,3 +197,89 @@ def test_a_sweep_over_routing_files_proves_reports_and_marks_the_uncounted(tmp_p
     # the by-size table: the one 2 x 3 makespan cell is closed by each of the three engines (one run each)
     assert ("| 2 x 3 | makespan | 1 | 1 | cpsat 1/1, " in report and "milp-cvxpy 1/1, " in report
             and "milp-ortools 1/1, " in report)
+
+
+def _prize_data(seed: int, n: int = 2, m: int = 9, open_tours: bool = False):
+    rng = np.random.default_rng(seed)
+    return routing_data(_legs(rng, n + m), n, "prize", open=open_tours, ranges=[170.0] * n,
+                        prizes=rng.integers(1, 10, m).astype(float))
+
+
+@pytest.mark.parametrize("open_tours", [False, True])
+def test_prize_heuristics_are_counted_never_overrun_and_their_prize_never_falls(open_tours):
+    data = _prize_data(11, open_tours=open_tours)
+    best, _ = enumerate_best(data.extra) if data.extra.n_tasks <= 8 else (None, None)
+    for solver in ("paper-de", "memetic-de", "random-search", "greedy"):
+        first = allocbench.solve(data, solver=solver, seed=3, budget=1_200)
+        again = allocbench.solve(data, solver=solver, seed=3, budget=1_200)
+        assert first.assignment == again.assignment and first.cost == again.cost
+        checked = check_tours(data.extra, first.assignment)
+        assert checked.feasible and checked.cost == pytest.approx(first.cost)  # the recorded cost is the prize
+        prizes = [point[1] for point in first.history]
+        assert prizes == sorted(prizes) and prizes[-1] == pytest.approx(first.cost)  # a best-so-far prize rises
+        assert first.nfe == (1 if solver == "greedy" else 1_200)
+
+
+def test_the_prize_decoder_keeps_every_limit_on_any_order():
+    from allocbench.solvers.heuristics.routing_split_loop import fits, prize_split_batch
+    rng = np.random.default_rng(4)
+    for case in range(20):
+        n, m = 1 + case % 3, 3 + case % 6
+        data = routing_data(_legs(rng, n + m), n, "prize", open=bool(case % 2), speeds=rng.uniform(0.5, 2, n),
+                            services=rng.uniform(0, 10, m), time_limits=rng.uniform(60, 250, n),
+                            ranges=rng.uniform(80, 300, n), prizes=rng.uniform(0, 5, m))
+        tours = data.extra
+        orders = np.argsort(rng.random((30, m)), axis=1)
+        out = np.empty((30, n + m), dtype=np.int64)
+        prize_split_batch(tours.legs, n, orders, tours.open, tours.speeds, tours.services, tours.ranges,
+                          tours.time_limits, out, fits)
+        for row in out:
+            assert check_tours(tours, list(row)).feasible, row
+
+
+def test_a_prize_sweep_reports_a_maximisation_as_one(tmp_path):
+    folder = tmp_path / "instances"
+    folder.mkdir()
+    xy = np.random.default_rng(9).uniform(0, 60, (10, 2)).round(2)
+    doc = {"name": "p", "problem": "routing", "objective": "prize", "uavs": xy[:2].tolist(), "tasks": xy[2:].tolist(),
+           "ranges": [90, 90], "prizes": [3, 1, 4, 1, 5, 9, 2, 6], "models": ["euclidean"]}
+    (folder / "p.json").write_text(json.dumps(doc))
+    done = cli_here("run", "--instances", folder, "--solvers", "cpsat", "milp-cvxpy", "random-search", "paper-de[population=10]",
+                    "--runs", "4", "--budget", "40", "--no-plots", "--quiet", "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    import pandas as pd
+    results = pd.read_csv(tmp_path / "out" / "results.csv")
+    best, _ = enumerate_best(allocbench.problem_data(parse_instance(doc, "p.json"), "euclidean").extra)
+    assert (results["optimum"] == best.cost).all() and set(results["problem"]) == {"routing-prize"}
+    heuristic = results[results["kind"] == "heuristic"]
+    assert (heuristic["cost"] <= best.cost + 1e-9).all()  # nothing collects more than the optimum
+    gaps = (best.cost - heuristic["cost"]) / best.cost
+    assert np.allclose(heuristic["gap"], gaps) and (heuristic["gap"] >= 0).all()
+    assert (heuristic["success"] == (heuristic["cost"] >= best.cost * (1 - 1e-9))).all()
+    assert not heuristic["success"].all(), "40 evaluations should leave some run short of the optimum"
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## Problem family: routing-prize" in report and "**maximised**" in report
+    assert "| 2 x 8 | prize | 1 | 1 |" in report
+
+
+def test_the_analysis_reads_a_maximised_cost_the_right_way_up():
+    import pandas as pd
+
+    from allocbench.analysis.audit import count_inconsistency
+    from allocbench.analysis.metrics import below_optimum, first_hit, optima, relative_gap
+    history = [[1, 10.0], [5, 12.0], [9, 15.0]]
+    assert first_hit(history, 12.0, sense=-1.0) == 5 and math.isnan(first_hit(history, 16.0, sense=-1.0))
+    assert first_hit(history, 12.0) == 1  # read as a minimisation, 10 would already beat 12
+    assert relative_gap(12.0, 15.0, -1.0) == pytest.approx(0.2) and relative_gap(12.0, 15.0) == pytest.approx(-0.2)
+    prize = dict(problem="routing-prize", nfe=9, nfe_to_best=9, budget=10)
+    assert count_inconsistency({**prize, "history": history}) == ""
+    falling = [[1, 15.0], [5, 12.0]]
+    assert "falls from 15.0 to 12.0" in count_inconsistency({**prize, "history": falling})
+    assert "rises" in count_inconsistency({**prize, "problem": "routing", "history": history})
+    records = [dict(instance="p", model="m", kind="exact", status="optimal", proven=True, cost=c, problem="routing-prize")
+               for c in (15.0, 15.0)]
+    assert optima(records) == {("p", "m"): 15.0}
+    frame = pd.DataFrame(dict(instance=["p", "p"], model=["m", "m"], solver=["a", "b"], seed=[1, 2],
+                              cost=[14.0, 16.0], optimum=[15.0, 15.0], problem=["routing-prize"] * 2))
+    flagged = below_optimum(frame)
+    assert len(flagged) == 1 and "cost 16, above the proven optimum 15" in flagged[0]

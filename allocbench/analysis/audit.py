@@ -55,7 +55,7 @@ def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.nd
 def count_inconsistency(record: dict[str, Any]) -> str:
     """What is impossible in a heuristic run's counts as the harness keeps them ('' when nothing):
     more evaluations than the budget, the best found after the last evaluation, or a history whose
-    evaluations go back or whose best-so-far rises. (A solver reaches its problem's log; this is
+    evaluations go back or whose best-so-far rises (falls, for a maximised cost). (A solver reaches its problem's log; this is
     what the parent can check of it.)"""
     nfe, best_at = int(record.get("nfe") or 0), int(record.get("nfe_to_best") or 0)
     budget = record.get("budget")
@@ -68,11 +68,12 @@ def count_inconsistency(record: dict[str, Any]) -> str:
         points = [(float(p[0]), float(p[1])) for p in history]
     except (TypeError, ValueError, IndexError):
         return "its history is not a list of (evaluations, best) points"
+    sense = get_family(record.get("problem") or DEFAULT_FAMILY).sense  # -1: a maximised cost never falls
     for (e0, b0), (e1, b1) in zip(points, points[1:]):
         if e1 < e0:
             return f"its history goes back from evaluation {e0:g} to {e1:g}"
-        if b1 > b0 + 1e-9 * max(1.0, abs(b0)):
-            return f"its best-so-far rises from {b0!r} to {b1!r} at evaluation {e1:g}"
+        if sense * b1 > sense * b0 + 1e-9 * max(1.0, abs(b0)):
+            return f"its best-so-far {'rises' if sense > 0 else 'falls'} from {b0!r} to {b1!r} at evaluation {e1:g}"
     if points and points[-1][0] > nfe + 1e-6 * max(1, nfe):  # fractional charges are summed in floating point
         return f"its history reaches evaluation {points[-1][0]:g}, past its count ({nfe})"
     return ""

@@ -14,7 +14,8 @@ import pandas as pd
 from allocbench.analysis.bootstrap import cell_rng, ert_interval, mean_interval, median_interval
 from allocbench.analysis.columns import RESULT_FIELDS, SUMMARY_FIELDS
 from allocbench.core.family import DEFAULT_FAMILY, Family, get_family
-from allocbench.core.measures import AGREE_RTOL, NO_FEASIBLE, SUCCESS_RTOL, WILSON_Z, relative_gap, wilson_interval  # noqa: F401
+from allocbench.core.measures import (AGREE_RTOL, NO_FEASIBLE, SUCCESS_RTOL, WILSON_Z, reaches,  # noqa: F401
+                                      relative_gap, wilson_interval)
 from allocbench.instances.instance_file import Instance
 
 
@@ -72,48 +73,64 @@ def _of(record: dict[str, Any]) -> Family:
     return get_family(record.get("problem") or DEFAULT_FAMILY)
 
 
+def sense_of(problem: Any) -> float:
+    """+1 for a family whose cost is minimised, -1 for one whose cost is maximised (routing's prize)."""
+    return get_family(str(problem) if isinstance(problem, str) and problem else DEFAULT_FAMILY).sense
+
+
+def senses(frame: pd.DataFrame) -> np.ndarray:
+    """The sense of each row of a results or summary frame, from its ``problem``."""
+    return frame["problem"].map(sense_of).to_numpy(float) if len(frame) else np.ones(0)
+
+
 def optima(records: list[dict[str, Any]]) -> dict[tuple[str, str], float]:
-    """Per (instance, model), the least proven cost (any solver): a verified certificate (lap,
-    bottleneck), or for gap a cost at the certified bound, or an engine's zero-gap optimum, but
-    for gap only when every exact engine that claims an optimum there agrees on it."""
-    best: dict[tuple[str, str], float] = {}
+    """Per (instance, model), the best proven cost (any solver; the least, or the largest for a
+    maximised family): a verified certificate (lap, bottleneck), or for gap a cost at the certified
+    bound, or an engine's zero-gap optimum, but for gap only when every exact engine that claims an
+    optimum there agrees on it."""
+    best: dict[tuple[str, str], float] = {}  # sense x cost: the least is the best
     claims: dict[tuple[str, str], list[float]] = {}
+    senses_of: dict[tuple[str, str], float] = {}
     for r in records:
         key = (r["instance"], r["model"])
+        sense = senses_of.setdefault(key, _of(r).sense)
         if _of(r).proof_by_agreement and r["kind"] == "exact" and r["status"] == "optimal":
             claims.setdefault(key, []).append(r["cost"])
         if r["proven"] and math.isfinite(r["cost"]):
-            best[key] = min(best.get(key, math.inf), r["cost"])
+            best[key] = min(best.get(key, math.inf), sense * r["cost"])
     for key, values in claims.items():
         lo, hi = min(values), max(values)
-        if not (math.isfinite(hi) and hi - lo <= AGREE_RTOL * max(1.0, abs(lo))):
+        if not (math.isfinite(hi) and math.isfinite(lo) and hi - lo <= AGREE_RTOL * max(1.0, abs(lo))):
             best.pop(key, None)  # the engines disagree: nothing is proven (cross_check says so)
-    return best
+    return {key: senses_of[key] * value for key, value in best.items()}
 
 
 def bound_figures(records: list[dict[str, Any]]) -> dict[tuple[str, str], tuple[float, float]]:
-    """Per (instance, model) of a bounded family (gap): (best known feasible cost, certified lower bound)."""
-    out: dict[tuple[str, str], tuple[float, float]] = {}
+    """Per (instance, model) of a bounded family (gap, routing): (best known feasible cost, the best
+    bound: the largest lower bound, or for a maximised family the least upper bound)."""
+    signed: dict[tuple[str, str], tuple[float, float, float]] = {}  # (sense, sense x known, sense x bound)
     for r in records:
-        if not _of(r).bounded:
+        family = _of(r)
+        if not family.bounded:
             continue
-        key = (r["instance"], r["model"])
-        known, bound = out.get(key, (math.inf, -math.inf))
-        cost = r["cost"] if math.isfinite(r["cost"]) and not is_failed(r["status"], r["cost"]) else math.inf
-        lower = r.get("lower_bound")
-        lower = float(lower) if lower is not None and math.isfinite(float(lower)) else -math.inf
-        out[key] = (min(known, cost), max(bound, lower))
-    return out
+        key, sense = (r["instance"], r["model"]), family.sense
+        _, known, bound = signed.get(key, (sense, math.inf, -math.inf))
+        cost = r["cost"] if math.isfinite(r["cost"]) and not is_failed(r["status"], r["cost"]) else math.nan
+        given = r.get("lower_bound")
+        given = float(given) if given is not None and math.isfinite(float(given)) else math.nan
+        signed[key] = (sense, min(known, sense * cost) if math.isfinite(cost) else known,
+                       max(bound, sense * given) if math.isfinite(given) else bound)
+    return {key: (sense * known, sense * bound) for key, (sense, known, bound) in signed.items()}
 
 
-def first_hit(history: Any, optimum: float) -> float:
+def first_hit(history: Any, optimum: float, sense: float = 1.0) -> float:
     """Evaluations at which a history (evaluations, best value, ...) first came within the success
-    tolerance of ``optimum`` on the primary objective; NaN if it never did."""
+    tolerance of ``optimum`` on the primary objective (``sense`` -1: a maximised one); NaN if it
+    never did."""
     if not math.isfinite(optimum):
         return math.nan
-    threshold = optimum + SUCCESS_RTOL * abs(optimum)
     for point in history or ():
-        if len(point) >= 2 and point[1] <= threshold:
+        if len(point) >= 2 and reaches(float(point[1]), optimum, sense):
             return float(point[0])
     return math.nan
 
@@ -150,13 +167,14 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
         optimum = best.get((r["instance"], r["model"]), math.nan)
         known, lower = bounds.get((r["instance"], r["model"]), (math.nan, math.nan))
         cost = r.get("cost", math.nan)
+        sense = _of(r).sense
         ran = r.get("status") not in ("skipped",)
         failed = ran and is_failed(r["status"], cost)
         feasible = ran and not failed and math.isfinite(cost) and r["status"] != NO_FEASIBLE
-        gap = _no_negative_zero(relative_gap(cost, optimum)) if feasible else math.nan
+        gap = _no_negative_zero(relative_gap(cost, optimum, sense)) if feasible else math.nan
         success = (None if not ran or not math.isfinite(optimum)
-                   else bool(feasible and cost <= optimum + SUCCESS_RTOL * abs(optimum)))
-        to_optimum = first_hit(r.get("history"), optimum) if success else math.nan
+                   else bool(feasible and reaches(cost, optimum, sense)))
+        to_optimum = first_hit(r.get("history"), optimum, sense) if success else math.nan
         if success and not math.isfinite(to_optimum):
             to_optimum = float(r.get("nfe_to_best") or 0)  # a run without a history (an exact one)
         rows.append(dict(
@@ -173,8 +191,8 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
                                                                                                           math.nan),
             best_known=known if math.isfinite(known) else math.nan,
             lower_bound=lower if math.isfinite(lower) else math.nan,
-            gap_at_most=(_no_negative_zero(relative_gap(cost, lower)) if feasible and math.isfinite(lower) and lower > 0
-                         else math.nan)))
+            gap_at_most=(_no_negative_zero(relative_gap(cost, lower, sense))
+                         if feasible and math.isfinite(lower) and lower > 0 else math.nan)))
     frame = typed(pd.DataFrame(rows, columns=RESULT_COLUMNS), RESULT_FIELDS, ints=False)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
                              ignore_index=True)
@@ -269,10 +287,11 @@ def below_optimum(results: pd.DataFrame) -> list[str]:
     """Runs whose checked cost is below the proven optimum of their cell: a negative gap is never a
     success but a contradiction (a wrong proof, or a stored run that is not what it says)."""
     ran = results[np.isfinite(results["cost"].astype(float)) & np.isfinite(results["optimum"].astype(float))]
-    cost, optimum = ran["cost"].astype(float), ran["optimum"].astype(float)
-    low = ran[cost < optimum - SUCCESS_RTOL * np.maximum(1.0, optimum.abs())]
-    return [f"{r['instance']} / {r['model']}: a {r['solver']} run (seed {r['seed']}) has cost {r['cost']:.12g}, below "
-            f"the proven optimum {r['optimum']:.12g}: a proof or a stored run is wrong" for _, r in low.iterrows()]
+    cost, optimum, sense = ran["cost"].astype(float), ran["optimum"].astype(float), senses(ran)
+    beyond = ran[sense * cost < sense * optimum - SUCCESS_RTOL * np.maximum(1.0, optimum.abs())]
+    return [f"{r['instance']} / {r['model']}: a {r['solver']} run (seed {r['seed']}) has cost {r['cost']:.12g}, "
+            f"{'above' if sense_of(r['problem']) < 0 else 'below'} the proven optimum {r['optimum']:.12g}: a proof or a "
+            "stored run is wrong" for _, r in beyond.iterrows()]
 
 
 def bounds_only(results: pd.DataFrame) -> list[str]:
@@ -289,7 +308,7 @@ def bounds_only(results: pd.DataFrame) -> list[str]:
         lines.append(f"{name} / {model}: {cell['problem'].iloc[0]}: no engine proved the optimum within the time limit "
                      f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
                      f"{known:.10g}, {get_family(cell['problem'].iloc[0]).bound_words} {lower:.10g} (gap at most "
-                     f"{relative_gap(known, lower):.3%}); "
+                     f"{relative_gap(known, lower, sense_of(cell['problem'].iloc[0])):.3%}); "
                      "it is never called optimal")
     return lines
 
@@ -407,15 +426,14 @@ def equal_time_table(results: pd.DataFrame, histories: dict[tuple[str, str, str,
         if reference.empty:
             continue
         budget_s = float(reference["seconds"].median())
-        optimum = float(cell["optimum"].iloc[0])
+        optimum, sense = float(cell["optimum"].iloc[0]), sense_of(cell["problem"].iloc[0])
         for _, run in cell.iterrows():
             history = histories.get((name, model, run["solver"], int(run["repetition"])), [])
-            reached = [point[1] for point in history if len(point) >= 3 and point[2] <= budget_s]
-            cost = min(reached) if reached else math.inf
-            gap = relative_gap(cost, optimum)
+            reached = [sense * point[1] for point in history if len(point) >= 3 and point[2] <= budget_s]
+            cost = sense * min(reached) if reached else math.inf
+            gap = relative_gap(cost, optimum, sense)
             rows.append(dict(source=source[name], n_uavs=instances[name].n_uavs, model=model, solver=run["solver"],
-                             seconds=budget_s, gap=gap,
-                             success=bool(math.isfinite(cost) and cost <= optimum + SUCCESS_RTOL * abs(optimum))))
+                             seconds=budget_s, gap=gap, success=reaches(cost, optimum, sense)))
     columns = ["source", "n_uavs", "model", "solver", "runs", "seconds_median", "success_rate", "gap_mean", "no_result"]
     if not rows:
         return pd.DataFrame(columns=columns)

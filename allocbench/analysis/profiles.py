@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from allocbench.analysis.bootstrap import cell_rng, ert_interval
-from allocbench.analysis.metrics import SUCCESS_RTOL
+from allocbench.analysis.metrics import SUCCESS_RTOL, sense_of, senses
 from allocbench.core.family import entries, get_family
 from allocbench.instances.instance_file import Instance
 
@@ -77,7 +77,8 @@ def hitting_times(results: pd.DataFrame, histories: Histories, instances: dict[s
     if has.any():
         stacked = np.concatenate([p for p in points if len(p)])
         optimum = np.repeat(ran["optimum"].to_numpy(float)[has], lengths[has])
-        hit = stacked[:, 1][:, None] <= optimum[:, None] + t[None, :] * np.abs(optimum)[:, None]
+        sense = np.repeat(senses(ran)[has], lengths[has])  # -1 where the cost is maximised
+        hit = (sense * stacked[:, 1])[:, None] <= (sense * optimum)[:, None] + t[None, :] * np.abs(optimum)[:, None]
         starts = np.concatenate([[0], np.cumsum(lengths[has])[:-1]])
         # histories are in evaluation order, so the least evaluation count of a hit is the first hit
         evals[has] = np.minimum.reduceat(np.where(hit, stacked[:, [0]], np.inf), starts, axis=0)
@@ -224,12 +225,13 @@ def gap_bands(cell: pd.DataFrame, histories: Histories, points: int = 120) -> di
         rows = []
         for run in runs.itertuples(index=False):
             h = _points(histories.get((run.instance, run.model, run.solver, int(run.repetition))))
-            optimum = float(run.optimum)
+            optimum, sense = float(run.optimum), sense_of(getattr(run, "problem", ""))
             curve = np.full(grid.size, np.inf)
             feasible = getattr(run, "feasible", True)  # an infeasible run's penalised values are no gap
             if len(h) and not run.failed and feasible is not pd.NA and bool(feasible):
                 idx = np.searchsorted(h[:, 0], grid, side="right") - 1
-                gaps = (h[:, 1] - optimum) / abs(optimum) if optimum else np.where(h[:, 1] == 0, 0.0, np.inf)
+                gaps = (sense * (h[:, 1] - optimum) / abs(optimum) if optimum
+                        else np.where(h[:, 1] == 0, 0.0, np.inf))
                 curve = np.where(idx >= 0, gaps[np.maximum(idx, 0)], np.inf)
             rows.append(np.maximum(curve, GAP_FLOOR))
         data = np.array(rows)
@@ -247,8 +249,9 @@ def performance_ratios(results: pd.DataFrame, hits: pd.DataFrame) -> pd.DataFram
     """Dolan-More ratios per instance x model x heuristic, for two measures:
 
     * ``final cost``: the mean final cost over the runs, over the best such mean of any solver
-      (= (1 + mean gap) / (1 + least mean gap)); a failed run makes it infinite, and a ratio within
-      the success tolerance (1e-9) of 1 is a tie, 1;
+      (= (1 + mean gap) / (1 + least mean gap)); for a maximised cost (routing's prize) the best mean
+      over the solver's, so a ratio is >= 1 either way; a failed run makes it infinite, and a ratio
+      within the success tolerance (1e-9) of 1 is a tie, 1;
     * ``time to optimum``: the expected wall time to the optimum (ERT in seconds: all time spent, to
       the optimum or to the end, per success), over the least; infinite without a success.
 
@@ -263,19 +266,22 @@ def performance_ratios(results: pd.DataFrame, hits: pd.DataFrame) -> pd.DataFram
     optimal = hits[(hits["target"] == SUCCESS_RTOL) & hits["solver"].isin(solvers)]
     rows = []
     for (name, model), cell in heur.groupby(["instance", "model"], sort=True):
+        sense = sense_of(cell["problem"].iloc[0])
         for solver, runs in cell.groupby("solver", sort=True):
-            costs = np.where(runs["failed"].to_numpy(bool), np.inf, runs["cost"].to_numpy(float))
+            costs = np.where(runs["failed"].to_numpy(bool), sense * np.inf, runs["cost"].to_numpy(float))
             rows.append(dict(instance=name, model=model, solver=solver, measure="final cost",
-                             value=float(np.mean(costs))))
+                             value=float(np.mean(costs)), sense=sense))
         for solver, runs in optimal[(optimal["instance"] == name) & (optimal["model"] == model)].groupby("solver"):
             reached = runs["reached"].to_numpy(bool)
             spent = np.where(reached, runs["seconds"].to_numpy(float), runs["run_seconds"].to_numpy(float))
             rows.append(dict(instance=name, model=model, solver=solver, measure="time to optimum",
-                             value=float(spent.sum() / reached.sum()) if reached.any() else math.inf))
+                             value=float(spent.sum() / reached.sum()) if reached.any() else math.inf, sense=1.0))
     frame = pd.DataFrame(rows)
-    best = frame.groupby(["instance", "model", "measure"])["value"].transform("min")
+    signed = frame["value"] * frame["sense"]  # the least is the best in either sense
+    best = frame["sense"] * signed.groupby([frame["instance"], frame["model"], frame["measure"]]).transform("min")
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(np.isfinite(frame["value"]), frame["value"] / best, np.inf)
+        ratio = np.where(frame["sense"] > 0, frame["value"] / best, best / frame["value"])
+        ratio = np.where(np.isfinite(frame["value"]) & (ratio >= 0), ratio, np.inf)
         ratio = np.where(frame["value"] == best, 1.0, ratio)  # also 0/0 when two solvers tie at no time
     # costs equal but for rounding (two optimal assignments summed in another order) tie
     ratio = np.where((frame["measure"] == "final cost") & (ratio <= 1 + SUCCESS_RTOL), 1.0, ratio)

@@ -230,8 +230,8 @@ def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFra
 
     With a proven optimum: the final gaps and the successes. Without one there is no gap and no
     success to test, so the tests are of what is known: the final costs (an infeasible run ranks
-    last) and the feasible runs."""
-    from allocbench.analysis.metrics import flags
+    last; a maximised cost is tested negated, so that lower is better throughout) and the feasible runs."""
+    from allocbench.analysis.metrics import flags, sense_of
     ran = results[(results["kind"] == "heuristic") & (results["status"] != "skipped")]
     rows = []
     for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
@@ -240,9 +240,11 @@ def cell_tests(results: pd.DataFrame, reference: str = "paper-de") -> pd.DataFra
             continue
         proven = bool(np.isfinite(cell["optimum"].astype(float)).all())
         value, outcome = ("gap", "success") if proven else ("cost", "feasible")
+        # a gap is smaller the better in either sense; a maximised cost (a prize) is tested negated
+        sign = 1.0 if proven else sense_of(cell["problem"].iloc[0])
 
         def sample(runs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-            values = runs[value].to_numpy(float, na_value=np.nan)
+            values = sign * runs[value].to_numpy(float, na_value=np.nan)
             values = np.where(flags(runs["feasible"]), values, np.nan)  # an infeasible run ranks last
             return values, flags(runs[outcome])
         base_values, base_wins = sample(base)

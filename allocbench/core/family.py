@@ -108,7 +108,7 @@ def always_reachable(instance: Any, model: str, costs: NDArray[np.float64]) -> s
 
 @dataclass(frozen=True)
 class Family:
-    """One problem family: its words and the functions the core calls. Minimisation throughout.
+    """One problem family: its words and the functions the core calls. Minimisation unless ``maximise``.
 
     Attributes
     ----------
@@ -193,6 +193,11 @@ class Family:
         engine's claim, in words), so an unclosed instance shows its best known value and bound.
     bound_words : str
         What its results' ``lower_bound`` is, in the report's words.
+    maximise : bool
+        Its cost is maximised (routing's collected prize): the best is the largest, a gap is
+        ``(optimum - cost) / optimum``, success is ``cost >= optimum (1 - 1e-9)`` and a result's
+        ``lower_bound`` field holds the engines' *upper* bound. Its counted evaluator returns the
+        negated cost (a solver minimises what it evaluates); the harness records the cost itself.
     """
 
     name: str
@@ -227,6 +232,12 @@ class Family:
     legs: bool = False
     engine_bounds: bool = False
     bound_words: str = "certified lower bound"
+    maximise: bool = False
+
+    @property
+    def sense(self) -> float:
+        """+1 where the cost is minimised, -1 where it is maximised: ``sense * cost`` is always minimised."""
+        return -1.0 if self.maximise else 1.0
 
     @property
     def prefix(self) -> str:

@@ -10,13 +10,20 @@ AGREE_RTOL = 1e-9
 WILSON_Z = 1.959963984540054
 
 
-def relative_gap(cost: float, optimum: float) -> float:
-    """(cost - optimum) / |optimum|; 0 or inf when the optimum is 0, NaN without an optimum."""
+def relative_gap(cost: float, optimum: float, sense: float = 1.0) -> float:
+    """(cost - optimum) / |optimum| where the cost is minimised (``sense`` +1), (optimum - cost) /
+    |optimum| where it is maximised (-1); 0 or inf when the optimum is 0, NaN without an optimum."""
     if not (math.isfinite(cost) and math.isfinite(optimum)):
         return math.nan if not math.isfinite(optimum) else math.inf
     if optimum == 0:
         return 0.0 if cost == 0 else math.inf
-    return (cost - optimum) / abs(optimum)
+    return sense * (cost - optimum) / abs(optimum)
+
+
+def reaches(cost: float, target: float, sense: float = 1.0, rtol: float = SUCCESS_RTOL) -> bool:
+    """Whether ``cost`` is as good as ``target`` but for ``rtol`` relative: at most target (1 + rtol)
+    where the cost is minimised, at least target (1 - rtol) where it is maximised."""
+    return bool(math.isfinite(cost) and sense * cost <= sense * target + rtol * abs(target))
 
 
 def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:

@@ -18,6 +18,7 @@ from allocbench.families.gap import usable_pairs
 
 for _module in (lap, gap, bottleneck, routing):
     register_family(_module.FAMILY)
+register_family(routing.PRIZE_FAMILY)
 
 __all__ = ["Checked", "Family", "ProblemData", "as_data", "check_solution", "family_names", "get_family",
            "problem_data", "register_family", "unreachable_problem", "usable_pairs"]

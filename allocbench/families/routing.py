@@ -1,12 +1,15 @@
 """The ``routing`` family: each UAV flies an ordered tour of tasks from its base through the no-fly zones,
 within its range or time limit; minimise the summed tour lengths (``total``) or the longest tour time
-(``makespan``). The model, the encoding and the independent check are in
+(``makespan``), or maximise the prize collected where a task may be skipped (``prize``, recorded under
+the family ``routing-prize``, a maximisation). The model, the encoding and the independent check are in
 :mod:`allocbench.families.routing_tours`; this module is the family the core calls."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
+
+import dataclasses
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,9 +18,10 @@ import allocbench.families.routing_instance as routing_instance
 from allocbench.core.family import CAPACITY_RTOL, Checked, Family, FieldGenerator, ProblemData, Verdict
 from allocbench.families.routing_tours import SEPARATOR, RoutingData, check_tours
 
-__all__ = ["FAMILY", "RUN_OBJECTIVES", "routing_data"]
+__all__ = ["FAMILY", "PRIZE_FAMILY", "RUN_OBJECTIVES", "routing_data"]
 
-RUN_OBJECTIVES = ("total", "makespan")  # what the harness runs; prize (a maximisation) is not run yet
+RUN_OBJECTIVES = ("total", "makespan", "prize")
+PRIZE = "routing-prize"  # the family a prize problem's data and records name: its cost is maximised
 
 
 def _frozen(values: Any) -> NDArray[np.float64] | None:
@@ -29,9 +33,11 @@ def _frozen(values: Any) -> NDArray[np.float64] | None:
 
 
 def routing_data(legs: Any, n_uavs: int, objective: str = "total", open: bool = False, speeds: Any = None,
-                 services: Any = None, ranges: Any = None, time_limits: Any = None) -> ProblemData:
+                 services: Any = None, ranges: Any = None, time_limits: Any = None,
+                 prizes: Any = None) -> ProblemData:
     """The routing data of a square leg matrix over ``n_uavs`` bases then the tasks, validated
-    (ValueError naming the argument). ``costs`` is its base-to-task block."""
+    (ValueError naming the argument). ``costs`` is its base-to-task block; objective ``prize`` (which
+    needs ``prizes`` and a range or time limit) makes data of the family ``routing-prize``."""
     matrix = np.array(legs, dtype=float)
     if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
         raise ValueError(f"legs must be a square matrix over the bases then the tasks, got shape {matrix.shape}")
@@ -40,12 +46,16 @@ def routing_data(legs: Any, n_uavs: int, objective: str = "total", open: bool = 
     if np.isnan(matrix).any() or (matrix < 0).any():
         raise ValueError("legs must be numbers >= 0 (inf for a leg that cannot be flown)")
     if objective not in RUN_OBJECTIVES:
-        raise ValueError(f"objective must be one of {', '.join(RUN_OBJECTIVES)}, got {objective!r} (objective "
-                         "'prize' is checked by allocbench.families.routing_tours but not run by the harness yet)")
+        raise ValueError(f"objective must be one of {', '.join(RUN_OBJECTIVES)}, got {objective!r}")
+    if (prizes is not None) != (objective == "prize"):
+        raise ValueError("prizes go with objective 'prize' and only with it")
+    if objective == "prize" and ranges is None and time_limits is None:
+        raise ValueError("objective 'prize' needs ranges or time_limits (without a limit every task is collected)")
     n, m = int(n_uavs), matrix.shape[0] - int(n_uavs)
     arrays: dict[str, NDArray[np.float64] | None] = {}
     for name, values, size, low in (("speeds", speeds, n, 0.0), ("services", services, m, None),
-                                    ("ranges", ranges, n, 0.0), ("time_limits", time_limits, n, 0.0)):
+                                    ("ranges", ranges, n, 0.0), ("time_limits", time_limits, n, 0.0),
+                                    ("prizes", prizes, m, None)):
         array = _frozen(values)
         if array is not None:
             array = array.ravel()
@@ -58,12 +68,12 @@ def routing_data(legs: Any, n_uavs: int, objective: str = "total", open: bool = 
     extra = RoutingData(legs=matrix, n_uavs=n, objective=objective, open=bool(open), **arrays)
     costs = np.array(matrix[:n, n:])
     costs.setflags(write=False)
-    return ProblemData("routing", costs, extra=extra)
+    return ProblemData(PRIZE if objective == "prize" else "routing", costs, extra=extra)
 
 
 def from_arrays(costs: Any, weights: Any = None, capacities: Any = None) -> ProblemData:
     """routing's data comes with its legs: a bare cost matrix is not enough."""
-    if isinstance(costs, ProblemData) and costs.family == "routing" and costs.extra is not None:
+    if isinstance(costs, ProblemData) and costs.family in ("routing", PRIZE) and costs.extra is not None:
         return costs
     raise ValueError("problem 'routing' needs every leg between bases and tasks: give the ProblemData of "
                      "allocbench.problem_data(instance, model) or "
@@ -72,14 +82,11 @@ def from_arrays(costs: Any, weights: Any = None, capacities: Any = None) -> Prob
 
 def from_instance(instance: Any, legs: NDArray[np.float64], model: str) -> ProblemData:
     """The routing data of an instance from its legs under ``model``; ValueError ``FILE: field: ...``
-    for the prize objective (not run yet) and for a task no UAV can fly within its limits there."""
+    for a task no UAV can fly within its limits there."""
     extra = instance.extra
     objective = extra.get("objective", "total")
-    if objective not in RUN_OBJECTIVES:
-        raise ValueError(f"{instance.path}: objective: {objective!r} is checked but not run by the harness yet "
-                         f"(it runs {', '.join(RUN_OBJECTIVES)})")
     data = routing_data(legs, len(instance.uavs), objective, extra.get("open", False), extra.get("speeds"),
-                        instance.services, instance.ranges, extra.get("time_limits"))
+                        instance.services, instance.ranges, extra.get("time_limits"), extra.get("prizes"))
     tours: RoutingData = data.extra
     n = tours.n_uavs
     out = legs[:n, n:]
@@ -110,10 +117,11 @@ def check(data: ProblemData, entries: Sequence[Any]) -> Checked:
 class TourEvaluator:
     """The counted evaluation of encoded solutions (rows of tours separated by -1), vectorised.
 
-    The value of a feasible row is its objective (summed lengths, or the longest tour time); a row
-    that misses a task, flies a leg that cannot be flown or breaks a limit scores
-    ``penalty * (1 + violation / scale)`` on top, so every infeasible row is worse than every
-    feasible one and less violation is better."""
+    The value of a feasible row is its objective (summed lengths, or the longest tour time, or for
+    ``prize`` the *negated* collected prize, since a solver minimises what it evaluates); a row that
+    misses a task (except under ``prize``, where the tasks after the last separator are skipped),
+    flies a leg that cannot be flown or breaks a limit scores ``penalty * (1 + violation / scale)``
+    on top, so every infeasible row is worse than every feasible one and less violation is better."""
 
     kernel_tables: tuple[NDArray[np.float64], bool] | None = None  # no compiled counter
 
@@ -122,12 +130,15 @@ class TourEvaluator:
         n, m = tours.n_uavs, tours.n_tasks
         self._n, self._m = n, m
         self._open, self._makespan = tours.open, tours.objective == "makespan"
+        self._prizes = None if tours.prizes is None else np.asarray(tours.prizes, dtype=float)
         legs = np.asarray(tours.legs, dtype=float)
         finite = np.isfinite(legs)
         largest = float(legs[finite].max()) if finite.any() else 1.0
         self.speeds = np.ones(n) if tours.speeds is None else np.asarray(tours.speeds, dtype=float)
         self.services = np.zeros(m) if tours.services is None else np.asarray(tours.services, dtype=float)
         worst = (n + m) * max(largest, 1.0) * max(1.0, 1.0 / float(self.speeds.min())) + float(self.services.sum())
+        if self._prizes is not None:  # feasible values lie in [-sum(prizes), 0]
+            worst += float(self._prizes.sum())
         self.penalty = 1.0 + 2.0 * worst
         # one extra point, n + m, stands for "no point": the skipped tail and the base after the last UAV
         table = np.zeros((n + m + 1, n + m + 1))
@@ -172,8 +183,12 @@ class TourEvaluator:
         times = lengths / self.speeds + served
         totals = lengths.sum(axis=1)
         values = times.max(axis=1) if self._makespan else totals.copy()
-        skipped = (tour >= n).sum(axis=1)  # the entries after the last separator
-        violation = skipped.astype(float) + blocked
+        skipped = tour >= n  # the entries after the last separator
+        if self._prizes is not None:
+            values = -np.where(separator | skipped, 0.0, self._prizes[tasks]).sum(axis=1)
+            violation = blocked
+        else:
+            violation = skipped.sum(axis=1).astype(float) + blocked
         if self._ranges is not None:
             violation += np.maximum(lengths - self._ranges * (1 + CAPACITY_RTOL), 0.0).sum(axis=1)
         if self._limits is not None:
@@ -242,3 +257,16 @@ FAMILY = Family(
              "most* figures."),
     from_arrays=from_arrays, from_instance=from_instance, check=check,
     evaluator=lambda data, costs: TourEvaluator(data), certify=certify, proof_holds=proof_holds)
+
+PRIZE_FAMILY = dataclasses.replace(
+    FAMILY, name=PRIZE, qualifier="routing prize", cost_words="collected prize (maximised)", maximise=True,
+    bound_words="engines' upper bound (their claim, not recomputed)",
+    evidence="agreeing zero-gap engines checked independently (routing, prize)",
+    shown=(("total", "total tour length"), ("lower_bound", "engine's upper bound")),
+    summary=("Routing's objective `prize` (team orienteering, the domain benchmark's model): a task may be skipped "
+             "and each UAV's tour must hold its range or time limit; the collected prize is **maximised**, ties "
+             "broken by the least total length. Its cost column is the collected prize itself: the best is the "
+             "largest, a gap is (optimum - prize) / optimum, success is a prize within 1e-9 of a proven optimum, and "
+             "the engines' bound is an *upper* bound (their claim, not recomputed). Proven as for routing: an "
+             "engine's zero-gap optimum that the independent check accepts and every other closing engine "
+             "matches."))

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from allocbench.analysis.metrics import NO_FEASIBLE, Tables, relative_gap
+from allocbench.analysis.metrics import NO_FEASIBLE, Tables, relative_gap, sense_of
 from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
 from allocbench.report import anytime as anytime_report
 
@@ -19,7 +19,7 @@ def _fmt(value: float, spec: str = ".6g") -> str:
     return "inf" if math.isinf(float(value)) else format(float(value), spec)
 
 
-def _evidence_rows(ran: pd.DataFrame, bound_words: str) -> list[str]:
+def _evidence_rows(ran: pd.DataFrame, bound_words: str, sense: float = 1.0) -> list[str]:
     lines = ["| instance | model | n_uavs x n_tasks | optimum | proven by | engines (status, cost) | best known | "
              f"{bound_words} | bound gap |", "|---|---|---|---|---|---|---|---|---|"]
     for (name, model), cell in ran.groupby(["instance", "model"], sort=True):
@@ -31,7 +31,7 @@ def _evidence_rows(ran: pd.DataFrame, bound_words: str) -> list[str]:
         shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}"
         lines.append(f"| {name} | {model} | {shape} | {_fmt(optimum, '.10g')} | {proven_by} | {engines or '-'} | "
                      f"{_fmt(known, '.10g')} | {_fmt(lower, '.10g')} | "
-                     f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower), '.3%')} |")
+                     f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower, sense) + 0.0, '.3%')} |")
     return lines + [""]
 
 
@@ -153,6 +153,7 @@ def _proving_by_size(sized: pd.DataFrame, tables: Tables) -> list[str]:
     """Per size and objective: how many instance x models an engine closed, each engine's count of
     zero-gap optimal claims and its median seconds; where none closed, the median engines' bound gap."""
     sized = sized.assign(objective=[_objective(tables, str(name)) for name in sized["instance"]])
+    sense = sense_of(sized["problem"].iloc[0]) if len(sized) else 1.0
     lines = ["### Routing: where the exact engines stop proving, by size", "",
              "| n_uavs x n_tasks | objective | instance x models | proven | each engine: optimal claims / runs, "
              "median s | median bound gap where not proven |", "|---|---|---|---|---|---|"]
@@ -166,7 +167,7 @@ def _proving_by_size(sized: pd.DataFrame, tables: Tables) -> list[str]:
                             f"{_median(runs['seconds'].astype(float), '.1f')}"
                             for solver, runs in exact.groupby("solver", sort=True))
         open_cells = cells[~proven.to_numpy(bool)]
-        gaps = pd.Series([relative_gap(float(k), float(b)) for k, b in zip(open_cells["best_known"],
+        gaps = pd.Series([relative_gap(float(k), float(b), sense) for k, b in zip(open_cells["best_known"],
                                                                           open_cells["lower_bound"])
                           if math.isfinite(float(k)) and math.isfinite(float(b))], dtype=float)
         lines.append(f"| {shape} | {objective} | {len(cells)} | {int(proven.sum())} | {engines or '-'} | "
@@ -179,9 +180,11 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     beside the engines' bound and any published optimum, and each heuristic's median distance from
     them; the uncounted solvers (which evaluate inside compiled code) are marked as such."""
     from allocbench.solvers import registered
+    sense = sense_of(ran["problem"].iloc[0]) if len(ran) else 1.0
+    which = "highest lower bound" if sense > 0 else "lowest upper bound on the prize"
     lines = ["### Routing: where the engines stop proving, and the heuristics against the best known", "",
-             "Per instance x model, by size. *Engines* lists each exact engine's status and seconds; the bound is the "
-             "highest the engines reported (their claim, not recomputed); *published* is mTSPLib's optimum where the "
+             f"Per instance x model, by size. *Engines* lists each exact engine's status and seconds; the bound is the "
+             f"{which} the engines reported (their claim, not recomputed); *published* is mTSPLib's optimum where the "
              "instance is one of its cases. A heuristic's gap is its median over feasible runs against the proven "
              "optimum where there is one, else against the best known (*at most* against the bound is then the "
              "figure that bounds its distance from the optimum).", "",
@@ -209,7 +212,8 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
             counted = "uncounted" if spec is not None and spec.accounting.startswith("uncounted") else "counted"
             feasible = runs[runs["feasible"].astype("boolean").fillna(False).to_numpy(bool)]
             costs = feasible["cost"].astype(float)
-            to_target = pd.Series([relative_gap(c, target) for c in costs]) if math.isfinite(target) else pd.Series([])
+            to_target = (pd.Series([relative_gap(c, target, sense) for c in costs]) if math.isfinite(target)
+                         else pd.Series([]))
             at_most = feasible["gap_at_most"].astype(float)
             heuristic_lines.append(
                 f"| {first['instance']} | {first['model']} | {solver} ({counted}) | {len(runs)} | {len(feasible)} | "
@@ -225,7 +229,7 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
 
 
 # the tables a family's section adds beyond the shared ones
-FAMILY_TABLES = {"gap": frontier_lines, "routing": routing_lines}
+FAMILY_TABLES = {"gap": frontier_lines, "routing": routing_lines, "routing-prize": routing_lines}
 
 
 def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
@@ -246,7 +250,7 @@ def family_lines(tables: Tables, files: dict[str, list[str]]) -> list[str]:
                 f"{proven} of {len(cells)} instance x models have a proven optimum"
                 + ("." if proven == len(cells) else "; the others are reported with their best known cost and "
                    f"{spec.bound_words}, and are never called optimal."), ""]
-        out += _evidence_rows(ran, spec.bound_words)
+        out += _evidence_rows(ran, spec.bound_words, spec.sense)
         out += _published_rows(tables.published, set(ran["instance"]))
         if family in FAMILY_TABLES:
             out += FAMILY_TABLES[family](tables, ran)

@@ -27,10 +27,11 @@ from allocbench.solvers.exact.routing_exact import routing_cpsat, routing_cvxpy,
 # each engine's formulation per family: a family brings its own, no engine tests a family's name
 FORMULATIONS: dict[str, dict[str, Callable[[AssignmentProblem], SolveResult]]] = {
     "cvxpy": {"lap": lap_cvxpy, "gap": gap_cvxpy, "bottleneck": lambda problem: bottleneck_milp(problem, "cvxpy"),
-              "routing": routing_cvxpy},
+              "routing": routing_cvxpy, "routing-prize": routing_cvxpy},
     "ortools": {"lap": lap_ortools, "gap": gap_ortools,
-                "bottleneck": lambda problem: bottleneck_milp(problem, "ortools"), "routing": routing_scip},
-    "cpsat": {"gap": gap_cpsat, "routing": routing_cpsat},
+                "bottleneck": lambda problem: bottleneck_milp(problem, "ortools"), "routing": routing_scip,
+                "routing-prize": routing_scip},
+    "cpsat": {"gap": gap_cpsat, "routing": routing_cpsat, "routing-prize": routing_cpsat},
 }
 
 
@@ -99,7 +100,7 @@ def ortools_lsa(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRe
 
 
 @register("milp-cvxpy", "exact", "boolean MILP through cvxpy, solved by HiGHS (zero gap for gap and routing)",
-          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing"))
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing", "routing-prize"))
 def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in cvxpy, solved by HiGHS (a formulation cross-check); for gap the GAP
     MILP, for bottleneck the min-max MILP then the least total at that value, for routing the MTZ
@@ -112,7 +113,7 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
 
 
 @register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP (zero gap for gap "
-          "and routing)", max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing"))
+          "and routing)", max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing", "routing-prize"))
 def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from ``milp-cvxpy`` (HiGHS), so the two cross-check each other (CP-SAT cannot
@@ -121,7 +122,7 @@ def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveR
 
 
 @register("cpsat", "exact", "OR-Tools CP-SAT: the GAP (exact on integral data), routing by one circuit per UAV",
-          max_pairs_in_run=MILP_MAX_PAIRS, families=("gap", "routing"))
+          max_pairs_in_run=MILP_MAX_PAIRS, families=("gap", "routing", "routing-prize"))
 def cpsat(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """CP-SAT on the GAP (:func:`allocbench.solvers.exact.gap_exact.gap_cpsat`) or on routing
     (:mod:`allocbench.solvers.exact.routing_cpsat`: integer legs, optimal to their rounding)."""

@@ -15,9 +15,9 @@ from allocbench.core.result import SolveResult
 def _answer(problem: Problem, status: str, entries: tuple[int, ...] | None, bound: float, message: str) -> SolveResult:
     if entries is None:
         return SolveResult(assignment=(None,) * problem.length, cost=math.inf, status=status, message=message,
-                           lower_bound=bound, family="routing")
+                           lower_bound=bound, family=problem.family)
     return SolveResult(assignment=as_assignment(np.asarray(entries, dtype=np.int64)), cost=math.nan, status=status,
-                       message=message, lower_bound=bound, family="routing")
+                       message=message, lower_bound=bound, family=problem.family)
 
 
 def routing_cvxpy(problem: Problem) -> SolveResult:

@@ -107,6 +107,8 @@ def solve_routing_milp(data: RoutingData, time_limit_s: float | None = None) -> 
         return RoutingMilpResult("error", None, math.nan, math.nan, failed)
     stats = model.solver_stats.extra_stats if model.solver_stats is not None else None
     bound = float(getattr(stats, "mip_dual_bound", math.nan)) if stats is not None else math.nan
+    if sense == "max":  # cvxpy hands HiGHS the negated prize to minimise: its bound is on that
+        bound = -bound
     if model.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
         return RoutingMilpResult("infeasible", None, math.nan, bound, "HiGHS: no tours within the limits")
     if xs[0].value is None:

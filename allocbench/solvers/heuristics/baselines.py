@@ -15,11 +15,11 @@ _CHUNK = 2048
 
 
 @register("random-search", "heuristic", "the best of `budget` uniformly random permutations (gap: task -> UAV vectors; "
-          "routing: giant tours, split)", families=("lap", "gap", "bottleneck", "routing"))
+          "routing: giant tours, split)", families=("lap", "gap", "bottleneck", "routing", "routing-prize"))
 def random_search(problem: Problem, rng: np.random.Generator) -> Any:
     """Evaluate ``budget`` uniform random permutations, or for gap uniform task -> UAV vectors, or
     for routing uniform giant tours split into the UAVs' tours (counted by the harness), and keep the best."""
-    if problem.family == "routing":
+    if problem.family in ("routing", "routing-prize"):
         from allocbench.solvers.heuristics.routing_heuristics import random_giant_tours
         return random_giant_tours(problem, rng)
     if problem.family == "gap":
@@ -47,13 +47,13 @@ def random_search(problem: Problem, rng: np.random.Generator) -> Any:
 
 @register("greedy", "heuristic", "cheapest remaining UAV-task pair first (gap: that still fits; routing: the "
           "nearest-neighbour giant tour, split); deterministic",
-          deterministic=True, reads_costs=True, families=("lap", "gap", "bottleneck", "routing"),
+          deterministic=True, reads_costs=True, families=("lap", "gap", "bottleneck", "routing", "routing-prize"),
           accounting="reads the matrix directly to rank pairs (not counted); its result costs 1 evaluation")
 def greedy(problem: Problem, rng: np.random.Generator) -> Any:
     """Repeatedly take the cheapest pair whose UAV and task are both still free; for gap, the
     cheapest pair whose task is unplaced and whose UAV still has room for it; for routing, the
     giant tour that flies to the nearest task not yet flown, split into the UAVs' tours."""
-    if problem.family == "routing":
+    if problem.family in ("routing", "routing-prize"):
         from allocbench.solvers.heuristics.routing_heuristics import nearest_neighbour_order
         return nearest_neighbour_order(problem)
     if problem.family == "gap":

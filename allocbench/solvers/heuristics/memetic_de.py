@@ -379,7 +379,7 @@ def run_memetic_de_steady(problem: Problem, rng: np.random.Generator,
 @register("memetic-de", "heuristic",
           "random-key DE (current-to-pbest/1, JADE-adaptive F and CR) + 2-exchange local search",
           params={"population": 20, "p_best": 0.2},
-          reads_costs=True, families=("lap", "routing"),
+          reads_costs=True, families=("lap", "routing", "routing-prize"),
           accounting="full evaluations counted by the harness; each swap delta of its local search reads "
                      "4 matrix entries directly and is charged 4/n of an evaluation (declared); routing: the "
                      "paper's DE on giant tours with a local search whose every neighbour is split and counted",
@@ -388,7 +388,7 @@ def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, 
     """A strong permutation DE: every trial is polished to a 2-exchange local optimum. routing: the
     DE on giant tours with relocate, exchange and 2-opt moves on its best each generation
     (:func:`allocbench.solvers.heuristics.routing_heuristics.run_memetic_routing`)."""
-    if problem.family == "routing":
+    if problem.family in ("routing", "routing-prize"):
         from allocbench.solvers.heuristics.routing_heuristics import run_memetic_routing
         return run_memetic_routing(problem, rng, int(problem.params.get("population", 20)))
     config = MemeticConfig(population=int(problem.params.get("population", 20)),

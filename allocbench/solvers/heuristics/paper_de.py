@@ -145,7 +145,7 @@ def run_paper_de(problem: Problem, rng: np.random.Generator, config: DEConfig = 
                   "generations": "auto", "constraints": "penalty"},
           choices={"tie_break": ("stable", "random"), "donors": ("exclude-target", "include-target"),
                    "generations": ("auto", int), "constraints": ("penalty", "repair")},
-          families=("lap", "gap", "bottleneck", "routing"), compiled=True,
+          families=("lap", "gap", "bottleneck", "routing", "routing-prize"), compiled=True,
           accounting="every trial is scored by the counted evaluate; gap with constraints=repair also pays "
                      "for what the repair reads (entries / n_tasks evaluations); routing: a giant tour's split "
                      "and its score are one evaluation")
@@ -161,7 +161,7 @@ def paper_de(problem: Problem, rng: np.random.Generator) -> Any:
     and selection, each trial split into the UAVs' tours under their limits
     (:func:`allocbench.solvers.heuristics.routing_heuristics.run_routing_de`)."""
     config = DEConfig.from_params(problem.params)
-    if problem.family == "routing":
+    if problem.family in ("routing", "routing-prize"):
         from allocbench.solvers.heuristics.routing_heuristics import run_routing_de
         return run_routing_de(problem, rng, config.population, config.scale_factor, config.crossover,
                               config.generations)

@@ -1,5 +1,6 @@
 """Heuristics for routing on giant tours: an order of the tasks, split into the UAVs' tours under their
-limits (:mod:`.routing_split_loop`), then scored by the counted evaluate.
+limits (:mod:`.routing_split_loop`; for ``prize`` its greedy decoder, which also skips what does not
+fit), then scored by the counted evaluate (for ``prize`` the negated prize, so lower is better here too).
 
 * :func:`run_routing_de`: the paper's DE carried to routing as the literature carries a permutation
   DE: an individual is a giant tour (gene p the task flown p-th), DE/rand/1 on those permutations
@@ -44,19 +45,30 @@ class GiantTours:
         self._ranges = np.full(n, np.inf) if data.ranges is None else np.asarray(data.ranges, dtype=float)
         self._limits = np.full(n, np.inf) if data.time_limits is None else np.asarray(data.time_limits, dtype=float)
         self._makespan = data.objective == "makespan"
+        self._prize = data.objective == "prize"
         from allocbench.core.compiled import kernel
-        compiled = kernel("allocbench.solvers.heuristics.routing_split_kernel", "split_batch")
-        if compiled is None:
-            from allocbench.solvers.heuristics.routing_split_loop import split_batch
-            compiled = split_batch
-        self._split = compiled
+        compiled = "allocbench.solvers.heuristics.routing_split_kernel"
+        if self._prize:  # which tasks to skip is chosen too: the greedy prize decoder
+            decoder, fits = kernel(compiled, "prize_split_batch"), kernel(compiled, "fits")
+            if decoder is None or fits is None:
+                from allocbench.solvers.heuristics.routing_split_loop import fits, prize_split_batch as decoder
+            self._decode, self._fits = decoder, fits
+        else:
+            split = kernel(compiled, "split_batch")
+            if split is None:
+                from allocbench.solvers.heuristics.routing_split_loop import split_batch as split
+            self._decode = split
 
     def split(self, orders: NDArray[np.int64]) -> NDArray[np.int64]:
         """The encoded solution of each giant tour (rows of ``orders``)."""
         orders = np.ascontiguousarray(np.atleast_2d(orders), dtype=np.int64)
         out = np.empty((len(orders), self.n_tasks + self.n_uavs), dtype=np.int64)
-        self._split(self._legs, self.n_uavs, orders, self._open, self._speeds, self._services, self._ranges,
-                    self._limits, self._makespan, out)
+        if self._prize:
+            self._decode(self._legs, self.n_uavs, orders, self._open, self._speeds, self._services, self._ranges,
+                         self._limits, out, self._fits)
+        else:
+            self._decode(self._legs, self.n_uavs, orders, self._open, self._speeds, self._services, self._ranges,
+                         self._limits, self._makespan, out)
         return out
 
     def evaluate(self, problem: Problem, orders: NDArray[np.int64]) -> NDArray[np.float64]:

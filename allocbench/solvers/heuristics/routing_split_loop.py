@@ -85,3 +85,54 @@ def split_batch(legs, n_uavs, orders, open_tours, speeds, services, ranges, time
                 at += 1
             out[row, at] = -1
             at += 1
+
+
+def fits(legs, n_uavs, uav, last, flown, served, task, open_tours, speeds, services, ranges, time_limits):
+    """Whether UAV ``uav``, at point ``last`` after ``flown`` length and ``served`` service, can fly
+    to ``task`` and (unless open) home within its range and time limit: the new length, else -1."""
+    point = n_uavs + task
+    length = flown + legs[last, point]
+    home = length if open_tours else length + legs[point, uav]
+    if not np.isfinite(home) or home > ranges[uav]:
+        return -1.0
+    if home / speeds[uav] + served + services[task] > time_limits[uav]:
+        return -1.0
+    return length
+
+
+def prize_split_batch(legs, n_uavs, orders, open_tours, speeds, services, ranges, time_limits, out, fits):
+    """The prize decoder: each task in giant-tour order joins the current UAV's tour if it still fits
+    there, else starts the next UAV's tour if it fits that, else is skipped (the prize objective lets
+    a task go unvisited). Every solution it writes keeps every limit, so none is penalised. ``fits``
+    is :func:`fits` (passed in, so that numba compiles it with the loop)."""
+    k, m = orders.shape
+    n = n_uavs
+    owner = np.empty(m, dtype=np.int64)
+    for row in range(k):
+        order = orders[row]
+        uav, last, flown, served = 0, 0, 0.0, 0.0
+        for p in range(m):
+            task = order[p]
+            length = fits(legs, n, uav, last, flown, served, task, open_tours, speeds, services, ranges, time_limits)
+            if length < 0 and uav + 1 < n:
+                fresh = fits(legs, n, uav + 1, uav + 1, 0.0, 0.0, task, open_tours, speeds, services, ranges,
+                              time_limits)
+                if fresh >= 0:
+                    uav, last, flown, served, length = uav + 1, uav + 1, 0.0, 0.0, fresh
+            if length < 0:
+                owner[p] = -1
+                continue
+            owner[p] = uav
+            last, flown, served = n + task, length, served + services[task]
+        at = 0
+        for u in range(n):
+            for p in range(m):
+                if owner[p] == u:
+                    out[row, at] = order[p]
+                    at += 1
+            out[row, at] = -1
+            at += 1
+        for p in range(m):
+            if owner[p] == -1:
+                out[row, at] = order[p]
+                at += 1
