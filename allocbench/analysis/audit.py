@@ -55,8 +55,8 @@ def rescore(records: list[dict[str, Any]], matrices: dict[tuple[str, str], np.nd
 def count_inconsistency(record: dict[str, Any]) -> str:
     """What is impossible in a heuristic run's counts as the harness keeps them ('' when nothing):
     more evaluations than the budget, the best found after the last evaluation, or a history whose
-    evaluations go back or whose best-so-far rises (falls, for a maximised cost). (A solver reaches its problem's log; this is
-    what the parent can check of it.)"""
+    evaluations go back or whose best-so-far rises (falls, for a maximised cost). (A solver reaches
+    its problem's log; this is what the parent can check of it.)"""
     nfe, best_at = int(record.get("nfe") or 0), int(record.get("nfe_to_best") or 0)
     budget = record.get("budget")
     if budget is not None and nfe > int(budget):

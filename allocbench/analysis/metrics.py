@@ -14,8 +14,15 @@ import pandas as pd
 from allocbench.analysis.bootstrap import cell_rng, ert_interval, mean_interval, median_interval
 from allocbench.analysis.columns import RESULT_FIELDS, SUMMARY_FIELDS
 from allocbench.core.family import DEFAULT_FAMILY, Family, get_family
-from allocbench.core.measures import (AGREE_RTOL, NO_FEASIBLE, SUCCESS_RTOL, WILSON_Z, reaches,  # noqa: F401
-                                      relative_gap, wilson_interval)
+from allocbench.core.measures import (  # noqa: F401
+    AGREE_RTOL,
+    NO_FEASIBLE,
+    SUCCESS_RTOL,
+    WILSON_Z,
+    reaches,
+    relative_gap,
+    wilson_interval,
+)
 from allocbench.instances.instance_file import Instance
 
 
@@ -284,14 +291,15 @@ def cross_check(results: pd.DataFrame) -> list[str]:
 
 
 def below_optimum(results: pd.DataFrame) -> list[str]:
-    """Runs whose checked cost is below the proven optimum of their cell: a negative gap is never a
-    success but a contradiction (a wrong proof, or a stored run that is not what it says)."""
+    """Runs whose checked cost is beyond the proven optimum of their cell (below it, or above a maximised
+    one): a negative gap is never a success but a contradiction (a wrong proof, or a stored run that
+    is not what it says)."""
     ran = results[np.isfinite(results["cost"].astype(float)) & np.isfinite(results["optimum"].astype(float))]
     cost, optimum, sense = ran["cost"].astype(float), ran["optimum"].astype(float), senses(ran)
     beyond = ran[sense * cost < sense * optimum - SUCCESS_RTOL * np.maximum(1.0, optimum.abs())]
     return [f"{r['instance']} / {r['model']}: a {r['solver']} run (seed {r['seed']}) has cost {r['cost']:.12g}, "
-            f"{'above' if sense_of(r['problem']) < 0 else 'below'} the proven optimum {r['optimum']:.12g}: a proof or a "
-            "stored run is wrong" for _, r in beyond.iterrows()]
+            f"{'above' if sense_of(r['problem']) < 0 else 'below'} the proven optimum {r['optimum']:.12g}: a proof "
+            "or a stored run is wrong" for _, r in beyond.iterrows()]
 
 
 def bounds_only(results: pd.DataFrame) -> list[str]:

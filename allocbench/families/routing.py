@@ -6,10 +6,9 @@ the family ``routing-prize``, a maximisation). The model, the encoding and the i
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
-
-import dataclasses
 
 import numpy as np
 from numpy.typing import NDArray

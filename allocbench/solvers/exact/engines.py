@@ -113,7 +113,8 @@ def milp_cvxpy(problem: AssignmentProblem, rng: np.random.Generator) -> SolveRes
 
 
 @register("milp-ortools", "exact", "boolean MILP through OR-Tools' linear solver, solved by SCIP (zero gap for gap "
-          "and routing)", max_pairs_in_run=MILP_MAX_PAIRS, families=("lap", "gap", "bottleneck", "routing", "routing-prize"))
+          "and routing)", max_pairs_in_run=MILP_MAX_PAIRS,
+          families=("lap", "gap", "bottleneck", "routing", "routing-prize"))
 def milp_ortools(problem: AssignmentProblem, rng: np.random.Generator) -> SolveResult:
     """The assignment MILP in OR-Tools with SCIP: a different modelling layer *and* a different
     MIP engine from ``milp-cvxpy`` (HiGHS), so the two cross-check each other (CP-SAT cannot

@@ -51,7 +51,8 @@ class GiantTours:
         if self._prize:  # which tasks to skip is chosen too: the greedy prize decoder
             decoder, fits = kernel(compiled, "prize_split_batch"), kernel(compiled, "fits")
             if decoder is None or fits is None:
-                from allocbench.solvers.heuristics.routing_split_loop import fits, prize_split_batch as decoder
+                from allocbench.solvers.heuristics.routing_split_loop import fits
+                from allocbench.solvers.heuristics.routing_split_loop import prize_split_batch as decoder
             self._decode, self._fits = decoder, fits
         else:
             split = kernel(compiled, "split_batch")
