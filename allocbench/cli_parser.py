@@ -7,7 +7,7 @@ import argparse
 import math
 from typing import Callable, NoReturn
 
-from allocbench.core.family import DEFAULT_FAMILY, family_names
+from allocbench.core.family import DEFAULT_FAMILY, problem_names
 
 EXIT_BAD_INPUT = 2
 EXIT_QUALITY = 1
@@ -80,14 +80,16 @@ def _int_at_least(low: int) -> Callable[[str], int]:
     return parse
 
 
+LAYOUT_NAMES = ("uniform", "corridor", "domain")
+
+
 def _layout(text: str) -> str:
-    if text in ("uniform", "corridor"):
+    if text in LAYOUT_NAMES:
         return text
-    from allocbench.core.family import family_names
-    if text in family_names():
+    if text in problem_names():
         raise argparse.ArgumentTypeError(f"{text!r} is a problem family: give it as --problem {text} (--layout is "
-                                         "uniform or corridor)")
-    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from 'uniform', 'corridor')")
+                                         "uniform, corridor or domain)")
+    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from 'uniform', 'corridor', 'domain')")
 
 
 def _clearance(text: str) -> float:
@@ -184,9 +186,10 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
     _add_clearance(matrix)
 
     gen = sub.add_parser("generate", help="write seeded random instance files", formatter_class=_Help)
-    gen.add_argument("--layout", "--family", required=True, type=_layout, metavar="{uniform,corridor}", dest="layout",
-                     help="the layout of the points and zones (--family is its older name; the problem "
-                          "family is --problem)")
+    gen.add_argument("--layout", "--family", required=True, type=_layout, metavar="{uniform,corridor,domain}",
+                     dest="layout", help="the layout of the points and zones (--family is its older name; the "
+                                         "problem family is --problem); domain: the Multi-UAV Task Assignment "
+                                         "Benchmark's (one depot in the centre, tasks uniform)")
     gen.add_argument("--n-uavs", type=_int_at_least(1), required=True, dest="n_uavs", help="UAVs per instance")
     gen.add_argument("--n-tasks", type=_int_at_least(1), required=True, dest="n_tasks", help="tasks per instance")
     gen.add_argument("--zones", type=_int_at_least(0), default=0, help="no-fly zones per instance")
@@ -196,13 +199,14 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                      help="edge of the square field [0, FIELD]^2 (distance units)")
     gen.add_argument("--radius", type=_positive_float, nargs=2, metavar=("LOW", "HIGH"), default=[40.0, 140.0],
                      help="zone radii are drawn uniformly from [LOW, HIGH]")
-    gen.add_argument("--problem", choices=list(family_names()), default=DEFAULT_FAMILY,
+    gen.add_argument("--problem", choices=list(problem_names()), default=DEFAULT_FAMILY,
                      help="problem family written into the files")
     gen.add_argument("--tightness", type=_positive_float, default=0.8,
                      help="gap: each range is this share of the UAV's mean load (type C; 1 is loose), raised where "
                           "needed so a feasible assignment exists")
-    gen.add_argument("--objective", choices=["total", "makespan"], default="total",
-                     help="routing: the summed tour lengths or the longest tour time")
+    gen.add_argument("--objective", choices=["total", "makespan", "prize"], default="total",
+                     help="routing: the summed tour lengths, the longest tour time, or the prize collected within "
+                          "each UAV's limit (maximised)")
     gen.add_argument("--out", required=True, help="folder to write into")
 
     conv = sub.add_parser("convert-gap",

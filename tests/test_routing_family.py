@@ -283,3 +283,71 @@ def test_the_analysis_reads_a_maximised_cost_the_right_way_up():
                               cost=[14.0, 16.0], optimum=[15.0, 15.0], problem=["routing-prize"] * 2))
     flagged = below_optimum(frame)
     assert len(flagged) == 1 and "cost 16, above the proven optimum 15" in flagged[0]
+
+
+def _generated(tmp_path, *args):
+    done = cli_here("generate", "--problem", "routing", "--seed", "7", "--out", tmp_path, *args)
+    assert done.returncode == 0, done.stderr
+    (path,) = tmp_path.glob("*.json")
+    return path, json.loads(path.read_text())
+
+
+def test_the_domain_layout_writes_the_domain_benchmarks_distribution(tmp_path):
+    args = ("--layout", "domain", "--objective", "prize", "--n-uavs", "5", "--n-tasks", "30", "--field", "5000")
+    path, doc = _generated(tmp_path / "a", *args)
+    assert doc["uavs"] == [[2500.0, 2500.0]] * 5 and doc["open"] is True and doc["models"] == ["euclidean"]
+    assert set(doc["speeds"]) <= {10.0, 15.0, 30.0}
+    assert all(5 <= s <= 30 and s == int(s) for s in doc["services"]) and len(doc["services"]) == 30
+    assert all(1 <= p <= 10 and p == int(p) for p in doc["prizes"]) and len(doc["prizes"]) == 30
+    assert doc["time_limits"] == [pytest.approx(5000 / 15)] * 5
+    assert doc["generator"]["layout"] == "domain" and doc["generator"]["objective"] == "prize"
+    tasks = np.array(doc["tasks"])
+    assert ((tasks >= 0) & (tasks <= 5000)).all()
+    instance = parse_instance(doc, str(path))
+    assert allocbench.problem_data(instance, "euclidean").family == "routing-prize"
+    _, again = _generated(tmp_path / "b", *args)
+    assert again == doc  # the same command writes the same file
+    _, total = _generated(tmp_path / "c", "--layout", "domain", "--objective", "total", "--n-uavs", "2",
+                          "--n-tasks", "6", "--field", "2000")
+    assert "time_limits" not in total and "prizes" not in total and total["open"] is True
+
+
+def test_a_generated_prize_instance_on_a_layout_has_ranges_every_task_fits(tmp_path):
+    path, doc = _generated(tmp_path, "--layout", "uniform", "--objective", "prize", "--n-uavs", "2",
+                           "--n-tasks", "7", "--zones", "1")
+    assert len(doc["prizes"]) == 7 and len(doc["ranges"]) == 2 and doc["generator"]["tightness"] == 0.8
+    data = allocbench.problem_data(parse_instance(doc, str(path)), "exact")  # every task reachable there and back
+    best, _ = enumerate_best(data.extra)
+    assert allocbench.solve(data, solver="cpsat").cost == pytest.approx(best.cost)
+
+
+def test_a_prize_family_is_not_a_problem_an_instance_names(tmp_path):
+    with pytest.raises(InstanceError, match="write problem 'routing' with its objective"):
+        parse_instance(_instance(problem="routing-prize"), "bad.json")
+    refused = cli_here("generate", "--layout", "uniform", "--problem", "routing-prize", "--n-uavs", "1",
+                       "--n-tasks", "2", "--out", tmp_path)
+    assert refused.returncode == 2 and "--problem" in refused.stderr
+
+
+@pytest.mark.parametrize("case", range(3))
+def test_the_uncounted_references_collect_prizes(case):
+    rng = np.random.default_rng(30 + case)
+    data = routing_data(_legs(rng, 2 + 7), 2, "prize", open=case == 1, ranges=[160.0, 160.0],
+                        time_limits=[150.0, 90.0] if case == 2 else None, speeds=[1.0, 2.0],
+                        prizes=rng.integers(1, 10, 7).astype(float))
+    best, _ = enumerate_best(data.extra)
+    for solver in ("pyvrp", "ortools-routing[seconds=0.5]"):
+        result = allocbench.solve(data, solver=solver, seed=2)
+        assert result.status == "feasible" and result.cost <= best.cost + 1e-9
+        assert check_tours(data.extra, result.assignment).cost == pytest.approx(result.cost)
+    assert allocbench.solve(data, solver="pyvrp", seed=2).cost == pytest.approx(best.cost)
+
+
+def test_tours_that_collect_every_prize_prove_the_optimum_whoever_found_them():
+    data = _prize_data(5)
+    loose = routing_data(data.extra.legs, 2, "prize", ranges=[10_000.0, 10_000.0], prizes=data.extra.prizes)
+    result = allocbench.solve(loose, solver="random-search", seed=1, budget=200)
+    assert result.cost == pytest.approx(float(np.sum(loose.extra.prizes))) and result.proven
+    assert "collects every prize" in result.message
+    tight = allocbench.solve(data, solver="random-search", seed=1, budget=200)
+    assert tight.cost < float(np.sum(data.extra.prizes)) and not tight.proven

@@ -21,6 +21,7 @@ from allocbench.core.measures import (  # noqa: F401
     WILSON_Z,
     reaches,
     relative_gap,
+    tidy_gap,
     wilson_interval,
 )
 from allocbench.instances.instance_file import Instance
@@ -86,7 +87,9 @@ def sense_of(problem: Any) -> float:
 
 
 def senses(frame: pd.DataFrame) -> np.ndarray:
-    """The sense of each row of a results or summary frame, from its ``problem``."""
+    """The sense of each row of a results or summary frame, from its ``problem`` (+1 without one)."""
+    if "problem" not in frame:
+        return np.ones(len(frame))
     return frame["problem"].map(sense_of).to_numpy(float) if len(frame) else np.ones(0)
 
 
@@ -143,7 +146,7 @@ def first_hit(history: Any, optimum: float, sense: float = 1.0) -> float:
 
 
 def _no_negative_zero(value: float) -> float:
-    return 0.0 if value == 0 else value
+    return tidy_gap(value)
 
 
 def typed(frame: pd.DataFrame, fields: dict[str, tuple[str, str]], ints: bool = True) -> pd.DataFrame:
@@ -298,8 +301,8 @@ def below_optimum(results: pd.DataFrame) -> list[str]:
     cost, optimum, sense = ran["cost"].astype(float), ran["optimum"].astype(float), senses(ran)
     beyond = ran[sense * cost < sense * optimum - SUCCESS_RTOL * np.maximum(1.0, optimum.abs())]
     return [f"{r['instance']} / {r['model']}: a {r['solver']} run (seed {r['seed']}) has cost {r['cost']:.12g}, "
-            f"{'above' if sense_of(r['problem']) < 0 else 'below'} the proven optimum {r['optimum']:.12g}: a proof "
-            "or a stored run is wrong" for _, r in beyond.iterrows()]
+            f"{'above' if sense_of(r.get('problem', '')) < 0 else 'below'} the proven optimum {r['optimum']:.12g}: "
+            "a proof or a stored run is wrong" for _, r in beyond.iterrows()]
 
 
 def bounds_only(results: pd.DataFrame) -> list[str]:
@@ -316,7 +319,7 @@ def bounds_only(results: pd.DataFrame) -> list[str]:
         lines.append(f"{name} / {model}: {cell['problem'].iloc[0]}: no engine proved the optimum within the time limit "
                      f"({', '.join(f'{s} {st}' for s, st in zip(cell['solver'], cell['status']))}); best known "
                      f"{known:.10g}, {get_family(cell['problem'].iloc[0]).bound_words} {lower:.10g} (gap at most "
-                     f"{relative_gap(known, lower, sense_of(cell['problem'].iloc[0])):.3%}); "
+                     f"{tidy_gap(relative_gap(known, lower, sense_of(cell['problem'].iloc[0]))):.3%}); "
                      "it is never called optimal")
     return lines
 

@@ -266,7 +266,7 @@ def performance_ratios(results: pd.DataFrame, hits: pd.DataFrame) -> pd.DataFram
     optimal = hits[(hits["target"] == SUCCESS_RTOL) & hits["solver"].isin(solvers)]
     rows = []
     for (name, model), cell in heur.groupby(["instance", "model"], sort=True):
-        sense = sense_of(cell["problem"].iloc[0])
+        sense = sense_of(cell["problem"].iloc[0]) if "problem" in cell else 1.0
         for solver, runs in cell.groupby("solver", sort=True):
             costs = np.where(runs["failed"].to_numpy(bool), sense * np.inf, runs["cost"].to_numpy(float))
             rows.append(dict(instance=name, model=model, solver=solver, measure="final cost",

@@ -198,6 +198,10 @@ class Family:
         ``(optimum - cost) / optimum``, success is ``cost >= optimum (1 - 1e-9)`` and a result's
         ``lower_bound`` field holds the engines' *upper* bound. Its counted evaluator returns the
         negated cost (a solver minimises what it evaluates); the harness records the cost itself.
+    objective_of : str
+        The family whose instances this one's data comes from, for one of its objectives
+        (``routing-prize``: routing's ``prize``); such a family is never named by an instance file
+        or ``--problem`` (:func:`problem_names` leaves it out), only by data and records.
     """
 
     name: str
@@ -233,6 +237,7 @@ class Family:
     engine_bounds: bool = False
     bound_words: str = "certified lower bound"
     maximise: bool = False
+    objective_of: str = ""
 
     @property
     def sense(self) -> float:
@@ -272,6 +277,12 @@ def get_family(name: str) -> Family:
 def family_names() -> tuple[str, ...]:
     """The registered families, built-in ones first, in registration order."""
     return tuple(_REGISTRY)
+
+
+def problem_names() -> tuple[str, ...]:
+    """The families an instance file's ``problem`` (or ``--problem``) can name: all but those that
+    are another family's objective (routing-prize, written ``problem: routing, objective: prize``)."""
+    return tuple(name for name, family in _REGISTRY.items() if not family.objective_of)
 
 
 def entries(family: Family, n_uavs: int, n_tasks: int) -> int:

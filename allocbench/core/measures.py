@@ -20,6 +20,12 @@ def relative_gap(cost: float, optimum: float, sense: float = 1.0) -> float:
     return sense * (cost - optimum) / abs(optimum)
 
 
+def tidy_gap(value: float) -> float:
+    """A gap with the noise of floating point taken off: values within the success tolerance below 0
+    (a bound or optimum recomputed a few ulps past a cost), and -0, read 0."""
+    return 0.0 if -SUCCESS_RTOL < value <= 0 else value
+
+
 def reaches(cost: float, target: float, sense: float = 1.0, rtol: float = SUCCESS_RTOL) -> bool:
     """Whether ``cost`` is as good as ``target`` but for ``rtol`` relative: at most target (1 + rtol)
     where the cost is minimised, at least target (1 - rtol) where it is maximised."""

@@ -1,4 +1,5 @@
-"""Seeded random instances in a layout (uniform, corridor), written as instance files that record their parameters."""
+"""Seeded random instances in a layout (uniform, corridor, domain), written as instance files that record their
+parameters."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
+from allocbench.core.family import DEFAULT_FAMILY, get_family, problem_names
 
 SIDE = 1000.0           # the battlefield is [0, SIDE]^2
 RADIUS_RANGE = (40.0, 140.0)
@@ -56,7 +57,24 @@ def corridor_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones
             _points_outside(rng, n_tasks, (0.8 * side, side), side, centers, radii), centers, radii)
 
 
-LAYOUTS: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout}
+def domain_layout(rng: np.random.Generator, n_uavs: int, n_tasks: int, n_zones: int, side: float = SIDE,
+                  radius: tuple[float, float] = RADIUS_RANGE):
+    """The domain benchmark's layout (Xiao et al. 2020, *A Benchmark for Multi-UAV Task Assignment of an
+    Extended Team Orienteering Problem*, arXiv:2009.00363): every UAV at one depot in the centre of the
+    field, tasks uniform over it; zones (the benchmark has none) anywhere but on the depot."""
+    depot = np.array([[side / 2, side / 2]])
+    for _ in range(1000):
+        centers, radii = _zones(rng, n_zones, (0.15 * side, 0.85 * side), side, radius)
+        if (np.hypot(centers[:, 0] - depot[0, 0], centers[:, 1] - depot[0, 1]) > radii * (1 + 1e-4)).all():
+            break
+    else:
+        raise ValueError("--zones: could not place the zones off the depot: use fewer or smaller zones")
+    return (np.repeat(depot, n_uavs, axis=0), _points_outside(rng, n_tasks, (0, side), side, centers, radii),
+            centers, radii)
+
+
+LAYOUTS: dict[str, Callable[..., Any]] = {"uniform": uniform_layout, "corridor": corridor_layout,
+                                          "domain": domain_layout}
 
 
 TIGHTNESS = 0.8  # gap ranges: this share of a UAV's mean round trip load, as in Martello-Toth's type C
@@ -73,8 +91,8 @@ def generate_instance(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed
     fields of its own adds them (for gap see :func:`allocbench.families.gap_generate.gap_ranges`;
     routing writes its ``objective``).
     """
-    if problem not in family_names():
-        raise ValueError(f"--problem: unknown problem {problem!r} (expected one of {', '.join(family_names())})")
+    if problem not in problem_names():
+        raise ValueError(f"--problem: unknown problem {problem!r} (expected one of {', '.join(problem_names())})")
     spec = get_family(problem)
     options: dict[str, Any] = {"tightness": tightness, "objective": objective}
     if spec.generate is not None:

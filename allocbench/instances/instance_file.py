@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
+from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family, problem_names
 
 GEOMETRIC_MODELS = ("euclidean", "fast", "exact")
 MATRIX_MODEL = "matrix"
@@ -232,8 +232,11 @@ def parse_instance(data: Any, path: str = "<instance>", default_name: str = "ins
     if clearance and "costs" in data:
         raise check.fail("clearance", "has no meaning for a matrix-only instance (costs)")
     problem = data.get("problem", DEFAULT_FAMILY)
-    if not isinstance(problem, str) or problem not in family_names():
-        raise check.fail("problem", f"unknown problem {_shown(problem)} (expected one of {', '.join(family_names())})")
+    if not isinstance(problem, str) or problem not in problem_names():
+        also = next((f" (write problem {f.objective_of!r} with its objective)" for f in families
+                     if f.name == problem and f.objective_of), "")
+        raise check.fail("problem", f"unknown problem {_shown(problem)} (expected one of "
+                                    f"{', '.join(problem_names())}){also}")
     family = get_family(problem)
     matrix_only = "costs" in data
     for owner in families:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from allocbench.analysis.metrics import NO_FEASIBLE, Tables, relative_gap, sense_of
+from allocbench.analysis.metrics import NO_FEASIBLE, Tables, relative_gap, sense_of, tidy_gap
 from allocbench.core.family import DEFAULT_FAMILY, family_names, get_family
 from allocbench.report import anytime as anytime_report
 
@@ -17,6 +17,10 @@ def _fmt(value: float, spec: str = ".6g") -> str:
     if value is None or math.isnan(float(value)):
         return "-"
     return "inf" if math.isinf(float(value)) else format(float(value), spec)
+
+
+def _gap(value: float) -> str:
+    return format(tidy_gap(value), ".3%")
 
 
 def _evidence_rows(ran: pd.DataFrame, bound_words: str, sense: float = 1.0) -> list[str]:
@@ -31,7 +35,7 @@ def _evidence_rows(ran: pd.DataFrame, bound_words: str, sense: float = 1.0) -> l
         shape = f"{cell['n_uavs'].iloc[0]} x {cell['n_tasks'].iloc[0]}"
         lines.append(f"| {name} | {model} | {shape} | {_fmt(optimum, '.10g')} | {proven_by} | {engines or '-'} | "
                      f"{_fmt(known, '.10g')} | {_fmt(lower, '.10g')} | "
-                     f"{'-' if not math.isfinite(lower) else format(relative_gap(known, lower, sense) + 0.0, '.3%')} |")
+                     f"{'-' if not math.isfinite(lower) else _gap(relative_gap(known, lower, sense))} |")
     return lines + [""]
 
 
@@ -167,7 +171,7 @@ def _proving_by_size(sized: pd.DataFrame, tables: Tables) -> list[str]:
                             f"{_median(runs['seconds'].astype(float), '.1f')}"
                             for solver, runs in exact.groupby("solver", sort=True))
         open_cells = cells[~proven.to_numpy(bool)]
-        gaps = pd.Series([relative_gap(float(k), float(b), sense) for k, b in zip(open_cells["best_known"],
+        gaps = pd.Series([tidy_gap(relative_gap(float(k), float(b), sense)) for k, b in zip(open_cells["best_known"],
                                                                           open_cells["lower_bound"])
                           if math.isfinite(float(k)) and math.isfinite(float(b))], dtype=float)
         lines.append(f"| {shape} | {objective} | {len(cells)} | {int(proven.sum())} | {engines or '-'} | "

@@ -124,23 +124,31 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         bound = -solver.BestObjectiveBound() / prize_scale
     else:
         bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
+    tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
+    tie_note = ""
     if data.objective != "total" and optimal:
         model.Add(first <= round(solver.ObjectiveValue()))
         model.Minimize(total)
+        for arcs in chosen_arcs:  # the first phase's optimum starts the tie-break
+            for _, _, literal in arcs:
+                model.AddHint(literal, solver.BooleanValue(literal))
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
         if remaining is not None:
             solver.parameters.max_time_in_seconds = remaining
         status = solver.Solve(model)
-        optimal = status == cp_model.OPTIMAL
-        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-            return RoutingCpsatResult("error", None, math.nan, bound, math.nan, "CP-SAT: the tie-break found nothing")
-    tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
+        # the cost is optimal (the first phase) whatever the tie-break settles; a tie-break short of
+        # optimal leaves a total that may not be the least at that cost, which the message says
+        if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
+        if status != cp_model.OPTIMAL:
+            tie_note = (f"; the tie-break by the total stopped {solver.StatusName(status)} in the time left: the cost "
+                        "is optimal, the total may not be the least at it")
     entries = encode(tours, m)
     checked = check_tours(data, entries)
     exact_to = (slack / max(1.0, abs(checked.cost) * scale) if data.objective != "prize"
                 else 0.0 if prize_scale == 1.0 else 0.5 * m / max(1.0, abs(checked.cost) * prize_scale))
     message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}); "
-               f"{time.perf_counter() - start:.3f} s")
+               f"{time.perf_counter() - start:.3f} s{tie_note}")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
 
 

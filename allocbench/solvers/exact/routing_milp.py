@@ -117,8 +117,10 @@ def solve_routing_milp(data: RoutingData, time_limit_s: float | None = None) -> 
     optimal = model.status == cp.OPTIMAL
     # the incumbent's value recomputed from its rounded tours: HiGHS's own value is within its
     # feasibility tolerances (~1e-7) of it, and the tie-break must keep the incumbent feasible
-    incumbent = check_tours(data, encode([_tour(np.asarray(x.value)) for x in xs], m))
+    tours = [_tour(np.asarray(x.value)) for x in xs]
+    incumbent = check_tours(data, encode(tours, m))
     value = incumbent.cost if incumbent.feasible else float(first.value)
+    tie_note = ""
     if data.objective != "total" and optimal:
         # the tie-break: the least total among solutions as good in the first objective
         keep = first <= value + TIE_RTOL * max(1.0, abs(value)) if sense == "min" else \
@@ -126,11 +128,13 @@ def solve_routing_milp(data: RoutingData, time_limit_s: float | None = None) -> 
         second = cp.Problem(cp.Minimize(total), constraints + [keep])
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
         failed = solve_with_highs(second, remaining, zero_gap=True)
-        if failed or xs[0].value is None:
-            return RoutingMilpResult("error", None, value, bound, failed or "HiGHS: the tie-break found nothing")
-        optimal = second.status == cp.OPTIMAL
-    tours = [_tour(np.asarray(x.value)) for x in xs]
-    message = f"HiGHS {model.status}, bound {bound:.10g}; {time.perf_counter() - start:.3f} s"
+        # the cost is optimal whatever the tie-break settles; one short of optimal is said in the message
+        if not failed and xs[0].value is not None:
+            tours = [_tour(np.asarray(x.value)) for x in xs]
+        if failed or second.status != cp.OPTIMAL:
+            tie_note = (f"; the tie-break by the total stopped ({failed or second.status}): the cost is optimal, the "
+                        "total may not be the least at it")
+    message = f"HiGHS {model.status}, bound {bound:.10g}; {time.perf_counter() - start:.3f} s{tie_note}"
     return RoutingMilpResult("optimal" if optimal else "time_limit", encode(tours, m), value, bound, message)
 
 
@@ -220,16 +224,21 @@ def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> 
     def chosen(k: int) -> np.ndarray:
         return np.array([[0.0 if a == b else xs[k][a][b].solution_value() for b in range(m + 1)]
                          for a in range(m + 1)])
-    incumbent = check_tours(data, encode([_tour(chosen(k)) for k in range(n)], m))
+    tours = [_tour(chosen(k)) for k in range(n)]
+    incumbent = check_tours(data, encode(tours, m))
     value = incumbent.cost if incumbent.feasible else sense * float(solver.Objective().Value())
+    tie_note = ""
     if data.objective != "total" and optimal:
         solver.Add(first <= sense * value + TIE_RTOL * max(1.0, abs(value)))
         solver.Minimize(total)
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
         status = run(remaining)
-        if status not in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
-            return RoutingMilpResult("error", None, value, bound, "SCIP: the tie-break found nothing")
-        optimal = status == pywraplp.Solver.OPTIMAL
-    tours = [_tour(chosen(k)) for k in range(n)]
-    message = f"SCIP {'OPTIMAL' if optimal else 'FEASIBLE'}, bound {bound:.10g}; {time.perf_counter() - start:.3f} s"
+        # the cost is optimal whatever the tie-break settles; one short of optimal is said in the message
+        if status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
+            tours = [_tour(chosen(k)) for k in range(n)]
+        if status != pywraplp.Solver.OPTIMAL:
+            tie_note = ("; the tie-break by the total stopped in the time left: the cost is optimal, the total may "
+                        "not be the least at it")
+    message = (f"SCIP {'OPTIMAL' if optimal else 'FEASIBLE'}, bound {bound:.10g}; {time.perf_counter() - start:.3f} s"
+               f"{tie_note}")
     return RoutingMilpResult("optimal" if optimal else "time_limit", encode(tours, m), value, bound, message)

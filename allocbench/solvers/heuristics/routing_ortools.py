@@ -7,7 +7,8 @@ node every point reaches at no cost); arc cost the leg scaled to integers; a dis
 holding each UAV's range and a time dimension (legs / speed + services) holding its time limit, both
 with transits rounded up and limits rounded down so that OR-Tools never accepts a tour over a true
 limit; ``makespan`` adds the time dimension's global span (the longest tour) to the objective with a
-weight that makes it dominate the total.
+weight that makes it dominate the total; ``prize`` makes every task a disjunction whose penalty, its
+prize in units that outweigh any length, is paid when the task is dropped.
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ import numpy as np
 from allocbench.core.problem import Problem
 from allocbench.families.routing_tours import RoutingData, encode
 from allocbench.solvers.base import register
+from allocbench.solvers.heuristics.routing_uncounted import UNITS as _UNITS
+from allocbench.solvers.heuristics.routing_uncounted import prize_units, wall_seconds
 
-_UNITS = 10 ** 6  # the longest leg in integer units
 _SPAN_WEIGHT = 1000  # makespan: the span's weight against the summed arcs
 
 
@@ -70,6 +72,9 @@ def solve_with_ortools_routing(data: RoutingData, seconds: float) -> tuple[int, 
     routing.AddDimensionWithVehicleTransitAndCapacity(timings, 0, limits, True, "time")
     if data.objective == "makespan":
         routing.GetDimensionOrDie("time").SetGlobalSpanCostCoefficient(_SPAN_WEIGHT)
+    if data.objective == "prize":  # a task may be dropped at the cost of its prize, which outweighs any length
+        for j, penalty in enumerate(prize_units(data, n + m)):
+            routing.AddDisjunction([manager.NodeToIndex(n + j)], int(penalty))
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
@@ -89,14 +94,9 @@ def solve_with_ortools_routing(data: RoutingData, seconds: float) -> tuple[int, 
 
 @register("ortools-routing", "heuristic", "OR-Tools vehicle routing with guided local search, for `seconds` of wall "
           "time (uncounted: it evaluates inside compiled code)", params={"seconds": 2.0}, deterministic=True,
-          reads_costs=True, families=("routing",),
+          reads_costs=True, families=("routing", "routing-prize"),
           accounting="uncounted: OR-Tools evaluates inside compiled code for `seconds` of wall time; the harness "
                      "counts its answer once")
 def ortools_routing(problem: Problem, rng: np.random.Generator) -> Any:
     """OR-Tools' routing solver for ``seconds`` (or the run's time limit, if shorter); it takes no seed."""
-    seconds = float(problem.params.get("seconds", 2.0))
-    if not seconds > 0:
-        raise ValueError(f"solver ortools-routing: parameter seconds must be > 0, got {seconds}")
-    if problem.time_limit_s is not None:
-        seconds = min(seconds, float(problem.time_limit_s))
-    return solve_with_ortools_routing(problem.extra, seconds)
+    return solve_with_ortools_routing(problem.extra, wall_seconds(problem, "ortools-routing", 2.0))

@@ -4,7 +4,8 @@ which the harness cannot count (it evaluates inside compiled code). It runs for 
 evaluate once.
 
 The model: a depot per UAV at its base (and, for open tours, one shared end depot every point reaches
-at no cost), one vehicle per UAV starting there, every task a required client; distances are the legs
+at no cost), one vehicle per UAV starting there, every task a required client (for ``prize`` an optional
+one whose prize outweighs any tours' length, so that PyVRP collects first); distances are the legs
 scaled to integers and rounded up, so that its ``max_distance`` (the range, rounded down) and
 ``shift_duration`` (the time limit, rounded down; legs / speed + services, per UAV through its own
 profile) never accept a tour over a true limit. PyVRP minimises the summed distance: on a
@@ -26,8 +27,8 @@ from allocbench.core.problem import Problem
 from allocbench.core.result import SolveResult
 from allocbench.families.routing_tours import RoutingData, encode
 from allocbench.solvers.base import register
-
-_UNITS = 10 ** 6  # the longest leg in integer units
+from allocbench.solvers.heuristics.routing_uncounted import UNITS as _UNITS
+from allocbench.solvers.heuristics.routing_uncounted import prize_units, wall_seconds
 
 
 def solve_with_pyvrp(data: RoutingData, seconds: float, seed: int) -> tuple[int, ...] | None:
@@ -56,8 +57,10 @@ def solve_with_pyvrp(data: RoutingData, seconds: float, seed: int) -> tuple[int,
                           else 9223372036854775807),
             shift_duration=(int(math.floor(float(data.time_limits[k]) * scale)) if data.time_limits is not None
                             else 9223372036854775807), name=f"uav{k}")
+    prizes = prize_units(data, n + m) if data.objective == "prize" else np.zeros(m, dtype=np.int64)
     for j in range(m):
-        model.add_client(points[n + j], service_duration=int(math.ceil(float(services[j]) * scale)), required=True)
+        model.add_client(points[n + j], service_duration=int(math.ceil(float(services[j]) * scale)),
+                         required=data.objective != "prize", prize=int(prizes[j]))
     for speed, profile in profiles.items():
         for a in range(n + m):
             for b in range(n + m):
@@ -83,16 +86,13 @@ def _is_client(activity: Any) -> bool:
 
 
 @register("pyvrp", "heuristic", "PyVRP's hybrid genetic search for `seconds` of wall time, seeded (uncounted: it "
-          "evaluates inside compiled code)", params={"seconds": 1.0}, reads_costs=True, families=("routing",),
+          "evaluates inside compiled code)", params={"seconds": 1.0}, reads_costs=True,
+          families=("routing", "routing-prize"),
           accounting="uncounted: PyVRP evaluates inside compiled code for `seconds` of wall time; the harness "
                      "counts its answer once")
 def pyvrp_solver(problem: Problem, rng: np.random.Generator) -> Any:
     """PyVRP for ``seconds`` (or the run's time limit, if shorter), seeded from ``rng``."""
-    seconds = float(problem.params.get("seconds", 1.0))
-    if not seconds > 0:
-        raise ValueError(f"solver pyvrp: parameter seconds must be > 0, got {seconds}")
-    if problem.time_limit_s is not None:
-        seconds = min(seconds, float(problem.time_limit_s))
+    seconds = wall_seconds(problem, "pyvrp", 1.0)
     data: RoutingData = problem.extra
     entries = solve_with_pyvrp(data, seconds, int(rng.integers(0, 2 ** 31 - 1)))
     if entries is None:
@@ -100,4 +100,4 @@ def pyvrp_solver(problem: Problem, rng: np.random.Generator) -> Any:
     note = ("PyVRP minimises the total length; its tours are scored by their makespan" if data.objective == "makespan"
             else "")
     return SolveResult(assignment=tuple(None if j < 0 else int(j) for j in entries), cost=math.nan, status="",
-                       message=note, family="routing")
+                       message=note, family=problem.family)
