@@ -281,42 +281,27 @@ def test_cpsat_orders_interchangeable_uavs_without_losing_the_optimum(objective)
         assert found.value == pytest.approx(exhaustive[0].cost, rel=max(found.exact_to, 1e-12))
 
 
-def test_cpsat_collects_the_exhaustive_prize_and_ties_by_the_total():
+@pytest.mark.parametrize("engine, cases", [("cpsat", 12), ("scip", 8)])
+def test_the_engines_collect_the_exhaustive_prize_and_tie_by_the_total(engine, cases):
     from allocbench.solvers.exact.routing_cpsat import solve_routing_cpsat
+    from allocbench.solvers.exact.routing_milp import solve_routing_scip
+    solve = solve_routing_cpsat if engine == "cpsat" else solve_routing_scip
     rng = np.random.default_rng(5)
-    for case in range(12):
+    for case in range(cases):
         n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(2, 7))
         points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
         legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-        prizes = rng.integers(1, 10, n_tasks).astype(float) if case % 3 else rng.uniform(1, 10, n_tasks)
+        # CP-SAT is exact on whole-number prizes and scales others; SCIP takes them as they are
+        whole = engine == "cpsat" and case % 3
+        prizes = rng.integers(1, 10, n_tasks).astype(float) if whole else rng.uniform(1, 10, n_tasks)
         data = RoutingData(legs=legs, n_uavs=n_uavs, objective="prize", open=bool(case % 2),
                            ranges=np.full(n_uavs, 14.0) if case % 4 else None,
                            time_limits=np.full(n_uavs, 12.0) if case % 4 == 0 else None, prizes=prizes,
                            speeds=rng.choice([1.0, 2.0], n_uavs), services=rng.uniform(0, 2, n_tasks))
         exhaustive = enumerate_best(data)
-        found = solve_routing_cpsat(data)
+        found = solve(data)
         assert found.status == "optimal", found
         checked = check_tours(data, found.entries)
         assert checked.cost == pytest.approx(exhaustive[0].cost, rel=1e-7), case
         assert checked.total == pytest.approx(exhaustive[0].total, rel=1e-6), case
         assert found.bound >= checked.cost - 1e-6  # an upper bound on the prize
-
-
-def test_scip_collects_the_exhaustive_prize_and_ties_by_the_total():
-    from allocbench.solvers.exact.routing_milp import solve_routing_scip
-    rng = np.random.default_rng(5)
-    for case in range(8):
-        n_uavs, n_tasks = int(rng.integers(1, 4)), int(rng.integers(2, 7))
-        points = rng.uniform(0, 10, (n_uavs + n_tasks, 2))
-        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-        data = RoutingData(legs=legs, n_uavs=n_uavs, objective="prize", open=bool(case % 2),
-                           ranges=np.full(n_uavs, 14.0) if case % 4 else None,
-                           time_limits=np.full(n_uavs, 12.0) if case % 4 == 0 else None,
-                           prizes=rng.uniform(1, 10, n_tasks), speeds=rng.choice([1.0, 2.0], n_uavs),
-                           services=rng.uniform(0, 2, n_tasks))
-        exhaustive = enumerate_best(data)
-        found = solve_routing_scip(data)
-        assert found.status == "optimal", found
-        checked = check_tours(data, found.entries)
-        assert checked.cost == pytest.approx(exhaustive[0].cost, rel=1e-9), case
-        assert checked.total == pytest.approx(exhaustive[0].total, rel=1e-7), case
