@@ -226,10 +226,21 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
     lines += ["", "Heuristics per instance x model, against the proven optimum, else the best known:", "",
               "| instance | model | solver | runs | feasible | median cost | median gap | "
               "median gap at most (vs bound) | median s |", "|---|---|---|---|---|---|---|---|---|"]
-    return lines + heuristic_lines + ["", "Counted solvers spend the evaluation budget the harness counts; an "
-                                      "*uncounted* one (OR-Tools routing) evaluates inside compiled code and runs "
-                                      "for a wall time instead (its `seconds` parameter), so it is compared at wall "
-                                      "time, not at evaluations (its median s beside the others').", ""]
+    uncounted = sorted(str(solver) for solver in set(sized.loc[sized["kind"] == "heuristic", "solver"])
+                       if (spec := registered(str(solver))) is not None and spec.accounting.startswith("uncounted"))
+    closing = ["", "Counted solvers spend the evaluation budget the harness counts; an *uncounted* one"
+               + (f" ({', '.join(uncounted)})" if uncounted else "") + " evaluates inside compiled code and runs for a "
+               "wall time instead (its `seconds` parameter), so it is compared at wall time, not at evaluations (its "
+               "median s beside the others').", ""]
+    if sense < 0:
+        everything = [name for name, cell in sized.groupby("instance", sort=True)
+                      if cell["proven"].any() and not (cell["kind"] == "exact").loc[cell["proven"]].any()]
+        closing += [("Tours that collect every prize are optimal whoever found them (the sum of the prizes bounds "
+                     "every solution): the harness's own certificate, which proves "
+                     + (", ".join(everything) if everything else "no instance here")
+                     + " where no engine closed it in its time limit (its *proven by* lists the solvers whose tours "
+                     "collected everything)."), ""]
+    return lines + heuristic_lines + closing
 
 
 # the tables a family's section adds beyond the shared ones
