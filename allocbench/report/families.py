@@ -216,8 +216,8 @@ def routing_lines(tables: Tables, ran: pd.DataFrame) -> list[str]:
             counted = "uncounted" if spec is not None and spec.accounting.startswith("uncounted") else "counted"
             feasible = runs[runs["feasible"].astype("boolean").fillna(False).to_numpy(bool)]
             costs = feasible["cost"].astype(float)
-            to_target = (pd.Series([relative_gap(c, target, sense) for c in costs]) if math.isfinite(target)
-                         else pd.Series([]))
+            to_target = (pd.Series([tidy_gap(relative_gap(c, target, sense)) for c in costs])
+                         if math.isfinite(target) else pd.Series([]))
             at_most = feasible["gap_at_most"].astype(float)
             heuristic_lines.append(
                 f"| {first['instance']} | {first['model']} | {solver} ({counted}) | {len(runs)} | {len(feasible)} | "
