@@ -351,3 +351,28 @@ def test_tours_that_collect_every_prize_prove_the_optimum_whoever_found_them():
     assert "collects every prize" in result.message
     tight = allocbench.solve(data, solver="random-search", seed=1, budget=200)
     assert tight.cost < float(np.sum(data.extra.prizes)) and not tight.proven
+
+
+def test_an_ioh_export_of_a_prize_sweep_reads_its_gaps_the_right_way_up(tmp_path):
+    folder = tmp_path / "instances"
+    folder.mkdir()
+    doc = json.loads((ROOT / "instances" / "routing" / "routing-prize-uniform-u3-t12-z2-s25-000.json").read_text())
+    (folder / "p.json").write_text(json.dumps({**doc, "models": ["euclidean"]}))
+    out = tmp_path / "out"
+    assert cli_here("run", "--instances", folder, "--solvers", "cpsat", "random-search", "--runs", "2",
+                    "--budget", "30", "--no-plots", "--quiet", "--out", out).returncode == 0
+    assert cli_here("export", out, "--format", "ioh", "--to", tmp_path / "ioh").returncode == 0
+    (meta_path,) = (tmp_path / "ioh").glob("random-search*/IOHprofiler_*.json")
+    meta = json.loads(meta_path.read_text())
+    assert meta["maximization"] is False  # raw_y is a gap to the proven optimum, minimised
+    optimum = float(next(a["optimum"] for a in meta["experiment_attributes"] if "optimum" in a))
+    (data_file,) = (tmp_path / "ioh").glob("random-search*/data_*/*.dat")
+    rows = [line.split() for line in data_file.read_text().splitlines() if not line.startswith("evaluations")]
+    gaps = [float(raw) for _, raw, _ in rows]
+    prizes = [float(cost) for _, _, cost in rows if float(cost) > -math.inf]
+    assert all(g >= 0 for g in gaps) and max(gaps) > 0, gaps  # 30 random orders start short of the optimum
+    assert gaps[-1] == pytest.approx((optimum - prizes[-1]) / optimum, abs=1e-12)
+    assert cli_here("export", out, "--format", "csv", "--to", tmp_path / "csv").returncode == 0
+    import pandas as pd
+    traces = pd.read_csv(tmp_path / "csv" / "traces.csv")
+    assert (traces["best_gap"] >= 0).all() and (traces["best_gap"] > 0).any()

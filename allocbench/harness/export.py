@@ -11,8 +11,10 @@ bound (an *at most* gap), and without either the cost itself. The meta file says
 (``experiment_attributes``: ``optimum`` and ``lower_bound`` on the cost scale where known, ``raw_y_is``
 0 = gap to the optimum, 1 = gap to the bound, 2 = cost), and each run's ``best.y`` is on the same
 scale as ``raw_y``. The harness records every improvement, so a trace starts at evaluation 1; a
-run whose first feasible cost came later starts with ``1 inf`` (nothing known yet). Only the runs
-of ``results.csv`` (the sweep's own, made by its code) are exported.
+run whose first feasible cost came later starts with ``1 inf`` (nothing known yet). For a family
+whose cost is maximised (routing's prize) a gap is (optimum - cost) / optimum, so ``raw_y`` is
+minimised either way, and a raw cost (kind 2) is exported with ``maximization`` true and a first
+row of ``-inf``. Only the runs of ``results.csv`` (the sweep's own, made by its code) are exported.
 """
 
 from __future__ import annotations
@@ -62,15 +64,17 @@ def sweep_runs(out: str | Path) -> tuple[pd.DataFrame, dict[str, list[list[float
 
 
 def export_csv(results: pd.DataFrame, histories: dict[str, list[list[float]]], to: Path) -> Path:
-    """One row per improvement: instance, model, solver, run, evaluations, best_cost, best_gap, seconds."""
+    """One row per improvement: instance, model, solver, run, evaluations, best_cost, best_gap (in the
+    family's sense: (optimum - cost) / optimum for a maximised prize), seconds."""
     rows = []
+    from allocbench.analysis.metrics import sense_of
     for _, run in results.iterrows():
-        optimum = float(run["optimum"])
+        optimum, sense = float(run["optimum"]), sense_of(str(run.get("problem", "")))
         for point in histories.get(run["run_key"], []):
             cost = float(point[1])
             rows.append(dict(instance=run["instance"], model=run["model"], solver=run["solver"],
                              run=int(run["repetition"]), evaluations=int(point[0]), best_cost=cost,
-                             best_gap=(cost - optimum) / abs(optimum) if optimum and math.isfinite(optimum)
+                             best_gap=sense * (cost - optimum) / abs(optimum) if optimum and math.isfinite(optimum)
                              else math.nan, seconds=float(point[2]) if len(point) > 2 else math.nan))
     to.mkdir(parents=True, exist_ok=True)
     path = to / "traces.csv"
@@ -99,21 +103,22 @@ def export_ioh(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
             bound = float(cell["lower_bound"].iloc[0]) if "lower_bound" in cell else math.nan
             reference, kind = ((optimum, 0) if math.isfinite(optimum) else
                                (bound, 1) if math.isfinite(bound) and bound > 0 else (math.nan, 2))
+            sense = _sense(cell)
             lines, runs = [], []
             for _, run in cell.sort_values("repetition").iterrows():
                 trace = [(int(p[0]), float(p[1])) for p in histories.get(run["run_key"], [])]
                 if not trace or trace[0][0] != 1:
-                    trace.insert(0, (1, math.inf))
+                    trace.insert(0, (1, sense * math.inf))
                 lines.append("evaluations raw_y cost")
-                lines += [f"{e} {_scaled(y, reference, kind)!r} {y!r}" for e, y in trace]
+                lines += [f"{e} {_scaled(y, reference, kind, sense)!r} {y!r}" for e, y in trace]
                 x = [-1 if t == "-" else int(t) for t in str(run["assignment"]).split()] if isinstance(
                     run["assignment"], str) else []
                 runs.append({"instance": 1, "evals": int(run["nfe"]),
                              "best": {"evals": int(run["nfe_to_best"]),
-                                      "y": _scaled(float(run["cost"]), reference, kind), "x": x}})
+                                      "y": _scaled(float(run["cost"]), reference, kind, sense), "x": x}})
             data_file.write_text("\n".join(lines) + "\n")
             meta = {"version": f"allocbench-{__version__}", "suite": "allocbench", "function_id": fid,
-                    "function_name": fname, "maximization": False,
+                    "function_name": fname, "maximization": bool(kind == 2 and sense < 0),
                     "algorithm": {"name": str(solver), "info": f"allocbench solver {solver}"},
                     # only the known references (a missing one reads as null, not as text)
                     "experiment_attributes": [{"raw_y_is": str(kind)}]
@@ -127,11 +132,20 @@ def export_ioh(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
     return written
 
 
-def _scaled(cost: float, reference: float, kind: int) -> float:
-    """A cost as ``raw_y``: the relative gap to ``reference`` (kinds 0, 1), or the cost (kind 2)."""
-    if kind == 2 or not math.isfinite(cost):
+def _sense(cell: pd.DataFrame) -> float:
+    """+1 where the cell's cost is minimised, -1 where its family maximises it (routing's prize)."""
+    from allocbench.analysis.metrics import sense_of
+    return sense_of(str(cell["problem"].iloc[0])) if "problem" in cell and len(cell) else 1.0
+
+
+def _scaled(cost: float, reference: float, kind: int, sense: float = 1.0) -> float:
+    """A cost as ``raw_y``: the relative gap to ``reference`` (kinds 0, 1; (reference - cost) / reference
+    where the cost is maximised, so that it is minimised either way), or the cost (kind 2)."""
+    if kind == 2:
         return cost
-    gap = (cost - reference) / abs(reference) if reference else (0.0 if cost == 0 else math.inf)
+    if not math.isfinite(cost):
+        return math.inf  # nothing known yet: the worst gap in either sense
+    gap = sense * (cost - reference) / abs(reference) if reference else (0.0 if cost == 0 else math.inf)
     return 0.0 if abs(gap) <= 1e-9 else gap  # within the success tolerance is optimal
 
 
