@@ -153,8 +153,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
                     current = []
                 else:
                     current.append(entry + offset)
+            skipped = f"; skipped: [{' '.join(map(str, current))}]" if current else ""  # after the last separator
             print("tours (1-based tasks in flying order): "
-                  + "; ".join(f"UAV {i + 1}: [{' '.join(map(str, tour))}]" for i, tour in enumerate(tours)))
+                  + "; ".join(f"UAV {i + 1}: [{' '.join(map(str, tour))}]" for i, tour in enumerate(tours)) + skipped)
         elif family.per_task:
             print(f"assignment (1-based UAV of task 1..{instance.n_tasks}): [{shown}]")
         else:

@@ -149,6 +149,7 @@ def test_the_command_line_solves_routing_files_of_every_objective(tmp_path):
     best, _ = enumerate_best(data.extra)
     assert answer["proven"] and answer["cost"] == pytest.approx(best.cost) == 8 and data.family == "routing-prize"
     assert answer["assignment"][-1] == 1  # the skipped task after the last separator
+    assert "; skipped: [2]" in cli_here("solve", prize, "--model", "euclidean").stdout  # 1-based, as the tours
 
 
 def test_mtsplib_conversion_records_its_published_optimum(tmp_path):
