@@ -202,8 +202,9 @@ def test_the_sensitivity_section_tests_each_reading_with_fisher():
 def test_the_suite_is_never_pooled_across_families():
     text = (ROOT / "reports" / "main" / "report.md").read_text()
     section = text.split("## Random suite: heuristics by source and size", 1)[1].split("\n## ", 1)[0]
-    layouts = [f"| {problem}{layout} |" for problem in ("", "gap ", "bottleneck ")
-               for layout in ("corridor", "uniform", "or-library")]  # or-library: instances/orlib (convert-gap)
+    problems = ("", "gap ", "bottleneck ", "routing total ", "routing makespan ", "routing prize ")
+    layouts = [f"| {problem}{layout} |" for problem in problems  # routing: one source per objective
+               for layout in ("corridor", "uniform", "or-library", "mtsplib", "domain")]  # or-library: convert-gap
     rows = [line for line in section.splitlines() if line.startswith(tuple(layouts))]  # one problem x layout each
     header = next(line for line in section.splitlines() if line.startswith("| source |"))
     assert rows and len(rows) == len([line for line in section.splitlines() if line.startswith("| ")]) - 1

@@ -378,9 +378,17 @@ def accounting_table(results: pd.DataFrame, prefixes: dict[str, str] | None = No
     return pd.DataFrame(rows, columns=["solver", "kind", "accounting", "reads_costs", "declared"])
 
 
+def family_prefix(inst: Instance) -> str:
+    """An instance's problem family (none for lap) and, where it names one, its objective (routing's
+    total, makespan or prize): what a source starts with, so that neither is ever pooled."""
+    objective = inst.extra.get("objective") if isinstance(inst.extra, dict) else None
+    return get_family(inst.problem).prefix + (f"{objective} " if objective else "")
+
+
 def _source(inst: Instance) -> str:
-    """The generator layout, prefixed by the problem family unless lap (they are never pooled)."""
-    return f"{get_family(inst.problem).prefix}{inst.layout or '?'}"
+    """The generator layout, prefixed by the problem family unless lap and by the objective where the
+    instance names one (they are never pooled)."""
+    return f"{family_prefix(inst)}{inst.layout or '?'}"
 
 
 SUITE_COLUMNS = ["source", "n_uavs", "model", "solver", "instances", "runs", "success_rate", "feasible", "gap_mean",

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from allocbench.analysis.bootstrap import cell_rng, ert_interval
-from allocbench.analysis.metrics import SUCCESS_RTOL, sense_of, senses
+from allocbench.analysis.metrics import SUCCESS_RTOL, family_prefix, sense_of, senses
 from allocbench.core.family import entries, get_family
 from allocbench.instances.instance_file import Instance
 
@@ -47,11 +47,12 @@ def target_label(target: float) -> str:
 
 
 def source_of(inst: Instance | None) -> str:
-    """Where an instance comes from, prefixed by its problem family unless lap: a generated or converted
-    one's layout (and a published type); "paper" for one with published figures; else "given"."""
+    """Where an instance comes from, prefixed by its problem family unless lap (and its objective,
+    where it names one): a generated or converted one's layout (and a published type); "paper" for
+    one with published figures; else "given"."""
     if inst is None:
         return "given"
-    prefix = get_family(inst.problem).prefix  # problem families are never pooled
+    prefix = family_prefix(inst)  # problem families and objectives are never pooled
     if inst.generator:
         kind = inst.generator.get("type")  # a published collection's type (A-E): types are never pooled
         return prefix + (inst.layout or "generated") + (f" type {str(kind).upper()}" if kind else "")
