@@ -209,7 +209,6 @@ def _prize_data(seed: int, n: int = 2, m: int = 9, open_tours: bool = False):
 @pytest.mark.parametrize("open_tours", [False, True])
 def test_prize_heuristics_are_counted_never_overrun_and_their_prize_never_falls(open_tours):
     data = _prize_data(11, open_tours=open_tours)
-    best, _ = enumerate_best(data.extra) if data.extra.n_tasks <= 8 else (None, None)
     for solver in ("paper-de", "memetic-de", "random-search", "greedy"):
         first = allocbench.solve(data, solver=solver, seed=3, budget=1_200)
         again = allocbench.solve(data, solver=solver, seed=3, budget=1_200)
