@@ -83,7 +83,7 @@ def _of(record: dict[str, Any]) -> Family:
 
 def sense_of(problem: Any) -> float:
     """+1 for a family whose cost is minimised, -1 for one whose cost is maximised (routing's prize)."""
-    return get_family(str(problem) if isinstance(problem, str) and problem else DEFAULT_FAMILY).sense
+    return get_family(problem if isinstance(problem, str) and problem else DEFAULT_FAMILY).sense
 
 
 def senses(frame: pd.DataFrame) -> np.ndarray:
@@ -145,10 +145,6 @@ def first_hit(history: Any, optimum: float, sense: float = 1.0) -> float:
     return math.nan
 
 
-def _no_negative_zero(value: float) -> float:
-    return tidy_gap(value)
-
-
 def typed(frame: pd.DataFrame, fields: dict[str, tuple[str, str]], ints: bool = True) -> pd.DataFrame:
     """Flags as nullable booleans (an unanswered flag stays empty) and, with ``ints`` (when writing or
     reading a CSV), integer columns as pandas' nullable integers, so that a CSV writes
@@ -181,7 +177,7 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
         ran = r.get("status") not in ("skipped",)
         failed = ran and is_failed(r["status"], cost)
         feasible = ran and not failed and math.isfinite(cost) and r["status"] != NO_FEASIBLE
-        gap = _no_negative_zero(relative_gap(cost, optimum, sense)) if feasible else math.nan
+        gap = tidy_gap(relative_gap(cost, optimum, sense)) if feasible else math.nan
         success = (None if not ran or not math.isfinite(optimum)
                    else bool(feasible and reaches(cost, optimum, sense)))
         to_optimum = first_hit(r.get("history"), optimum, sense) if success else math.nan
@@ -201,7 +197,7 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
                                                                                                           math.nan),
             best_known=known if math.isfinite(known) else math.nan,
             lower_bound=lower if math.isfinite(lower) else math.nan,
-            gap_at_most=(_no_negative_zero(relative_gap(cost, lower, sense))
+            gap_at_most=(tidy_gap(relative_gap(cost, lower, sense))
                          if feasible and math.isfinite(lower) and lower > 0 else math.nan)))
     frame = typed(pd.DataFrame(rows, columns=RESULT_COLUMNS), RESULT_FIELDS, ints=False)
     return frame.sort_values(["instance", "model", "kind", "solver", "repetition"], kind="stable",
