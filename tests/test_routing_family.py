@@ -376,3 +376,40 @@ def test_an_ioh_export_of_a_prize_sweep_reads_its_gaps_the_right_way_up(tmp_path
     import pandas as pd
     traces = pd.read_csv(tmp_path / "csv" / "traces.csv")
     assert (traces["best_gap"] >= 0).all() and (traces["best_gap"] > 0).any()
+
+
+def test_pyvrps_wall_time_ladder_is_reported_from_the_harnesss_own_runs(tmp_path):
+    import pandas as pd
+    folder = tmp_path / "instances"
+    folder.mkdir()
+    (folder / "r.json").write_text(json.dumps(_instance(objective="total", models=["euclidean"])))
+    done = cli_here("run", "--instances", folder, "--solvers", "cpsat", "pyvrp[seconds=0.05]", "pyvrp[seconds=0.2]",
+                    "paper-de", "--runs", "2", "--budget", "300", "--no-plots", "--quiet", "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    results = pd.read_csv(tmp_path / "out" / "results.csv")
+    table = pd.read_csv(tmp_path / "out" / "wall_time.csv")
+    optimum = float(results.loc[results["kind"] == "exact", "cost"].iloc[0])
+    for label, limit in (("pyvrp[seconds=0.05]", 0.05), ("pyvrp[seconds=0.2]", 0.2)):
+        row = table[table["solver"] == label].iloc[0]
+        runs = results[results["solver"] == label]
+        assert row["kind"] == "uncounted" and row["seconds_limit"] == limit and row["runs"] == len(runs) == 2
+        assert row["reached"] == int((runs["cost"] <= optimum * (1 + 1e-9)).sum())  # recounted from results.csv
+        assert row["median_s"] >= limit * 0.9  # it ran for its wall time
+    assert table.loc[table["solver"] == "paper-de", "kind"].item() == "counted"
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## PyVRP against wall time (routing)" in report
+    every = int((table.loc[table["solver"] == "pyvrp[seconds=0.05]", "reached"] == 2).sum())
+    assert f"- At 0.05 s PyVRP reached the target in every run on {every} of 1 instance x models" in report
+
+
+def test_the_main_job_adds_pyvrps_ladder_on_routing_instances_only():
+    from allocbench.instances.instance_file import parse_instance as parse
+    from allocbench.studies.wall_time import LADDER, STUDY
+
+    routing = parse(_instance(), "r.json")
+    lap = parse(json.loads((ROOT / "instances/paper/complex-no-zone.json").read_text()), "complex-no-zone.json")
+    assert STUDY.covers(routing) and not STUDY.covers(lap)
+    main, named = type("Config", (), {"solvers": None})(), type("Config", (), {"solvers": ("pyvrp",)})()
+    assert STUDY.adds_extra(main, ["cpsat", "pyvrp"]) and not STUDY.adds_extra(main, ["cpsat"])
+    assert not STUDY.adds_extra(named, ["pyvrp"])  # with --solvers, only what is named runs
+    assert all(label.startswith("pyvrp[seconds=") for label in LADDER)

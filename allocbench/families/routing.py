@@ -313,6 +313,14 @@ def sample(rng: np.random.Generator) -> dict[str, Any]:
     return dict(costs=routing_data(legs, 2, "makespan"))
 
 
+def prize_sample(rng: np.random.Generator) -> dict[str, Any]:
+    """A small prize problem (open tours, a time limit), on which prize solvers compile their kernels."""
+    points = rng.uniform(0.0, 100.0, (9, 2))
+    legs = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])
+    return dict(costs=routing_data(legs, 2, "prize", open=True, speeds=[1.0, 2.0], services=[1.0] * 7,
+                                   time_limits=[120.0, 120.0], prizes=[float(k) for k in range(1, 8)]))
+
+
 FAMILY = Family(
     name="routing", per_task=False, default_exact="cpsat", cost_words="tour objective", may_find_nothing=True,
     polynomial=False, bounded=True, proof_by_agreement=True, ties_by_total=True, legs=True, engine_bounds=True,
@@ -338,7 +346,7 @@ FAMILY = Family(
 
 PRIZE_FAMILY = dataclasses.replace(
     FAMILY, name=PRIZE, qualifier="routing prize", cost_words="collected prize (maximised)", maximise=True,
-    objective_of="routing",
+    objective_of="routing", sample=prize_sample,
     bound_words="engines' upper bound (their claim, not recomputed)",
     evidence="agreeing zero-gap engines checked independently (routing, prize)",
     shown=(("total", "total tour length"), ("lower_bound", "engine's upper bound")),
@@ -348,4 +356,5 @@ PRIZE_FAMILY = dataclasses.replace(
              "largest, a gap is (optimum - prize) / optimum, success is a prize within 1e-9 of a proven optimum, and "
              "the engines' bound is an *upper* bound (their claim, not recomputed). Proven as for routing: an "
              "engine's zero-gap optimum that the independent check accepts and every other closing engine "
-             "matches."))
+             "matches; or, whoever found them, tours that the independent check accepts and that collect every "
+             "prize (the sum of the prizes bounds every solution: the harness's own certificate)."))

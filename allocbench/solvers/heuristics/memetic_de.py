@@ -382,12 +382,14 @@ def run_memetic_de_steady(problem: Problem, rng: np.random.Generator,
           reads_costs=True, families=("lap", "routing", "routing-prize"),
           accounting="full evaluations counted by the harness; each swap delta of its local search reads "
                      "4 matrix entries directly and is charged 4/n of an evaluation (declared); routing: the "
-                     "paper's DE on giant tours with a local search whose every neighbour is split and counted",
+                     "paper's DE on giant tours with an iterated local search on tours whose every leg read is "
+                     "charged (n + m reads an evaluation; its neighbour lists read every leg once)",
           compiled=True)
 def memetic_de(problem: Problem, rng: np.random.Generator) -> tuple[int | None, ...]:
     """A strong permutation DE: every trial is polished to a 2-exchange local optimum. routing: the
-    DE on giant tours with relocate, exchange and 2-opt moves on its best each generation
-    (:func:`allocbench.solvers.heuristics.routing_heuristics.run_memetic_routing`)."""
+    DE on giant tours with an iterated local search on its best tours each generation (relocate,
+    exchange, 2-opt; for prize also insertions;
+    :func:`allocbench.solvers.heuristics.routing_heuristics.run_memetic_routing`)."""
     if problem.family in ("routing", "routing-prize"):
         from allocbench.solvers.heuristics.routing_heuristics import run_memetic_routing
         return run_memetic_routing(problem, rng, int(problem.params.get("population", 20)))

@@ -6,9 +6,15 @@ fit), then scored by the counted evaluate (for ``prize`` the negated prize, so l
   DE: an individual is a giant tour (gene p the task flown p-th), DE/rand/1 on those permutations
   with the paper's rank repair, whole-vector crossover with probability CR, strict greedy
   selection; every trial split and counted.
-* :func:`run_memetic_routing`: the same DE with a counted local search on its best giant tour each
-  generation (relocate a task, exchange two, reverse a segment: 2-opt on the giant tour), first
-  improvement, every neighbour split and counted as one evaluation.
+* :func:`run_memetic_routing`: the same DE with a counted local search on tours
+  (:mod:`.routing_descent`: relocate, exchange and 2-opt within a tour over each task's nearest
+  points; for ``prize`` also inserting skipped tasks and swapping them in). For ``total`` and
+  ``makespan`` each generation descends the DE's best giant tour once, and from then on kicks it
+  (a double bridge: A B C D flown as A C B D) and descends the kick, keeping it when it is better: an
+  iterated local search on the leader, the memetic scheme of the min-max multiple TSP literature
+  (Wang et al. 2017). For ``prize`` it keeps the best tours found and each generation removes a
+  share of their tasks at random and descends (ruin and recreate), or descends the DE's leader when
+  that beats them. The descents are charged their leg reads (``n + m`` reads an evaluation).
 * :func:`random_giant_tours`: uniform random orders, split; :func:`nearest_neighbour_order`: the
   greedy order of the nearest task next, split once.
 
@@ -27,6 +33,7 @@ from allocbench.core.problem import Problem
 from allocbench.families.routing_tours import RoutingData
 from allocbench.solvers.heuristics.donors import donor_draws, step_over
 from allocbench.solvers.heuristics.encoding import rank_repair
+from allocbench.solvers.heuristics.routing_descent import TourSearch
 
 _BATCH = 100  # random search splits and evaluates this many orders at a time
 
@@ -38,14 +45,16 @@ class GiantTours:
         data: RoutingData = problem.extra
         n, m = data.n_uavs, data.n_tasks
         self.n_uavs, self.n_tasks = n, m
-        self._legs = np.ascontiguousarray(data.legs, dtype=float)
+        # writable copies: numba types a read-only array apart, so the problem's own (frozen) arrays would
+        # compile the kernels again inside a run, after the warm-up
+        self._legs = np.array(data.legs, dtype=float)
         self._open = bool(data.open)
-        self._speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, dtype=float)
-        self._services = np.zeros(m) if data.services is None else np.asarray(data.services, dtype=float)
-        self._ranges = np.full(n, np.inf) if data.ranges is None else np.asarray(data.ranges, dtype=float)
-        self._limits = np.full(n, np.inf) if data.time_limits is None else np.asarray(data.time_limits, dtype=float)
+        self._speeds = np.ones(n) if data.speeds is None else np.array(data.speeds, dtype=float)
+        self._services = np.zeros(m) if data.services is None else np.array(data.services, dtype=float)
+        self._ranges = np.full(n, np.inf) if data.ranges is None else np.array(data.ranges, dtype=float)
+        self._limits = np.full(n, np.inf) if data.time_limits is None else np.array(data.time_limits, dtype=float)
         self._makespan = data.objective == "makespan"
-        self._prize = data.objective == "prize"
+        self.prize = self._prize = data.objective == "prize"
         from allocbench.core.compiled import kernel
         compiled = "allocbench.solvers.heuristics.routing_split_kernel"
         if self._prize:  # which tasks to skip is chosen too: the greedy prize decoder
@@ -85,6 +94,9 @@ def _de(problem: Problem, rng: np.random.Generator, population: int, scale_facto
         raise ValueError(f"budget {problem.budget} is smaller than the population {population}")
     members = np.argsort(rng.random((population, size)), axis=1)  # gene p: the task flown p-th
     fitness = tours.evaluate(problem, members)
+    polished = np.zeros(population, dtype=bool)  # members that are a descent's result
+    search = TourSearch(problem, tours.split) if local_search else None
+    incumbent: tuple[NDArray[np.int64], NDArray[np.int64], float] | None = None  # prize: the best tours
     count = (problem.budget - population) // population if generations is None else generations
     for _ in range(count):
         picked = members[step_over(donor_draws(rng, population))]
@@ -94,44 +106,50 @@ def _de(problem: Problem, rng: np.random.Generator, population: int, scale_facto
         trial_fitness = tours.evaluate(problem, trial)
         better = trial_fitness < fitness
         members[better], fitness[better] = trial[better], trial_fitness[better]
-        if local_search:
-            leader = int(np.argmin(fitness))
-            members[leader], fitness[leader] = _improve(problem, tours, members[leader].copy(), float(fitness[leader]),
-                                                        rng)
+        polished[better] = False
+        if search is None:
+            continue
+        leader = int(np.argmin(fitness))
+        if tours.prize:
+            incumbent = _prize_step(problem, search, tours, members[leader], float(fitness[leader]), incumbent, rng)
+            continue
+        if polished[leader]:
+            improved = search.improve(problem, _double_bridge(members[leader], rng), rng, members[leader])
+        else:
+            improved = search.improve(problem, members[leader], rng)
+        value = float(tours.evaluate(problem, improved[None, :])[0])
+        if value < fitness[leader] or (value <= fitness[leader] and not polished[leader]):
+            members[leader], fitness[leader] = improved, value
+        polished[leader] = True
 
 
-def _neighbours(order: NDArray[np.int64], rng: np.random.Generator, count: int) -> NDArray[np.int64]:
-    """``count`` random relocate, exchange and reversal (2-opt) neighbours of a giant tour."""
-    size = len(order)
-    out = np.repeat(order[None, :], count, axis=0)
-    moves = rng.integers(0, 3, count)
-    picks = np.sort(rng.choice(size, size=(count, 2), replace=True), axis=1) if size > 1 else np.zeros((count, 2), int)
-    for row, (move, (a, b)) in enumerate(zip(moves, picks)):
-        if a == b:
-            b = (a + 1) % size if size > 1 else a
-            a, b = min(a, b), max(a, b)
-        if move == 0:  # relocate the task at a to just after b
-            out[row] = np.concatenate([order[:a], order[a + 1:b + 1], order[a:a + 1], order[b + 1:]])
-        elif move == 1:  # exchange
-            out[row, a], out[row, b] = order[b], order[a]
-        else:  # reverse a..b
-            out[row, a:b + 1] = order[a:b + 1][::-1]
-    return out
+_RUIN_SHARE = 0.3  # prize: the share of the visited tasks a kick removes (of 0.05, 0.15 and 0.3 tried on the
+# committed domain instances, 0.3 did best on 5 x 30 and no worse elsewhere)
 
 
-def _improve(problem: Problem, tours: GiantTours, order: NDArray[np.int64], value: float,
-             rng: np.random.Generator, rounds: int = 4, per_round: int = 25) -> tuple[NDArray[np.int64], float]:
-    """A few rounds of random neighbours of ``order``, each counted; the best improving one is kept."""
-    for _ in range(rounds):
-        if problem.remaining < per_round:
-            break
-        candidates = _neighbours(order, rng, per_round)
-        values = tours.evaluate(problem, candidates)
-        best = int(np.argmin(values))
-        if values[best] >= value:
-            break
-        order, value = candidates[best], float(values[best])
-    return order, value
+def _prize_step(problem: Problem, search: TourSearch, tours: GiantTours, leader: NDArray[np.int64], value: float,
+                incumbent: tuple[NDArray[np.int64], NDArray[np.int64], float] | None,
+                rng: np.random.Generator) -> tuple[NDArray[np.int64], NDArray[np.int64], float]:
+    """One step of the prize search on tours: the DE's leader descended when it beats the best tours
+    so far, else those tours kicked (some tasks removed) and descended; kept when not worse (counted)."""
+    if incumbent is None or value < incumbent[2]:
+        route, size = search.tours(tours.split(leader)[0])
+        search.descend(problem, route, size, rng)
+    else:
+        route, size, active = search.ruin(incumbent[0], incumbent[1], rng, _RUIN_SHARE)
+        search.descend(problem, route, size, rng, active)
+    found = float(problem.evaluate_many(search.encoded(route, size)[None, :])[0])
+    if incumbent is None or found <= incumbent[2]:
+        return route, size, found
+    return incumbent
+
+
+def _double_bridge(order: NDArray[np.int64], rng: np.random.Generator) -> NDArray[np.int64]:
+    """The giant tour A B C D cut at three random places, flown as A C B D (a kick out of a local optimum)."""
+    if len(order) < 4:
+        return order[::-1].copy()
+    a, b, c = np.sort(rng.choice(np.arange(1, len(order)), size=3, replace=False))
+    return np.concatenate([order[:a], order[b:c], order[a:b], order[c:]])
 
 
 def run_routing_de(problem: Problem, rng: np.random.Generator, population: int, scale_factor: float,
