@@ -106,6 +106,10 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         first = model.NewIntVar(0, 10 ** 15, "makespan")
         for t in times:
             model.Add(first >= t)
+        # the longest tour is at least the mean one (as in the MILPs): valid for any legs, and it lifts
+        # CP-SAT's linear relaxation, which the per-tour maxima alone leave weak (5 x 20 makespan: proven
+        # in 47 s with it, not in 60 s without; benchmarks/README.md)
+        model.Add(n * first >= sum(times))
     model.Minimize(first)
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = WORKERS
