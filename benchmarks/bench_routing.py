@@ -1,10 +1,11 @@
 """The routing engines side by side (issue 25's speed targets): CP-SAT's circuits and the MTZ MILP
 (cvxpy/HiGHS) on seeded random instances, total and makespan, and on the committed domain prize
 instances, each under one time limit; what each proves, in what time, the gap between its best and
-its bound where it does not close, and that bound against the best known (PyVRP's tours after
-``--reference`` seconds, or the engine's own best where it is better).
+its bound where it does not close, and that bound against the best known (the best of PyVRP after
+``--reference`` seconds, memetic-de after ``--budget`` evaluations and both engines).
 
     python benchmarks/bench_routing.py [--sizes 3x12 5x20 10x60] [--limit 60] [--seed 25] [--reference 10]
+                                       [--budget 200000]
 
 Instances: UAVs and tasks uniform in [0, 100]^2, one base per UAV, no zones (the legs' geometry does
 not change the engines' work), closed tours, no limits; prize: instances/routing's domain benchmark
@@ -60,29 +61,33 @@ def main() -> None:
     parser.add_argument("--limit", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=25)
     parser.add_argument("--reference", type=float, default=10.0, help="PyVRP's seconds for the best known")
+    parser.add_argument("--budget", type=int, default=200_000, help="memetic-de's evaluations for the best known")
     args = parser.parse_args()
     for engine in ("cpsat", "milp-cvxpy"):
         allocbench.solve(instance(2, 4, "makespan", 0), solver=engine, time_limit_s=10)
-    print(f"time limit {args.limit:g} s per engine and instance; best known: PyVRP {args.reference:g} s, seed 1, or "
-          "the engine's best where better")
+    print(f"time limit {args.limit:g} s per engine and instance; best known: the best of PyVRP ({args.reference:g} s), "
+          f"memetic-de ({args.budget:,} evaluations), both seed 1, and the two engines")
     print("| size | objective | engine | status | s | best | engine's bound | gap to bound | best known | "
           "bound vs best known |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for size, objective, data in cases(args.sizes, args.seed):
         sense = -1.0 if objective == "prize" else 1.0
-        reference = allocbench.solve(data, solver="pyvrp", params={"seconds": args.reference}, seed=1).cost
+        known = [allocbench.solve(data, solver="pyvrp", params={"seconds": args.reference}, seed=1).cost,
+                 allocbench.solve(data, solver="memetic-de", seed=1, budget=args.budget).cost]
+        rows = []
         for engine in ("cpsat", "milp-cvxpy"):
             start = time.perf_counter()
             result = allocbench.solve(data, solver=engine, time_limit_s=args.limit)
-            seconds = time.perf_counter() - start
+            rows.append((engine, result, time.perf_counter() - start))
+            known.append(result.cost)
+        finite = [sense * c for c in known if math.isfinite(c)]
+        best_known = sense * min(finite) if finite else math.nan
+        for engine, result, seconds in rows:
             bound, best = result.lower_bound, result.cost
-            known = min(sense * c for c in (best, reference) if math.isfinite(c)) * sense \
-                if math.isfinite(best) or math.isfinite(reference) else math.nan
             gap = sense * (best - bound) / abs(bound) if math.isfinite(best) and bound > 0 else math.nan
-            versus = sense * (known - bound) / abs(bound) if math.isfinite(known) and bound > 0 else math.nan
+            versus = sense * (best_known - bound) / abs(bound) if math.isfinite(best_known) and bound > 0 else math.nan
             print(f"| {size} | {objective} | {engine} | {result.status} | {seconds:.1f} | {best:.6g} | {bound:.6g} | "
-                  f"{gap:.2%} | {known:.6g} | {versus:.2%} |", flush=True)
-
+                  f"{gap:.2%} | {best_known:.6g} | {versus:.2%} |", flush=True)
 
 if __name__ == "__main__":
     main()
