@@ -26,19 +26,22 @@ COLUMNS = ["instance", "model", "objective", "target", "target_is", "solver", "k
            "reached", "median_gap", "median_s"]
 
 
-def _seconds_limit(label: str) -> float:
+def _spec(label: str) -> tuple[Any, dict[str, Any]]:
+    """A solver label's registered spec (None for an unknown name) and its parameters."""
     from allocbench.solvers import registered
     from allocbench.solvers.params import split_label
     name, params = split_label(label)
-    spec = registered(name)
+    return registered(name), params
+
+
+def _seconds_limit(label: str) -> float:
+    spec, params = _spec(label)
     default = spec.params.get("seconds", math.nan) if spec is not None else math.nan
     return float(params.get("seconds", default))
 
 
 def _uncounted(label: str) -> bool:
-    from allocbench.solvers import registered
-    from allocbench.solvers.params import split_label
-    spec = registered(split_label(label)[0])
+    spec, _ = _spec(label)
     return spec is not None and spec.accounting.startswith("uncounted")
 
 
