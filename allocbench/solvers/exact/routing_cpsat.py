@@ -22,6 +22,7 @@ from allocbench.families.routing_tours import RoutingData, check_tours, encode
 
 RESOLUTION = 10 ** 7  # the longest leg in scaled units
 WORKERS = 2  # this machine's cores; CP-SAT is a portfolio
+LP_SHARE = 0.25  # of the time limit, at most, for the arc LP bound before CP-SAT's search
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,10 @@ class RoutingCpsatResult:
 def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) -> RoutingCpsatResult:
     """Routing by CP-SAT (total and makespan; see the module docstring)."""
     from ortools.sat.python import cp_model
+
+    from allocbench.solvers.exact.routing_lp import tour_lp_bound
     start = time.perf_counter()
+    relaxation = tour_lp_bound(data, None if time_limit_s is None else LP_SHARE * time_limit_s)
     m, n = data.n_tasks, data.n_uavs
     finite = data.legs[np.isfinite(data.legs)]
     scale = RESOLUTION / max(float(finite.max()) if finite.size else 1.0, 1e-300)
@@ -108,26 +112,30 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
             model.Add(first >= t)
         # the longest tour is at least the mean one (as in the MILPs): valid for any legs, and it lifts
         # CP-SAT's linear relaxation, which the per-tour maxima alone leave weak (5 x 20 makespan: proven
-        # in 47 s with it, not in 60 s without; benchmarks/README.md)
+        # within 60 s with it, not without; benchmarks/README.md)
         model.Add(n * first >= sum(times))
     model.Minimize(first)
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = WORKERS
     if time_limit_s is not None:
-        solver.parameters.max_time_in_seconds = float(time_limit_s)
+        solver.parameters.max_time_in_seconds = max(1e-3, float(time_limit_s) - (time.perf_counter() - start))
     status = solver.Solve(model)
     if status == cp_model.INFEASIBLE:
         return RoutingCpsatResult("infeasible", None, math.nan, math.nan, math.nan,
                                   "CP-SAT: no tours within the limits (rounded up)")
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         stopped = "time_limit" if time_limit_s is not None else "error"
-        return RoutingCpsatResult(stopped, None, math.nan, math.nan, math.nan, f"CP-SAT {solver.StatusName(status)}")
+        lp_note = "" if relaxation is None else f"; {relaxation.words()}"
+        return RoutingCpsatResult(stopped, None, math.nan, math.nan if relaxation is None else relaxation.value,
+                                  math.nan, f"CP-SAT {solver.StatusName(status)}{lp_note}")
     optimal = status == cp_model.OPTIMAL
     # a true bound: the scaled bound less what rounding the used arcs can have taken off
     if data.objective == "prize":  # an upper bound on the collected prize
         bound = -solver.BestObjectiveBound() / prize_scale
     else:
         bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
+        if relaxation is not None and not optimal:
+            bound = max(bound, relaxation.value)
     tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
     tie_note = ""
     if data.objective != "total" and optimal:
@@ -151,7 +159,8 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
     checked = check_tours(data, entries)
     exact_to = (slack / max(1.0, abs(checked.cost) * scale) if data.objective != "prize"
                 else 0.0 if prize_scale == 1.0 else 0.5 * m / max(1.0, abs(checked.cost) * prize_scale))
-    message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}); "
+    lp_note = "" if relaxation is None else f"; {relaxation.words()}"
+    message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}){lp_note}; "
                f"{time.perf_counter() - start:.3f} s{tie_note}")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
 

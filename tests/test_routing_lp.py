@@ -1,0 +1,98 @@
+"""The arc LP bound of routing (subtour cuts, bases merged): never above the exhaustive optimum
+(limits, open tours, asymmetric and unflyable legs), equal to closed forms on points on a line, valid
+whenever the time runs out, and carried by CP-SAT where it is the larger bound."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import allocbench
+from allocbench.families.routing import routing_data
+from allocbench.families.routing_tours import enumerate_best
+from allocbench.instances.instance_file import parse_instance
+from allocbench.solvers.exact.routing_lp import tour_lp_bound
+from helpers import ROOT
+
+
+def _case(seed: int, objective: str, n: int, m: int):
+    """Random routing data: open on odd seeds, ranges on some, asymmetric legs on every third, one
+    unflyable task-to-task leg on every fourth."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0, 100, (n + m, 2))
+    legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    if seed % 3 == 0:
+        legs = legs * rng.uniform(1.0, 1.4, legs.shape)
+        np.fill_diagonal(legs, 0.0)
+    if seed % 4 == 0:
+        legs[n, n + 1] = np.inf
+    fields = dict(open=bool(seed % 2), speeds=rng.choice([1.0, 2.0], n), services=rng.uniform(0, 5, m))
+    if seed % 5 in (1, 2):
+        fields["ranges"] = [float(rng.uniform(200, 400))] * n
+    return routing_data(legs, n, objective, **fields)
+
+
+@pytest.mark.parametrize("objective", ["total", "makespan"])
+def test_the_bound_never_exceeds_the_exhaustive_optimum(objective):
+    tight = 0
+    for seed in range(16):
+        data = _case(seed, objective, 1 + seed % 3, 6)
+        best = enumerate_best(data.extra)
+        bound = tour_lp_bound(data.extra)
+        assert bound is not None and bound.closed
+        if best is None:  # the limits leave no solution: the bound, which drops them, says nothing
+            continue
+        assert bound.value <= best[0].cost * (1 + 1e-9) + 1e-9, seed
+        tight += bound.value >= best[0].cost * (1 - 1e-7)
+    assert tight < 16  # a relaxation: not every case is closed by it
+
+
+def _line(n_uavs: int, m: int, objective: str, **fields):
+    """Bases at 0 and tasks at 1..m on a line: any tour to the farthest task flies out m (and back)."""
+    xs = np.concatenate([np.zeros(n_uavs), np.arange(1, m + 1, dtype=float)])
+    return routing_data(np.abs(xs[:, None] - xs[None, :]), n_uavs, objective, **fields)
+
+
+@pytest.mark.parametrize("m", [1, 4, 9])
+def test_points_on_a_line_give_their_closed_forms(m):
+    # every cut {tasks beyond t} is entered once (and left once when closed): 2m, or m when open
+    assert tour_lp_bound(_line(1, m, "total").extra).value == pytest.approx(2 * m)
+    assert tour_lp_bound(_line(2, m, "total", open=True).extra).value == pytest.approx(m)
+    # makespan: some UAV flies out to m and back; with speed 2 in half the time, services added
+    assert tour_lp_bound(_line(3, m, "makespan").extra).value == pytest.approx(2 * m)
+    fast = _line(2, m, "makespan", speeds=[2.0, 2.0], services=[1.0] * m)
+    assert tour_lp_bound(fast.extra).value == pytest.approx(m + 1)
+
+
+def test_one_uav_sums_its_services_into_the_makespan():
+    data = _line(1, 5, "makespan", services=[3.0] * 5)
+    assert tour_lp_bound(data.extra).value == pytest.approx(10 + 15)
+
+
+def _eil51():
+    path = ROOT / "instances" / "routing" / "eil51-m2.json"
+    return allocbench.problem_data(parse_instance(json.loads(path.read_text()), str(path)), "euclidean")
+
+
+def test_a_bound_stopped_by_its_time_is_still_a_bound():
+    data = _eil51()
+    full = tour_lp_bound(data.extra)
+    early = tour_lp_bound(data.extra, time_limit_s=1e-9)
+    assert full.closed and not early.closed and early.rounds == 1
+    assert 0 < early.value <= full.value <= 222.73 * (1 + 1e-4)  # mTSPLib's published optimum
+
+
+def test_prize_has_no_arc_bound():
+    data = _case(1, "total", 2, 5).extra
+    prize = routing_data(data.legs, 2, "prize", prizes=[1.0] * 5, ranges=[300.0, 300.0])
+    assert tour_lp_bound(prize.extra) is None
+
+
+def test_cpsat_reports_the_larger_of_its_bound_and_the_lp():
+    data = _eil51()
+    result = allocbench.solve(data, solver="cpsat", time_limit_s=4.0)
+    first_lp = tour_lp_bound(data.extra, time_limit_s=1e-9)  # however little time the LP got, at least this
+    assert result.status == "time_limit" and "arc LP bound" in result.message
+    assert first_lp.value * (1 - 1e-9) <= result.lower_bound <= result.cost
