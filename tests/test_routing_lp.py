@@ -1,10 +1,14 @@
-"""The arc LP bound of routing (subtour cuts, bases merged): never above the exhaustive optimum
+"""Routing's bounds: the arc LP (subtour cuts, bases merged) never above the exhaustive optimum
 (limits, open tours, asymmetric and unflyable legs), equal to closed forms on points on a line, valid
-whenever the time runs out, and carried by CP-SAT where it is the larger bound."""
+whenever the time runs out, and carried by CP-SAT where it is the larger bound; the farthest-tasks
+makespan bound never above the exhaustive optimum, lowered by the legs' triangle excess where they
+break the inequality."""
 
 from __future__ import annotations
 
 import json
+import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,6 +18,7 @@ from allocbench.families.routing import routing_data
 from allocbench.families.routing_tours import enumerate_best
 from allocbench.instances.instance_file import parse_instance
 from allocbench.solvers.exact.routing_lp import tour_lp_bound
+from allocbench.solvers.exact.routing_subset import subset_bound, triangle_excess
 from helpers import ROOT
 
 
@@ -96,3 +101,55 @@ def test_cpsat_reports_the_larger_of_its_bound_and_the_lp():
     first_lp = tour_lp_bound(data.extra, time_limit_s=1e-9)  # however little time the LP got, at least this
     assert result.status == "time_limit" and "arc LP bound" in result.message
     assert first_lp.value * (1 - 1e-9) <= result.lower_bound <= result.cost
+
+
+def test_the_bound_runs_after_a_highs_milp_in_the_same_process():
+    # HiGHS starts one scheduler per process: an LP asking for another thread count than the MILP's
+    # would not run at all (it did, with threads=1, once cvxpy's HiGHS had run)
+    data = _case(2, "total", 2, 5)
+    assert allocbench.solve(data, solver="milp-cvxpy", time_limit_s=30).status == "optimal"
+    bound = tour_lp_bound(data.extra)
+    assert bound is not None and bound.closed
+
+
+def _exact(sub, seconds):
+    """The subset problem's optimum as an engine's answer: the exhaustive search's cost is its bound."""
+    best = enumerate_best(sub)
+    return SimpleNamespace(status="optimal", bound=best[0].cost if best else math.inf)
+
+
+def test_triangle_excess_is_zero_on_a_metric_and_the_shortfall_elsewhere():
+    points = np.random.default_rng(5).uniform(0, 10, (6, 2))
+    metric = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    assert triangle_excess(metric) <= 1e-12
+    bent = metric.copy()
+    bent[0, 1] = metric[0, 2] + metric[2, 1] + 7.5  # the detour through 2 is now 7.5 shorter
+    assert triangle_excess(bent) >= 7.5 - 1e-9  # at least the bent leg's; another detour may be shorter still
+    bent[0, 1] = np.inf  # a detour that can be flown and a direct leg that cannot: no shortcut
+    assert triangle_excess(bent) == math.inf
+
+
+@pytest.mark.parametrize("asymmetric", [False, True])
+def test_the_subset_bound_never_exceeds_the_exhaustive_optimum(asymmetric):
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        points = rng.uniform(0, 100, (2 + 7, 2))
+        legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        if asymmetric:  # the triangle inequality broken: the bound is lowered by the excess
+            legs = legs * rng.uniform(1.0, 1.5, legs.shape)
+            np.fill_diagonal(legs, 0.0)
+        data = routing_data(legs, 2, "makespan", open=bool(seed % 2), services=rng.uniform(0, 5, 7)).extra
+        best = enumerate_best(data)
+        bound = subset_bound(data, None, _exact, sizes=(3, 5))
+        assert bound is not None and bound.tasks in (3, 5) and bound.closed
+        assert bound.value <= best[0].cost * (1 + 1e-9), seed
+
+
+def test_a_detour_shorter_than_its_leg_lowers_the_subset_bound_to_hold():
+    # base -> A -> B -> base flies 3; B alone costs 100 out (its direct leg) and 1 back: 101, and
+    # the excess (100 - 2 = 98) brings the subset's bound down to 3
+    legs = np.array([[0.0, 1.0, 100.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
+    data = routing_data(legs, 1, "makespan").extra
+    assert triangle_excess(legs) == pytest.approx(98.0)
+    bound = subset_bound(data, None, _exact, sizes=(1,))
+    assert bound.value == pytest.approx(3.0) and enumerate_best(data)[0].cost == pytest.approx(3.0)

@@ -61,6 +61,28 @@ class RoutingData:
         """Entries of an encoded solution."""
         return self.n_tasks + self.n_uavs
 
+    def filled(self) -> Filled:
+        """The optional fields with their defaults (speed 1, no service, no limit, no prize) as fresh
+        writable float arrays, the form the solvers' code wants (numba types a read-only array apart)."""
+        n, m = self.n_uavs, self.n_tasks
+
+        def given(values: NDArray[np.float64] | None, size: int, default: float) -> NDArray[np.float64]:
+            return np.full(size, default) if values is None else np.array(values, dtype=float)
+        return Filled(speeds=given(self.speeds, n, 1.0), services=given(self.services, m, 0.0),
+                      ranges=given(self.ranges, n, np.inf), time_limits=given(self.time_limits, n, np.inf),
+                      prizes=given(self.prizes, m, 0.0))
+
+
+@dataclass(frozen=True)
+class Filled:
+    """A routing problem's per-UAV and per-task fields, defaults filled in (:meth:`RoutingData.filled`)."""
+
+    speeds: NDArray[np.float64]
+    services: NDArray[np.float64]
+    ranges: NDArray[np.float64]
+    time_limits: NDArray[np.float64]
+    prizes: NDArray[np.float64]
+
 
 def encode(tours: Sequence[Sequence[int]], n_tasks: int) -> tuple[int, ...]:
     """The flat encoding of one tour per UAV (the tasks in none of them come last, as skipped)."""

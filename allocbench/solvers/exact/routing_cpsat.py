@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -38,22 +39,23 @@ class RoutingCpsatResult:
     message: str
 
 
-def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) -> RoutingCpsatResult:
-    """Routing by CP-SAT (total and makespan; see the module docstring)."""
+def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bounds: bool = True
+                        ) -> RoutingCpsatResult:
+    """Routing by CP-SAT (see the module docstring); ``bounds`` False leaves out the LP and subset bounds."""
     from ortools.sat.python import cp_model
-
-    from allocbench.solvers.exact.routing_lp import tour_lp_bound
     start = time.perf_counter()
-    relaxation = tour_lp_bound(data, None if time_limit_s is None else LP_SHARE * time_limit_s)
+    relaxation, subset = _bounds(data, time_limit_s) if bounds else (None, None)
     m, n = data.n_tasks, data.n_uavs
     finite = data.legs[np.isfinite(data.legs)]
     scale = RESOLUTION / max(float(finite.max()) if finite.size else 1.0, 1e-300)
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     model = cp_model.CpModel()
     visits = [[None] * m for _ in range(n)]
     lengths, times, slack = [], [], 0.0
     chosen_arcs: list[list[tuple[int, int, object]]] = []
+    circuits: list[list[tuple[int, int, Any]]] = []
+    flight = [np.zeros((m + 1, m + 1), dtype=np.int64) for _ in range(n)]  # scaled flight times, for the start
     for k in range(n):
         nodes = [k] + [n + j for j in range(m)]
         legs = data.legs[np.ix_(nodes, nodes)].astype(float)
@@ -69,6 +71,7 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
                 length_terms.append(round(legs[a, b] * scale) * literal)
                 limit_terms.append(math.ceil(legs[a, b] * scale) * literal)
                 time_terms.append(round(legs[a, b] * scale / speeds[k]) * literal)
+                flight[k][a, b] = round(legs[a, b] * scale / speeds[k])
         home = model.NewBoolVar(f"home{k}")
         arcs.append((0, 0, home))
         for j in range(m):
@@ -77,6 +80,7 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
             visits[k][j] = skip.Not()
             model.AddImplication(home, skip)
         model.AddCircuit(arcs)
+        circuits.append(arcs)
         chosen_arcs.append([(a, b, lit) for a, b, lit in arcs if a != b])
         length = sum(length_terms)
         service = sum(round(services[j] * scale) * visits[k][j] for j in range(m))
@@ -115,6 +119,11 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         # within 60 s with it, not without; benchmarks/README.md)
         model.Add(n * first >= sum(times))
     model.Minimize(first)
+    used = _hint_split(data, model, circuits)
+    if data.objective == "makespan" and used is not None:  # the start's makespan in the model's units
+        service_units = [round(services[j] * scale) for j in range(m)]
+        model.AddHint(first, max(sum(int(flight[k][a, b]) + (service_units[b - 1] if b else 0) for a, b in arcs)
+                                 for k, arcs in enumerate(used)))
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = WORKERS
     if time_limit_s is not None:
@@ -125,8 +134,9 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
                                   "CP-SAT: no tours within the limits (rounded up)")
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         stopped = "time_limit" if time_limit_s is not None else "error"
-        lp_note = "" if relaxation is None else f"; {relaxation.words()}"
-        return RoutingCpsatResult(stopped, None, math.nan, math.nan if relaxation is None else relaxation.value,
+        found = [b.value for b in (relaxation, subset) if b is not None]
+        lp_note = "".join(f"; {b.words()}" for b in (relaxation, subset) if b is not None)
+        return RoutingCpsatResult(stopped, None, math.nan, max(found) if found else math.nan,
                                   math.nan, f"CP-SAT {solver.StatusName(status)}{lp_note}")
     optimal = status == cp_model.OPTIMAL
     # a true bound: the scaled bound less what rounding the used arcs can have taken off
@@ -134,13 +144,14 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
         bound = -solver.BestObjectiveBound() / prize_scale
     else:
         bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
-        if relaxation is not None and not optimal:
-            bound = max(bound, relaxation.value)
+        if not optimal:
+            bound = max([bound] + [b.value for b in (relaxation, subset) if b is not None])
     tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
     tie_note = ""
     if data.objective != "total" and optimal:
         model.Add(first <= round(solver.ObjectiveValue()))
         model.Minimize(total)
+        model.ClearHints()
         for arcs in chosen_arcs:  # the first phase's optimum starts the tie-break
             for _, _, literal in arcs:
                 model.AddHint(literal, solver.BooleanValue(literal))
@@ -159,10 +170,54 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None) ->
     checked = check_tours(data, entries)
     exact_to = (slack / max(1.0, abs(checked.cost) * scale) if data.objective != "prize"
                 else 0.0 if prize_scale == 1.0 else 0.5 * m / max(1.0, abs(checked.cost) * prize_scale))
-    lp_note = "" if relaxation is None else f"; {relaxation.words()}"
+    lp_note = "".join(f"; {b.words()}" for b in (relaxation, subset) if b is not None)
     message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}){lp_note}; "
                f"{time.perf_counter() - start:.3f} s{tie_note}")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
+
+
+def _bounds(data: RoutingData, time_limit_s: float | None) -> tuple[Any, Any]:
+    """The arc LP bound (total, makespan) and the farthest-tasks bound (makespan), in at most
+    ``LP_SHARE`` of the time limit together."""
+    from allocbench.solvers.exact.routing_lp import tour_lp_bound
+    from allocbench.solvers.exact.routing_subset import subset_bound
+    start = time.perf_counter()
+    share = None if time_limit_s is None else LP_SHARE * time_limit_s
+    relaxation = tour_lp_bound(data, share)
+    left = None if share is None else share - (time.perf_counter() - start)
+    subset = subset_bound(data, left, lambda sub, seconds: solve_routing_cpsat(sub, seconds, bounds=False))
+    return relaxation, subset
+
+
+def _hint_split(data: RoutingData, model: Any, circuits: list[list[tuple[int, int, Any]]]
+                ) -> list[list[tuple[int, int]]] | None:
+    """Start the search from the optimal split of the nearest-neighbour giant tour (total, makespan),
+    where it keeps every limit, and answer each UAV's arcs in it (None: no start). Without a start
+    CP-SAT finds no solution at 10 x 60 makespan within 20 s."""
+    from allocbench.families.routing_tours import decode
+    from allocbench.solvers.heuristics.routing_split import split
+    if data.objective == "prize":
+        return None
+    n, m = data.n_uavs, data.n_tasks
+    left, here, order = set(range(m)), 0, []
+    while left:
+        nearest = min(left, key=lambda j: (data.legs[here, n + j], j))
+        order.append(nearest)
+        left.remove(nearest)
+        here = n + nearest
+    entries = split(data, order)
+    if entries is None:
+        return None
+    tours, _ = decode(entries, n, m)
+    flown = []
+    for tour, arcs in zip(tours, circuits):
+        nodes = [0] + [j + 1 for j in tour] + [0]
+        legs = list(zip(nodes[:-1], nodes[1:])) if tour else []
+        used = set(legs) | {(j + 1, j + 1) for j in set(range(m)) - set(tour)} | (set() if tour else {(0, 0)})
+        for a, b, literal in arcs:
+            model.AddHint(literal, (a, b) in used)
+        flown.append(legs)
+    return flown
 
 
 def _break_symmetry(data: RoutingData, model, visits) -> None:

@@ -61,7 +61,7 @@ def _arc_costs(data: RoutingData) -> tuple[NDArray[np.int64], NDArray[np.int64],
     if data.open:
         legs[n:, :n] = 0.0
     if data.objective == "makespan":
-        speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
+        speeds = data.filled().speeds
         legs[:n, :] /= speeds[:, None]
         legs[n:, :n] /= speeds[None, :]
         legs[n:, n:] /= float(speeds.max())
@@ -124,7 +124,6 @@ def tour_lp_bound(data: RoutingData, time_limit_s: float | None = None) -> TourL
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("random_seed", 0)
-    h.setOptionValue("threads", 1)
     h.addVars(costs.size, np.zeros(costs.size), np.ones(costs.size))
     h.changeColsCost(costs.size, np.arange(costs.size, dtype=np.int32), costs.astype(float))
     for point in range(points):
@@ -172,8 +171,8 @@ def _add_row(h, columns: NDArray[np.int64], values: NDArray[np.float64], lower: 
 def _makespan_bound(data: RoutingData, flight_times: float) -> float:
     """The larger of the mean-tour bound and the farthest task's round trip (module docstring)."""
     n, m = data.n_uavs, data.n_tasks
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     legs = np.asarray(data.legs, float)
     back = np.zeros((m, n)) if data.open else legs[n:, :n]
     trips = (legs[:n, n:] + back.T) / speeds[:, None] + services[None, :]

@@ -68,8 +68,8 @@ def solve_routing_milp(data: RoutingData, time_limit_s: float | None = None) -> 
     ys = [cp.Variable(m, boolean=True) for _ in range(n)]
     us = cp.Variable(n, boolean=True)
     ps = [cp.Variable(m) for _ in range(n)]
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     constraints = []
     lengths, times = [], []
     for k in range(n):
@@ -163,8 +163,8 @@ def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> 
     legs = [_uav_legs(data, k) for k in range(n)]
     if not all(np.isfinite(d).all() for d in legs):
         return RoutingMilpResult("error", None, math.nan, math.nan, "a leg that cannot be flown: not modelled yet")
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, float)
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     xs = [[[solver.BoolVar(f"x{k}_{a}_{b}") if a != b else None for b in range(m + 1)] for a in range(m + 1)]
           for k in range(n)]
     ys = [[solver.BoolVar(f"y{k}_{j}") for j in range(m)] for k in range(n)]

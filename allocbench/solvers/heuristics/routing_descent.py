@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from allocbench.core.problem import Problem
-from allocbench.families.routing_tours import RoutingData
+from allocbench.families.routing_tours import OBJECTIVES, RoutingData
 
 
 class TourSearch:
@@ -43,12 +43,10 @@ class TourSearch:
         self._split, self._unit = split, problem.length
         self.n_uavs, self.n_tasks = n, m
         # writable copies, as in GiantTours: a read-only array would compile the kernel again inside a run
-        self._speeds = np.ones(n) if data.speeds is None else np.array(data.speeds, dtype=float)
-        self._services = np.zeros(m) if data.services is None else np.array(data.services, dtype=float)
-        self._ranges = np.full(n, np.inf) if data.ranges is None else np.array(data.ranges, dtype=float)
-        self._limits = np.full(n, np.inf) if data.time_limits is None else np.array(data.time_limits, dtype=float)
-        self._prizes = np.zeros(m) if data.prizes is None else np.array(data.prizes, dtype=float)
-        self._objective = ("total", "makespan", "prize").index(data.objective)
+        fields = data.filled()
+        self._speeds, self._services, self._ranges = fields.speeds, fields.services, fields.ranges
+        self._limits, self._prizes = fields.time_limits, fields.prizes
+        self._objective = OBJECTIVES.index(data.objective)
         problem.charge(points * points / self._unit)
         from allocbench.core.compiled import kernel
         compiled = "allocbench.solvers.heuristics.routing_descent_kernel"
@@ -145,9 +143,9 @@ class TourSearch:
         for point in pairs[drop].ravel():
             if point >= n and point - n < self.n_tasks:
                 active[point - n] = True
-        out, kept = route.copy(), size.copy()
+        out, kept, dropped = route.copy(), size.copy(), set(drop.tolist())
         for u in range(n):
-            tasks = [int(p) for p in route[u, 1:size[u] + 1] if p - n not in set(drop.tolist())]
+            tasks = [int(p) for p in route[u, 1:size[u] + 1] if p - n not in dropped]
             kept[u] = len(tasks)
             out[u, 1:len(tasks) + 1] = tasks
             out[u, len(tasks) + 1] = self._end[u]

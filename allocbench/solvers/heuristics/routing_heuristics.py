@@ -49,10 +49,9 @@ class GiantTours:
         # compile the kernels again inside a run, after the warm-up
         self._legs = np.array(data.legs, dtype=float)
         self._open = bool(data.open)
-        self._speeds = np.ones(n) if data.speeds is None else np.array(data.speeds, dtype=float)
-        self._services = np.zeros(m) if data.services is None else np.array(data.services, dtype=float)
-        self._ranges = np.full(n, np.inf) if data.ranges is None else np.array(data.ranges, dtype=float)
-        self._limits = np.full(n, np.inf) if data.time_limits is None else np.array(data.time_limits, dtype=float)
+        fields = data.filled()
+        self._speeds, self._services, self._ranges, self._limits = (fields.speeds, fields.services, fields.ranges,
+                                                                     fields.time_limits)
         self._makespan = data.objective == "makespan"
         self.prize = self._prize = data.objective == "prize"
         from allocbench.core.compiled import kernel

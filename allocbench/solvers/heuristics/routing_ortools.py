@@ -47,8 +47,8 @@ def solve_with_ortools_routing(data: RoutingData, seconds: float) -> tuple[int, 
     if data.open:
         distance[:, n + m] = 0
     np.fill_diagonal(distance, 0)
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, dtype=float)
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, dtype=float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     ends = [n + m] * n if data.open else list(range(n))
     manager = pywrapcp.RoutingIndexManager(size, n, list(range(n)), ends)
     routing = pywrapcp.RoutingModel(manager)

@@ -41,8 +41,8 @@ def solve_with_pyvrp(data: RoutingData, seconds: float, seed: int) -> tuple[int,
     scale = _UNITS / max(float(legs[finite].max()) if finite.any() else 1.0, 1e-300)
     far = 10 ** 12  # a leg that cannot be flown
     units = np.where(finite, np.ceil(np.where(finite, legs, 0.0) * scale), far).astype(np.int64)
-    speeds = np.ones(n) if data.speeds is None else np.asarray(data.speeds, dtype=float)
-    services = np.zeros(m) if data.services is None else np.asarray(data.services, dtype=float)
+    fields = data.filled()
+    speeds, services = fields.speeds, fields.services
     model = Model()
     points = [model.add_location(0.0, 0.0) for _ in range(n + m + (1 if data.open else 0))]
     depots = [model.add_depot(points[k]) for k in range(n)]
