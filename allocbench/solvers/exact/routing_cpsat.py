@@ -118,6 +118,9 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
         # CP-SAT's linear relaxation, which the per-tour maxima alone leave weak (5 x 20 makespan: proven
         # within 60 s with it, not without; benchmarks/README.md)
         model.Add(n * first >= sum(times))
+        proven = [b.value for b in (relaxation, subset) if b is not None]
+        if proven:  # the bounds found above, in the model's units, less more than rounding a tour can take off
+            model.Add(first >= max(0, math.floor(max(proven) * scale - slack - m - 1)))
     model.Minimize(first)
     used = _hint_split(data, model, circuits)
     if data.objective == "makespan" and used is not None:  # the start's makespan in the model's units
