@@ -17,7 +17,7 @@ import allocbench
 from allocbench.families.routing import routing_data
 from allocbench.families.routing_tours import enumerate_best
 from allocbench.instances.instance_file import parse_instance
-from allocbench.solvers.exact.routing_lp import tour_lp_bound
+from allocbench.solvers.exact.routing_lp import MAX_POINTS, _arc_costs, _violated_sets, tour_lp_bound
 from allocbench.solvers.exact.routing_subset import subset_bound, triangle_excess
 from helpers import ROOT
 
@@ -87,6 +87,24 @@ def test_a_bound_stopped_by_its_time_is_still_a_bound():
     early = tour_lp_bound(data.extra, time_limit_s=1e-9)
     assert full.closed and not early.closed and early.rounds == 1
     assert 0 < early.value <= full.value <= 222.73 * (1 + 1e-4)  # mTSPLib's published optimum
+
+
+def test_no_bound_is_attempted_past_its_size_guard():
+    assert tour_lp_bound(_line(1, MAX_POINTS, "total").extra) is None  # MAX_POINTS + 1 points
+
+
+def test_the_cut_search_finds_each_subtour_and_stops_at_its_deadline():
+    # one UAV, tasks at 1, 2 and 10, 11: the base flies the first pair, the second is a 2-cycle apart
+    xs = np.array([0.0, 1.0, 2.0, 10.0, 11.0])
+    data = routing_data(np.abs(xs[:, None] - xs[None, :]), 1, "total").extra
+    tails, heads, _ = _arc_costs(data)
+    flown = {(0, 1), (1, 2), (2, 0), (3, 4), (4, 3)}
+    x = np.array([1.0 if (int(a), int(b)) in flown else 0.0 for a, b in zip(tails, heads)])
+    assert _violated_sets(data, tails, heads, x) == [frozenset({3, 4})]
+    flown -= {(0, 1), (2, 0)}  # nothing leaves the base: the one cut is every task
+    x = np.array([1.0 if (int(a), int(b)) in flown else 0.0 for a, b in zip(tails, heads)])
+    assert _violated_sets(data, tails, heads, x) == [frozenset({1, 2, 3, 4})]
+    assert _violated_sets(data, tails, heads, x, deadline=-math.inf) == []
 
 
 def test_prize_has_no_arc_bound():

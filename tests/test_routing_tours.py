@@ -247,6 +247,15 @@ def test_the_split_is_the_best_of_every_cut_of_the_giant_tour(objective):
         assert flown == order
 
 
+def test_the_nearest_order_walks_to_the_nearest_task_left_ties_to_the_lower():
+    from allocbench.families.routing import routing_data
+    from allocbench.solvers.heuristics.routing_split import nearest_order
+    # UAV 0's base at 0, UAV 1's at 100; tasks at 3, 1, 2, 5, 7 and 3 again (a tie with task 0)
+    xs = np.array([0.0, 100.0, 3.0, 1.0, 2.0, 5.0, 7.0, 3.0])
+    data = routing_data(np.abs(xs[:, None] - xs[None, :]), 2, "total").extra
+    assert nearest_order(data) == [1, 2, 0, 5, 3, 4]
+
+
 @pytest.mark.parametrize("objective", ["total", "makespan"])
 def test_cpsat_agrees_with_the_exhaustive_optimum_to_its_rounding(objective):
     from allocbench.solvers.exact.routing_cpsat import solve_routing_cpsat

@@ -8,6 +8,13 @@ limits use the legs rounded *up*, so a tour CP-SAT accepts is within its true li
 within rounding of a limit may be refused: the engine is then not exact there, and says so in
 ``exact_to``). A bound on the scaled problem bounds the true optimum only up to the rounding of the
 arcs a solution uses, so CP-SAT's optimality is reported with that tolerance, never as a zero gap.
+
+Before the search, in at most ``LP_SHARE`` of the time limit, two bounds of the engine's own are
+found (:mod:`.routing_lp`'s arc LP with subtour cuts for total and makespan, :mod:`.routing_subset`'s
+farthest-tasks bound for makespan); where CP-SAT stops short of optimal, the bound reported is the
+largest of its own and these. For makespan the larger is also a cut on the objective (less a
+rounding margin), and, for total and makespan, the search starts from the optimal split of the
+nearest-neighbour giant tour where that keeps every limit (:mod:`..heuristics.routing_split`).
 """
 
 from __future__ import annotations
@@ -44,7 +51,9 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
     """Routing by CP-SAT (see the module docstring); ``bounds`` False leaves out the LP and subset bounds."""
     from ortools.sat.python import cp_model
     start = time.perf_counter()
-    relaxation, subset = _bounds(data, time_limit_s) if bounds else (None, None)
+    found = _bounds(data, time_limit_s) if bounds else []
+    proven = max((b.value for b in found), default=None)  # the best of them, or None
+    bound_note = "".join(f"; {b.words()}" for b in found)
     m, n = data.n_tasks, data.n_uavs
     finite = data.legs[np.isfinite(data.legs)]
     scale = RESOLUTION / max(float(finite.max()) if finite.size else 1.0, 1e-300)
@@ -115,12 +124,10 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
         for t in times:
             model.Add(first >= t)
         # the longest tour is at least the mean one (as in the MILPs): valid for any legs, and it lifts
-        # CP-SAT's linear relaxation, which the per-tour maxima alone leave weak (5 x 20 makespan: proven
-        # within 60 s with it, not without; benchmarks/README.md)
+        # CP-SAT's linear relaxation, which the per-tour maxima alone leave weak
         model.Add(n * first >= sum(times))
-        proven = [b.value for b in (relaxation, subset) if b is not None]
-        if proven:  # the bounds found above, in the model's units, less more than rounding a tour can take off
-            model.Add(first >= max(0, math.floor(max(proven) * scale - slack - m - 1)))
+        if proven is not None:  # the bounds found above, in the model's units, less more than rounding can take off
+            model.Add(first >= max(0, math.floor(proven * scale - slack - m - 1)))
     model.Minimize(first)
     used = _hint_split(data, model, circuits)
     if data.objective == "makespan" and used is not None:  # the start's makespan in the model's units
@@ -137,18 +144,16 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
                                   "CP-SAT: no tours within the limits (rounded up)")
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         stopped = "time_limit" if time_limit_s is not None else "error"
-        found = [b.value for b in (relaxation, subset) if b is not None]
-        lp_note = "".join(f"; {b.words()}" for b in (relaxation, subset) if b is not None)
-        return RoutingCpsatResult(stopped, None, math.nan, max(found) if found else math.nan,
-                                  math.nan, f"CP-SAT {solver.StatusName(status)}{lp_note}")
+        return RoutingCpsatResult(stopped, None, math.nan, math.nan if proven is None else proven,
+                                  math.nan, f"CP-SAT {solver.StatusName(status)}{bound_note}")
     optimal = status == cp_model.OPTIMAL
     # a true bound: the scaled bound less what rounding the used arcs can have taken off
     if data.objective == "prize":  # an upper bound on the collected prize
         bound = -solver.BestObjectiveBound() / prize_scale
     else:
         bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
-        if not optimal:
-            bound = max([bound] + [b.value for b in (relaxation, subset) if b is not None])
+        if not optimal and proven is not None:
+            bound = max(bound, proven)
     tours = [_tour(solver, arcs, m) for arcs in chosen_arcs]
     tie_note = ""
     if data.objective != "total" and optimal:
@@ -173,15 +178,14 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
     checked = check_tours(data, entries)
     exact_to = (slack / max(1.0, abs(checked.cost) * scale) if data.objective != "prize"
                 else 0.0 if prize_scale == 1.0 else 0.5 * m / max(1.0, abs(checked.cost) * prize_scale))
-    lp_note = "".join(f"; {b.words()}" for b in (relaxation, subset) if b is not None)
-    message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}){lp_note}; "
+    message = (f"CP-SAT {solver.StatusName(status)}, bound {bound:.10g} (rounding {exact_to:.1e}){bound_note}; "
                f"{time.perf_counter() - start:.3f} s{tie_note}")
     return RoutingCpsatResult("optimal" if optimal else "time_limit", entries, checked.cost, bound, exact_to, message)
 
 
-def _bounds(data: RoutingData, time_limit_s: float | None) -> tuple[Any, Any]:
-    """The arc LP bound (total, makespan) and the farthest-tasks bound (makespan), in at most
-    ``LP_SHARE`` of the time limit together."""
+def _bounds(data: RoutingData, time_limit_s: float | None) -> list[Any]:
+    """Those of the arc LP bound (total, makespan) and the farthest-tasks bound (makespan) that apply
+    and were reached, in at most ``LP_SHARE`` of the time limit together."""
     from allocbench.solvers.exact.routing_lp import tour_lp_bound
     from allocbench.solvers.exact.routing_subset import subset_bound
     start = time.perf_counter()
@@ -189,7 +193,7 @@ def _bounds(data: RoutingData, time_limit_s: float | None) -> tuple[Any, Any]:
     relaxation = tour_lp_bound(data, share)
     left = None if share is None else share - (time.perf_counter() - start)
     subset = subset_bound(data, left, lambda sub, seconds: solve_routing_cpsat(sub, seconds, bounds=False))
-    return relaxation, subset
+    return [b for b in (relaxation, subset) if b is not None]
 
 
 def _hint_split(data: RoutingData, model: Any, circuits: list[list[tuple[int, int, Any]]]
@@ -198,17 +202,11 @@ def _hint_split(data: RoutingData, model: Any, circuits: list[list[tuple[int, in
     where it keeps every limit, and answer each UAV's arcs in it (None: no start). Without a start
     CP-SAT finds no solution at 10 x 60 makespan within 20 s."""
     from allocbench.families.routing_tours import decode
-    from allocbench.solvers.heuristics.routing_split import split
+    from allocbench.solvers.heuristics.routing_split import nearest_order, split
     if data.objective == "prize":
         return None
     n, m = data.n_uavs, data.n_tasks
-    left, here, order = set(range(m)), 0, []
-    while left:
-        nearest = min(left, key=lambda j: (data.legs[here, n + j], j))
-        order.append(nearest)
-        left.remove(nearest)
-        here = n + nearest
-    entries = split(data, order)
+    entries = split(data, nearest_order(data))
     if entries is None:
         return None
     tours, _ = decode(entries, n, m)

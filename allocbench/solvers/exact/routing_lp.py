@@ -35,6 +35,10 @@ from allocbench.families.routing_tours import RoutingData
 CUT_TOLERANCE = 1e-4  # a set is cut when less than 1 - this flows into it
 FLOW_SCALE = 10 ** 6  # capacities for scipy's integral maximum flow
 MAX_ROUNDS = 200
+# one variable per arc and one maximum flow per task on a dense residual graph: past this many points
+# (160,000 arcs) a round takes seconds to minutes, so no bound is attempted; every committed routing
+# instance has at most 105
+MAX_POINTS = 400
 
 
 @dataclass(frozen=True)
@@ -72,11 +76,12 @@ def _arc_costs(data: RoutingData) -> tuple[NDArray[np.int64], NDArray[np.int64],
 
 
 def _violated_sets(data: RoutingData, tails: NDArray[np.int64], heads: NDArray[np.int64],
-                   x: NDArray[np.float64]) -> list[frozenset[int]]:
+                   x: NDArray[np.float64], deadline: float = math.inf) -> list[frozenset[int]]:
     """Sets of tasks into which less than 1 - CUT_TOLERANCE flows from the bases (a minimum cut from
-    a source joined to every base, one per task not already inside a set found)."""
+    a source joined to every base, one per task not already inside a set found); the search stops
+    with the sets found so far once ``time.perf_counter()`` passes ``deadline``."""
     from scipy.sparse import csr_array
-    from scipy.sparse.csgraph import maximum_flow
+    from scipy.sparse.csgraph import breadth_first_order, maximum_flow
     n, points = data.n_uavs, data.legs.shape[0]
     source = points
     used = x > 1e-9
@@ -92,18 +97,14 @@ def _violated_sets(data: RoutingData, tails: NDArray[np.int64], heads: NDArray[n
     for task in range(n, points):
         if task in covered:
             continue
+        if time.perf_counter() > deadline:
+            break
         result = maximum_flow(graph, source, task)
         if result.flow_value >= (1.0 - CUT_TOLERANCE) * FLOW_SCALE:
             continue
-        residual = dense - result.flow.toarray()
+        residual = csr_array((dense - result.flow.toarray()) > 0)
         reached = np.zeros(points + 1, dtype=bool)
-        reached[source] = True
-        frontier = [source]
-        while frontier:
-            node = frontier.pop()
-            for nxt in np.flatnonzero((residual[node] > 0) & ~reached):
-                reached[nxt] = True
-                frontier.append(int(nxt))
+        reached[breadth_first_order(residual, source, directed=True, return_predecessors=False)] = True
         inside = frozenset(int(v) for v in np.flatnonzero(~reached[:points]))
         if inside and min(inside) >= n:  # every base is reached from the source, so this holds
             found.append(inside)
@@ -112,13 +113,15 @@ def _violated_sets(data: RoutingData, tails: NDArray[np.int64], heads: NDArray[n
 
 
 def tour_lp_bound(data: RoutingData, time_limit_s: float | None = None) -> TourLpBound | None:
-    """The arc LP bound of the module docstring on ``data``'s total or makespan (None for prize, or
-    when not even the first LP is solved). HiGHS's dual simplex re-solves from the last basis after
-    each round of cuts."""
+    """The arc LP bound of the module docstring on ``data``'s total or makespan (None for prize, past
+    ``MAX_POINTS`` points, or when not even the first LP is solved). HiGHS's dual simplex re-solves
+    from the last basis after each round of cuts; the time limit bounds the LP solves and the search
+    for cuts alike."""
     import highspy
-    if data.objective not in ("total", "makespan") or data.n_tasks == 0:
+    if data.objective not in ("total", "makespan") or data.n_tasks == 0 or data.legs.shape[0] > MAX_POINTS:
         return None
     start = time.perf_counter()
+    deadline = math.inf if time_limit_s is None else start + time_limit_s
     n, points = data.n_uavs, data.legs.shape[0]
     tails, heads, costs = _arc_costs(data)
     h = highspy.Highs()
@@ -147,9 +150,9 @@ def tour_lp_bound(data: RoutingData, time_limit_s: float | None = None) -> TourL
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             break
         value = max(value, float(h.getInfo().objective_function_value))
-        sets = _violated_sets(data, tails, heads, np.asarray(h.getSolution().col_value))
+        sets = _violated_sets(data, tails, heads, np.asarray(h.getSolution().col_value), deadline)
         if not sets:
-            closed = True
+            closed = time.perf_counter() <= deadline  # else the search for cuts was cut short
             break
         for inside in sets:
             outside[:] = True

@@ -34,6 +34,7 @@ from allocbench.families.routing_tours import RoutingData
 from allocbench.solvers.heuristics.donors import donor_draws, step_over
 from allocbench.solvers.heuristics.encoding import rank_repair
 from allocbench.solvers.heuristics.routing_descent import TourSearch
+from allocbench.solvers.heuristics.routing_split import nearest_order
 
 _BATCH = 100  # random search splits and evaluates this many orders at a time
 
@@ -173,13 +174,4 @@ def random_giant_tours(problem: Problem, rng: np.random.Generator) -> None:
 def nearest_neighbour_order(problem: Problem) -> Any:
     """The giant tour from UAV 0's base to the nearest task not yet flown, and so on; split once."""
     tours = GiantTours(problem)
-    data: RoutingData = problem.extra
-    n, m = data.n_uavs, data.n_tasks
-    legs = np.asarray(data.legs)
-    left, here, order = set(range(m)), 0, []
-    while left:
-        nearest = min(left, key=lambda j: (legs[here, n + j], j))
-        order.append(nearest)
-        left.remove(nearest)
-        here = n + nearest
-    return tuple(int(j) for j in tours.split(np.array([order]))[0])
+    return tuple(int(j) for j in tours.split(np.array([nearest_order(problem.extra)]))[0])

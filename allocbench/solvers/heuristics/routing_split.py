@@ -41,6 +41,20 @@ def _segments(data: RoutingData, uav: int, order: Sequence[int], start: int) -> 
     return out
 
 
+def nearest_order(data: RoutingData) -> list[int]:
+    """The giant tour from UAV 0's base to the nearest task not yet flown, and so on (ties to the
+    lower task)."""
+    n, m = data.n_uavs, data.n_tasks
+    legs = np.asarray(data.legs)
+    left, here, order = set(range(m)), 0, []
+    while left:
+        nearest = min(left, key=lambda j: (legs[here, n + j], j))
+        order.append(nearest)
+        left.remove(nearest)
+        here = n + nearest
+    return order
+
+
 def _pareto(points: list[tuple[float, float, int]]) -> list[tuple[float, float, int]]:
     """The (peak, total, origin) points that no other has both no larger: the front, by peak."""
     front: list[tuple[float, float, int]] = []
