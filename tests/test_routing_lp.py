@@ -159,7 +159,7 @@ def test_the_subset_bound_never_exceeds_the_exhaustive_optimum(asymmetric):
         data = routing_data(legs, 2, "makespan", open=bool(seed % 2), services=rng.uniform(0, 5, 7)).extra
         best = enumerate_best(data)
         bound = subset_bound(data, None, _exact, sizes=(3, 5))
-        assert bound is not None and bound.tasks in (3, 5) and bound.closed
+        assert bound is not None and bound.tasks in (3, 5) and bound.closed and bound.largest == 5
         assert bound.value <= best[0].cost * (1 + 1e-9), seed
 
 

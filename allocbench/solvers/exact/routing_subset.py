@@ -39,11 +39,13 @@ class SubsetBound:
     value: float
     tasks: int
     closed: bool  # the engine proved the subset problem optimal
-    seconds: float
+    largest: int  # the most tasks of a subset tried, whether or not it gave the bound
+    seconds: float  # spent on every subset tried
 
     def words(self) -> str:
         state = "its optimum" if self.closed else "the engine's bound on it"
-        return f"farthest-tasks bound {self.value:.10g} ({state} on {self.tasks} tasks, {self.seconds:.2f} s)"
+        return (f"farthest-tasks bound {self.value:.10g} ({state} on {self.tasks} tasks; subsets of up to "
+                f"{self.largest} tried in {self.seconds:.2f} s)")
 
 
 def triangle_excess(legs: NDArray[np.float64]) -> float:
@@ -79,6 +81,7 @@ def subset_bound(data: RoutingData, time_limit_s: float | None, solve: Callable[
     order = np.argsort(-trips, kind="stable")
     allowance = UNLIMITED_SECONDS if time_limit_s is None else time_limit_s
     best: SubsetBound | None = None
+    largest = 0
     for size in sizes:
         left = allowance - (time.perf_counter() - start)
         if size >= m or left <= 0.05:
@@ -88,10 +91,11 @@ def subset_bound(data: RoutingData, time_limit_s: float | None, solve: Callable[
         sub = dataclasses.replace(data, legs=legs[np.ix_(points, points)], prizes=None,
                                   services=None if data.services is None else fields.services[chosen])
         answer = solve(sub, left)
+        largest = size
         bound = float(answer.bound) - (m - size) * excess / float(fields.speeds.min())
         closed = answer.status == "optimal"
         if math.isfinite(bound) and (best is None or bound > best.value):
-            best = SubsetBound(bound, size, closed, time.perf_counter() - start)
+            best = SubsetBound(bound, size, closed, size, 0.0)
         if not closed:
             break
-    return best
+    return None if best is None else dataclasses.replace(best, largest=largest, seconds=time.perf_counter() - start)
