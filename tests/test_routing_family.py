@@ -402,6 +402,28 @@ def test_pyvrps_wall_time_ladder_is_reported_from_the_harnesss_own_runs(tmp_path
     assert f"- At 0.05 s PyVRP reached the target in every run on {every} of 1 instance x models" in report
 
 
+def test_the_comparison_at_no_more_wall_time_takes_the_longest_rung_not_slower_than_the_heuristic():
+    import pandas as pd
+    from allocbench.studies.wall_time import COLUMNS, wall_time_lines
+
+    def row(instance, solver, kind, limit, reached, median_s):
+        return dict(instance=instance, model="euclidean", objective="total", target=1.0, target_is="proven optimum",
+                    solver=solver, kind=kind, seconds_limit=limit, runs=10, reached=reached, median_gap=0.0,
+                    median_s=median_s)
+    rungs = [("pyvrp[seconds=0.03]", 0.03, 0.04), ("pyvrp[seconds=0.1]", 0.1, 0.11), ("pyvrp", 1.0, 1.0)]
+    table = pd.DataFrame([row("a", label, "uncounted", limit, reached, took)
+                          for (label, limit, took), reached in zip(rungs, (2, 6, 10))]
+                         + [row("b", label, "uncounted", limit, 9, took) for label, limit, took in rungs]
+                         + [row("a", "de", "counted", math.nan, 4, 0.2),    # beside 0.1 s (6 of 10): behind
+                            row("b", "de", "counted", math.nan, 9, 0.05),   # beside 0.03 s (9 of 10): the same
+                            row("a", "fast", "counted", math.nan, 10, 0.01)],  # no rung that short
+                         columns=COLUMNS)
+    lines = wall_time_lines(table)
+    assert "  - de: a larger share on 0, PyVRP's on 1, the same on 1 (rungs 0.03 s, 0.1 s); no rung that short on 0." \
+        in lines
+    assert "  - fast: a larger share on 0, PyVRP's on 0, the same on 0; no rung that short on 1." in lines
+
+
 def test_the_main_job_adds_pyvrps_ladder_on_routing_instances_only():
     from allocbench.instances.instance_file import parse_instance as parse
     from allocbench.studies.wall_time import LADDER, STUDY

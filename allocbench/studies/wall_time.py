@@ -21,7 +21,9 @@ from allocbench.report.markdown import csv_safe
 from allocbench.studies.study import Study
 
 REFERENCE = "pyvrp"
-LADDER = ("pyvrp[seconds=0.1]", "pyvrp[seconds=0.3]")  # beside the default pyvrp (1 s)
+# beside the default pyvrp (1 s); 0.03 s is below the counted heuristics' median run on the committed
+# instances (0.03 to 0.2 s), so each has a rung that takes it no longer, for a comparison at no more time
+LADDER = ("pyvrp[seconds=0.03]", "pyvrp[seconds=0.1]", "pyvrp[seconds=0.3]")
 COLUMNS = ["instance", "model", "objective", "target", "target_is", "solver", "kind", "seconds_limit", "runs",
            "reached", "median_gap", "median_s"]
 
@@ -107,6 +109,7 @@ def wall_time_lines(table: pd.DataFrame) -> list[str]:
         every = int((rows["reached"] == rows["runs"]).sum())
         lines.append(f"- {solver} (counted), median wall time {_fmt(float(rows['median_s'].median()), '.3f')} s per "
                      f"run over its cells: target reached in every run on {every} of {len(rows)}.")
+    lines += _no_more_time_lines(counted, reference)
     lines += ["", "| instance | model | objective | target | solver | runs | reached | median gap | median s |",
               "|---|---|---|---|---|---|---|---|---|"]
     order = {label: k for k, label in enumerate(
@@ -120,6 +123,41 @@ def wall_time_lines(table: pd.DataFrame) -> list[str]:
                          f"({row['kind']}) | {row['runs']} | {row['reached']} | "
                          f"{_fmt(float(row['median_gap']), '.3%')} | {_fmt(float(row['median_s']), '.3f')} |")
     return lines + [""]
+
+
+def no_more_time(counted: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
+    """Per counted row, PyVRP's rung on the same instance x model whose median run took no longer than
+    the counted heuristic's median (the longest such; none when every rung took longer): its label
+    and the share of its runs that reached the target, beside the heuristic's own share."""
+    rows = []
+    for _, row in counted.iterrows():
+        same = reference[(reference["instance"] == row["instance"]) & (reference["model"] == row["model"])
+                         & (reference["median_s"].astype(float) <= float(row["median_s"]))]
+        rung = same.sort_values("median_s", kind="stable").iloc[-1] if not same.empty else None
+        rows.append(dict(solver=row["solver"], instance=row["instance"], model=row["model"],
+                         share=row["reached"] / row["runs"] if row["runs"] else math.nan,
+                         rung=None if rung is None else rung["solver"],
+                         rung_share=math.nan if rung is None else rung["reached"] / rung["runs"]))
+    return pd.DataFrame(rows, columns=["solver", "instance", "model", "share", "rung", "rung_share"])
+
+
+def _no_more_time_lines(counted: pd.DataFrame, reference: pd.DataFrame) -> list[str]:
+    """The comparison at no more wall time, counted from :func:`no_more_time` (shares of runs, no test)."""
+    table = no_more_time(counted, reference)
+    if table.empty:
+        return []
+    lines = ["- At no more wall time: each counted heuristic beside PyVRP's longest rung whose median run took no "
+             "longer than the heuristic's own on the same instance x model, by the share of runs that reached the "
+             "target (shares, not a test):"]
+    for solver, rows in table.groupby("solver", sort=True):
+        paired = rows[rows["rung"].notna()]
+        ahead = int((paired["share"] > paired["rung_share"]).sum())
+        behind = int((paired["share"] < paired["rung_share"]).sum())
+        rungs = sorted({_seconds_limit(str(label)) for label in paired["rung"]})
+        used = f" (rungs {', '.join(f'{limit:g} s' for limit in rungs)})" if rungs else ""
+        lines.append(f"  - {solver}: a larger share on {ahead}, PyVRP's on {behind}, the same on "
+                     f"{len(paired) - ahead - behind}{used}; no rung that short on {len(rows) - len(paired)}.")
+    return lines
 
 
 def section(context: Any) -> list[str]:
