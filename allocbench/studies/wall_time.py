@@ -21,8 +21,8 @@ from allocbench.report.markdown import csv_safe
 from allocbench.studies.study import Study
 
 REFERENCE = "pyvrp"
-# beside the default pyvrp (1 s); 0.03 s is below the counted heuristics' median run on the committed
-# instances (0.03 to 0.2 s), so each has a rung that takes it no longer, for a comparison at no more time
+# beside the default pyvrp (1 s); 0.03 s is about the shortest median run of a counted heuristic on the
+# committed instances (the one-evaluation greedy aside), so most have a rung that took them no longer
 LADDER = ("pyvrp[seconds=0.03]", "pyvrp[seconds=0.1]", "pyvrp[seconds=0.3]")
 COLUMNS = ["instance", "model", "objective", "target", "target_is", "solver", "kind", "seconds_limit", "runs",
            "reached", "median_gap", "median_s"]
@@ -125,7 +125,7 @@ def wall_time_lines(table: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
-def no_more_time(counted: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
+def _no_more_time(counted: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
     """Per counted row, PyVRP's rung on the same instance x model whose median run took no longer than
     the counted heuristic's median (the longest such; none when every rung took longer): its label
     and the share of its runs that reached the target, beside the heuristic's own share."""
@@ -142,8 +142,8 @@ def no_more_time(counted: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame
 
 
 def _no_more_time_lines(counted: pd.DataFrame, reference: pd.DataFrame) -> list[str]:
-    """The comparison at no more wall time, counted from :func:`no_more_time` (shares of runs, no test)."""
-    table = no_more_time(counted, reference)
+    """The comparison at no more wall time, counted from :func:`_no_more_time` (shares of runs, no test)."""
+    table = _no_more_time(counted, reference)
     if table.empty:
         return []
     lines = ["- At no more wall time: each counted heuristic beside PyVRP's longest rung whose median run took no "
