@@ -49,6 +49,35 @@ def test_the_counted_evaluator_scores_as_the_independent_check(seed):
             assert total == pytest.approx(checked.total, rel=1e-12)
 
 
+def test_the_engines_refuse_a_model_past_their_arc_limit_before_building_it():
+    from allocbench.solvers.exact.routing_exact import MAX_ARCS, arc_count
+    points = np.random.default_rng(4).uniform(0, 100, (3 + 300, 2))
+    legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    data = routing_data(legs, 3, "total")
+    assert arc_count(data.extra) == 3 * 301 ** 2 > MAX_ARCS
+    for solver, engine in (("cpsat", "CP-SAT"), ("milp-cvxpy", "cvxpy/HiGHS"), ("milp-ortools", "OR-Tools/SCIP")):
+        result = allocbench.solve(data, solver=solver, time_limit_s=5)
+        assert result.status == "error" and not result.proven
+        assert result.message.startswith(f"{engine}: 3 UAVs x 300 tasks is 271,803 arc variables, past")
+    small = routing_data(legs[:8, :8], 3, "total")  # the same engines under the limit still solve
+    assert allocbench.solve(small, solver="cpsat", time_limit_s=30).status == "optimal"
+
+
+def test_the_prize_start_keeps_every_limit_and_collects_at_most_the_optimum():
+    from allocbench.families.routing_tours import check_tours
+    from allocbench.solvers.heuristics.routing_split import nearest_order, prize_split
+    rng = np.random.default_rng(21)
+    for seed in range(6):
+        n, m = 2, 7
+        data = routing_data(_legs(rng, n + m), n, "prize", open=seed % 2 == 1, ranges=rng.uniform(150, 250, n),
+                            prizes=rng.integers(1, 10, m).astype(float)).extra
+        start = prize_split(data, nearest_order(data))
+        checked = check_tours(data, list(start))
+        assert checked.feasible, seed
+        best, _ = enumerate_best(data)
+        assert checked.cost <= best.cost + 1e-9  # a maximised prize: the start collects at most the optimum
+
+
 @pytest.mark.parametrize("objective", ["total", "makespan", "prize"])
 @pytest.mark.parametrize("seed", range(3))
 def test_both_engines_reach_the_exhaustive_optimum(objective, seed):
@@ -66,6 +95,8 @@ def test_both_engines_reach_the_exhaustive_optimum(objective, seed):
         assert result.total == pytest.approx(best.total, rel=1e-6)  # the tie-break by the total
         # the engines' bound: below a minimised optimum, above a maximised prize
         assert (result.lower_bound >= best.cost - 1e-6) if prize else (result.lower_bound <= best.cost + 1e-6)
+        if prize:  # and never above every prize together
+            assert result.lower_bound <= float(np.sum(data.extra.prizes)) + 1e-9
 
 
 def test_a_uav_with_no_tour_and_a_task_only_one_uav_reaches():

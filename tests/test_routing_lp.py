@@ -130,8 +130,9 @@ def test_the_bound_runs_after_a_highs_milp_in_the_same_process():
     assert bound is not None and bound.closed
 
 
-def _exact(sub, seconds):
-    """The subset problem's optimum as an engine's answer: the exhaustive search's cost is its bound."""
+def _exact(sub, seconds, floor=None):
+    """The subset problem's optimum as an engine's answer: the exhaustive search's cost is its bound
+    (and at least the floor handed down, which must hold)."""
     best = enumerate_best(sub)
     return SimpleNamespace(status="optimal", bound=best[0].cost if best else math.inf)
 
@@ -161,6 +162,31 @@ def test_the_subset_bound_never_exceeds_the_exhaustive_optimum(asymmetric):
         bound = subset_bound(data, None, _exact, sizes=(3, 5))
         assert bound is not None and bound.tasks in (3, 5) and bound.closed and bound.largest == 5
         assert bound.value <= best[0].cost * (1 + 1e-9), seed
+
+
+def test_each_subset_starts_from_the_bound_proven_on_the_one_before():
+    # metric legs: a subset's optimum bounds every larger one's from below, so it is handed down as is
+    points = np.random.default_rng(11).uniform(0, 100, (2 + 7, 2))
+    legs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    data = routing_data(legs, 2, "makespan").extra
+    floors, optima = [], []
+
+    def recording(sub, seconds, floor=None):
+        answer = _exact(sub, seconds)
+        floors.append(floor)
+        optima.append(answer.bound)
+        assert floor is None or floor <= answer.bound * (1 + 1e-9)  # the floor holds on the larger subset
+        return answer
+
+    subset_bound(data, None, recording, sizes=(3, 5, 6))
+    assert floors[0] is None and floors[1:] == pytest.approx(optima[:-1])
+    # legs off the triangle inequality by v: each task added may take v off, so the floor is lowered
+    bent = legs.copy()
+    bent[2, 3] = legs[2, 4] + legs[4, 3] + 4.0
+    floors.clear(), optima.clear()
+    excess = triangle_excess(bent)
+    subset_bound(routing_data(bent, 2, "makespan").extra, None, recording, sizes=(3, 5))
+    assert floors[1] == pytest.approx(optima[0] - 2 * excess)
 
 
 def test_a_detour_shorter_than_its_leg_lowers_the_subset_bound_to_hold():

@@ -13,12 +13,18 @@ Before the search, in at most ``LP_SHARE`` of the time limit, two bounds of the 
 found (:mod:`.routing_lp`'s arc LP with subtour cuts for total and makespan, :mod:`.routing_subset`'s
 farthest-tasks bound for makespan); where CP-SAT stops short of optimal, the bound reported is the
 largest of its own and these. For makespan the larger is also a cut on the objective (less a
-rounding margin), and, for total and makespan, the search starts from the optimal split of the
-nearest-neighbour giant tour where that keeps every limit (:mod:`..heuristics.routing_split`).
+rounding margin). The search starts from the nearest-neighbour giant tour, split optimally (total,
+makespan, where that keeps every limit) or by the prize decoder (:mod:`..heuristics.routing_split`).
+
+CP-SAT runs ``WORKERS`` = 4 threads on this machine's two cores: with two, its portfolio has one
+full-problem search (``default_lp``) beside the first-solution and neighbourhood workers; with four it
+adds ``core`` and ``no_lp``, which is what closes 5 x 20 makespan within the minute
+(``benchmarks/bench_routing.py``; with two it stopped 4.5-6% above its bound there in 60 s).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -29,7 +35,7 @@ import numpy as np
 from allocbench.families.routing_tours import RoutingData, check_tours, encode
 
 RESOLUTION = 10 ** 7  # the longest leg in scaled units
-WORKERS = 2  # this machine's cores; CP-SAT is a portfolio
+WORKERS = 4  # more than the cores: CP-SAT's portfolio gains its core and no_lp searches (docstring)
 LP_SHARE = 0.25  # of the time limit, at most, for the arc LP bound before CP-SAT's search
 
 
@@ -46,13 +52,15 @@ class RoutingCpsatResult:
     message: str
 
 
-def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bounds: bool = True
-                        ) -> RoutingCpsatResult:
-    """Routing by CP-SAT (see the module docstring); ``bounds`` False leaves out the LP and subset bounds."""
+def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bounds: bool = True,
+                        floor: float | None = None) -> RoutingCpsatResult:
+    """Routing by CP-SAT (see the module docstring); ``bounds`` False leaves out the LP and subset
+    bounds; ``floor``, a lower bound on the makespan proven elsewhere, is cut and reported as theirs."""
     from ortools.sat.python import cp_model
     start = time.perf_counter()
     found = _bounds(data, time_limit_s) if bounds else []
-    proven = max((b.value for b in found), default=None)  # the best of them, or None
+    known = [b.value for b in found] + ([] if floor is None or data.objective != "makespan" else [floor])
+    proven = max(known, default=None)  # the best of them, or None
     bound_note = "".join(f"; {b.words()}" for b in found)
     m, n = data.n_tasks, data.n_uavs
     finite = data.legs[np.isfinite(data.legs)]
@@ -148,8 +156,8 @@ def solve_routing_cpsat(data: RoutingData, time_limit_s: float | None = None, bo
                                   math.nan, f"CP-SAT {solver.StatusName(status)}{bound_note}")
     optimal = status == cp_model.OPTIMAL
     # a true bound: the scaled bound less what rounding the used arcs can have taken off
-    if data.objective == "prize":  # an upper bound on the collected prize
-        bound = -solver.BestObjectiveBound() / prize_scale
+    if data.objective == "prize":  # an upper bound on the collected prize, at most every prize
+        bound = min(-solver.BestObjectiveBound() / prize_scale, float(np.sum(data.prizes)))
     else:
         bound = max(0.0, (solver.BestObjectiveBound() - slack) / scale)
         if not optimal and proven is not None:
@@ -192,21 +200,21 @@ def _bounds(data: RoutingData, time_limit_s: float | None) -> list[Any]:
     share = None if time_limit_s is None else LP_SHARE * time_limit_s
     relaxation = tour_lp_bound(data, share)
     left = None if share is None else share - (time.perf_counter() - start)
-    subset = subset_bound(data, left, lambda sub, seconds: solve_routing_cpsat(sub, seconds, bounds=False))
+    subset = subset_bound(data, left, functools.partial(solve_routing_cpsat, bounds=False))
     return [b for b in (relaxation, subset) if b is not None]
 
 
 def _hint_split(data: RoutingData, model: Any, circuits: list[list[tuple[int, int, Any]]]
                 ) -> list[list[tuple[int, int]]] | None:
-    """Start the search from the optimal split of the nearest-neighbour giant tour (total, makespan),
-    where it keeps every limit, and answer each UAV's arcs in it (None: no start). Without a start
-    CP-SAT finds no solution at 10 x 60 makespan within 20 s."""
+    """Start the search from the nearest-neighbour giant tour, split optimally (total, makespan, where
+    that keeps every limit) or by the prize decoder (prize), and answer each UAV's arcs in it (None: no
+    start). Without a start CP-SAT finds no solution at 10 x 60 makespan within 20 s, nor on the
+    domain benchmark's 10 x 60 prize instance within 30 s."""
     from allocbench.families.routing_tours import decode
-    from allocbench.solvers.heuristics.routing_split import nearest_order, split
-    if data.objective == "prize":
-        return None
+    from allocbench.solvers.heuristics.routing_split import nearest_order, prize_split, split
     n, m = data.n_uavs, data.n_tasks
-    entries = split(data, nearest_order(data))
+    order = nearest_order(data)
+    entries = prize_split(data, order) if data.objective == "prize" else split(data, order)
     if entries is None:
         return None
     tours, _ = decode(entries, n, m)

@@ -11,7 +11,9 @@ by at most ``v`` (rounding), each deleted task may add ``v`` to a tour, and the 
 The subsets are the ``SIZES`` tasks with the longest round trips from their nearest base, the ones
 that pin the makespan down; each is solved by the engine handed in (CP-SAT without these bounds)
 in the time left, and stopping at the first that the engine does not close, since larger ones are
-harder still. Like the LP bound, a bound proven on a subset is the engine's claim, not recomputed.
+harder still. Each subset holds the one before it, so the bound proven there, less the excess
+allowance of the tasks added, is a floor the next solve may start from. Like the LP bound, a bound
+proven on a subset is the engine's claim, not recomputed.
 """
 
 from __future__ import annotations
@@ -62,11 +64,13 @@ def triangle_excess(legs: NDArray[np.float64]) -> float:
     return worst
 
 
-def subset_bound(data: RoutingData, time_limit_s: float | None, solve: Callable[[RoutingData, float], Any],
+def subset_bound(data: RoutingData, time_limit_s: float | None,
+                 solve: Callable[..., Any],
                  sizes: tuple[int, ...] = SIZES) -> SubsetBound | None:
     """The best makespan bound over the farthest-task subsets of ``sizes`` (module docstring);
-    ``solve(sub, seconds)`` answers a ``status`` and a ``bound``. None where it does not apply or
-    nothing was proven."""
+    ``solve(sub, seconds, floor=...)`` answers a ``status`` and a ``bound`` on ``sub``'s makespan, given
+    a proven lower bound ``floor`` on it (None: none yet). None where it does not apply or nothing was
+    proven."""
     n, m = data.n_uavs, data.n_tasks
     if data.objective != "makespan" or m <= sizes[0] or n + m > MAX_POINTS:
         return None
@@ -82,6 +86,8 @@ def subset_bound(data: RoutingData, time_limit_s: float | None, solve: Callable[
     allowance = UNLIMITED_SECONDS if time_limit_s is None else time_limit_s
     best: SubsetBound | None = None
     largest = 0
+    floor: float | None = None  # the last subset's proven bound
+    slowest = float(fields.speeds.min())
     for size in sizes:
         left = allowance - (time.perf_counter() - start)
         if size >= m or left <= 0.05:
@@ -90,9 +96,9 @@ def subset_bound(data: RoutingData, time_limit_s: float | None, solve: Callable[
         points = np.concatenate([np.arange(n), n + chosen])
         sub = dataclasses.replace(data, legs=legs[np.ix_(points, points)], prizes=None,
                                   services=None if data.services is None else fields.services[chosen])
-        answer = solve(sub, left)
-        largest = size
-        bound = float(answer.bound) - (m - size) * excess / float(fields.speeds.min())
+        answer = solve(sub, left, floor=None if floor is None else floor - (size - largest) * excess / slowest)
+        bound = float(answer.bound) - (m - size) * excess / slowest
+        largest, floor = size, float(answer.bound) if math.isfinite(answer.bound) else None
         closed = answer.status == "optimal"
         if math.isfinite(bound) and (best is None or bound > best.value):
             best = SubsetBound(bound, size, closed, size, 0.0)

@@ -8,7 +8,8 @@ UAV's range and time limit, by dynamic programming over (UAV, position): O(n_uav
 evaluations, each extended by one leg at a time. ``total`` sums the segments' lengths; ``makespan``
 keeps, per state, the Pareto front of (longest time, total) so that its tie-break by the total is exact
 too (a single best pair per state would not be: a larger maximum can be absorbed by a later one).
-Prize collection, which must also choose what to skip, is not split here yet.
+Prize collection, which must also choose what to skip, is decoded greedily instead
+(:func:`prize_split`: :mod:`.routing_split_loop`'s prize decoder, each task where it still fits).
 """
 
 from __future__ import annotations
@@ -53,6 +54,17 @@ def nearest_order(data: RoutingData) -> list[int]:
         left.remove(nearest)
         here = n + nearest
     return order
+
+
+def prize_split(data: RoutingData, order: Sequence[int]) -> tuple[int, ...]:
+    """The prize decoder's encoded solution for ``order`` (each task joins the current tour if it fits,
+    else the next UAV's, else is skipped): within every limit, whatever the order."""
+    from allocbench.solvers.heuristics.routing_split_loop import fits, prize_split_batch
+    fields = data.filled()
+    out = np.empty((1, data.n_tasks + data.n_uavs), dtype=np.int64)
+    prize_split_batch(np.array(data.legs, dtype=float), data.n_uavs, np.array([order], dtype=np.int64),
+                      bool(data.open), fields.speeds, fields.services, fields.ranges, fields.time_limits, out, fits)
+    return tuple(int(e) for e in out[0])
 
 
 def _pareto(points: list[tuple[float, float, int]]) -> list[tuple[float, float, int]]:
