@@ -189,6 +189,12 @@ def finish(data: Any, spec: SolverSpec, problem: Problem, value: Any, elapsed: f
     checked = check_solution(data, assignment)
     common = dict(assignment=assignment, nfe=nfe, nfe_to_best=nfe_to_best, wall_time_s=elapsed, history=history,
                   solver=spec.name, seed=seed, read_costs=log.read_costs, family=data.family)
+    if not checked.feasible and spec.kind == "exact" and spec.builtin and claimed_status == "time_limit":
+        # an engine's incumbent at its time limit that its own model accepted within tolerance but the
+        # check refuses (HiGHS's MTZ incumbent missing a task): no feasible incumbent, not a broken run
+        return _failed(spec, problem, "time_limit", "; ".join(
+            messages + [f"no feasible incumbent within the limit (the engine's incumbent fails the check: "
+                        f"{checked.why})"]), elapsed, seed)
     if not checked.feasible:
         # where a heuristic may never meet the constraints (gap's capacities) it has found nothing: an
         # outcome (unsuccessful, infinite gap), not a broken run; anywhere else an infeasible answer is a failure

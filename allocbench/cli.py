@@ -1,4 +1,5 @@
-"""The `allocbench` command line: run, solve, matrix, generate, check, solvers, scaling (a thin layer over the API)."""
+"""The `allocbench` command line: run, solve, matrix, generate, check, solvers, scaling (a thin layer over the API);
+the verbs that read an output folder (report, compare, export) are :mod:`allocbench.cli_outputs`."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from allocbench.cli_outputs import _check_out, cmd_compare, cmd_export, cmd_report
 from allocbench.cli_parser import EXIT_BAD_INPUT, EXIT_QUALITY, PROVE_MAX_PAIRS, UsageError, build_parser  # noqa: F401 - public
-from allocbench.core.failures import first_line
 from allocbench.core.family import DEFAULT_FAMILY
 from allocbench.harness.progress import progress_for, say_for
 
@@ -183,17 +184,6 @@ def _solver_failed(solver: str, exc: BaseException) -> int:
     return EXIT_QUALITY
 
 
-def _check_out(out: str) -> None:
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise UsageError(f"--out: {out} is a file, not a folder")
-    probe = path
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"--out: cannot write into {probe}")
-
-
 def _workers(requested: int) -> int:
     from allocbench.harness.workers import available_cpus
     cpus = available_cpus()
@@ -236,13 +226,15 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
                 raise UsageError(f"--solvers: {exc}") from None
     reference = _reference(args.reference)
     _check_out(args.out)
-    config = SweepConfig(instances=args.instances, out=args.out, models=tuple(args.models) if args.models else None,
+    config = SweepConfig(instances=args.instances[0] if len(args.instances) == 1 else tuple(args.instances),
+                         out=args.out, suite=args.suite, models=tuple(args.models) if args.models else None,
                          solvers=tuple(args.solvers) if args.solvers else None, runs=args.runs, seed=args.seed,
                          budget=args.budget, time_limit_s=args.time_limit, milp_max_pairs=args.milp_max_pairs,
                          workers=_workers(args.workers), scheduler=args.scheduler, plots=not args.no_plots,
                          fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance,
                          reference=reference,
-                         open_readings=args.open_readings if args.open_readings is not None else not args.solvers)
+                         open_readings=(args.open_readings if args.open_readings is not None
+                                        else not args.solvers and args.suite == "main"))
     progress = progress_for(args.quiet)
     try:
         with interrupts_stop_the_sweep():
@@ -251,7 +243,9 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     except SweepInterrupted as exc:
         getattr(progress, "close", lambda: None)()  # the bar is not drawn again after the message
         stored = f"{exc.stored} runs are stored in {exc.store}" if exc.store else "no run had started"
-        print(f"allocbench: interrupted ({exc}): {stored}; run the same command to resume", file=sys.stderr)
+        partial = (f"; `allocbench report {shlex.quote(args.out)}` writes the report of those so far"
+                   if exc.store and exc.stored else "")
+        print(f"allocbench: interrupted ({exc}): {stored}; run the same command to resume{partial}", file=sys.stderr)
         return exc.exit_code
     except (SchedulerError, StoreError, NoInstancesError) as exc:
         raise UsageError(str(exc)) from None
@@ -346,53 +340,6 @@ def cmd_solvers(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
-    from allocbench.harness.sweep_compare import CompareError, compare_sweeps, render_comparison
-    if args.alpha >= 1:
-        raise UsageError(f"--alpha: must be below 1, got {args.alpha}")
-    try:
-        comparison = compare_sweeps(args.out_a, args.out_b, args.alpha)
-    except CompareError as exc:
-        raise UsageError(str(exc)) from None
-    except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
-        raise UsageError(f"{args.out_a}, {args.out_b}: cannot be compared as allocbench sweeps "
-                         f"({first_line(exc)})") from None
-    _check_out(args.out)
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        from allocbench.report.markdown import csv_safe
-        csv_safe(comparison.cells).to_csv(out / "compare.csv", index=False)
-        (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
-                                                          "allocbench " + " ".join(shlex.quote(a) for a in argv)))
-    except OSError as exc:
-        raise UsageError(f"--out: cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
-    for solver, verdict in comparison.verdicts.items():
-        print(f"{solver}: {verdict}")
-    for label, cells in (("only in OUT_A", comparison.only_a), ("only in OUT_B", comparison.only_b)):
-        if cells:
-            print(f"{len(cells)} cells {label} (listed in {out / 'compare.md'})")
-    worse = [s for s, v in comparison.verdicts.items() if v.startswith("worse")]
-    return EXIT_QUALITY if worse and args.fail_on_worse else 0
-
-
-def cmd_export(args: argparse.Namespace) -> int:
-    from allocbench.harness.export import ExportError, export_sweep
-    from allocbench.harness.store import StoreError
-    if Path(args.to).exists() and not Path(args.to).is_dir():
-        raise UsageError(f"--to: {args.to} is a file, not a folder")
-    try:
-        written = export_sweep(args.out, args.fmt, args.to)
-    except (ExportError, StoreError) as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"--to: cannot write {exc.filename or args.to}: {exc.strerror or exc}") from None
-    except Exception as exc:  # noqa: BLE001 - a damaged folder is one line, never a traceback
-        raise UsageError(f"OUT: {args.out}: cannot be exported as an allocbench sweep ({first_line(exc)})") from None
-    print(f"allocbench: wrote {len(written)} file{'s' if len(written) != 1 else ''} under {args.to}", file=sys.stderr)
-    return 0
-
-
 def cmd_check(args: argparse.Namespace) -> int:
     from allocbench.harness.quality import check_baseline, write_baseline
     progress = progress_for(args.quiet, "allocbench check")
@@ -458,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_compare(args, argv)
         return {"solve": cmd_solve, "matrix": cmd_matrix, "generate": cmd_generate, "convert-gap": cmd_convert_gap,
                 "convert-tsplib": cmd_convert_tsplib,
-                "check": cmd_check,
+                "check": cmd_check, "report": cmd_report,
                 "solvers": cmd_solvers, "export": cmd_export}[args.command](args)
     except UsageError as exc:
         print(f"allocbench: error: {exc}", file=sys.stderr)

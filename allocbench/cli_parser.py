@@ -117,6 +117,11 @@ def _add_clearance(parser: argparse.ArgumentParser) -> None:
                              "instance's clearance field, else 0)")
 
 
+def _suite_names() -> list[str]:
+    from allocbench.studies.suites import SUITES
+    return list(SUITES)
+
+
 def _solver_help() -> str:
     from allocbench.solvers import SOLVERS
     return ", ".join(SOLVERS)
@@ -136,7 +141,12 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run instances x models x solvers x seeds and write a report",
                          formatter_class=_Help, description="The main job. Resumes from the store in --out: "
                          "finished runs made by the same code are kept, never repeated.")
-    run.add_argument("--instances", required=True, help="folder of *.json instance files (searched recursively)")
+    run.add_argument("--instances", required=True, nargs="+", metavar="DIR",
+                     help="folders of *.json instance files (searched recursively), or instance files")
+    run.add_argument("--suite", default="main", choices=_suite_names(),
+                     help="the solvers when --solvers is not given: main (the main job: each family's heuristics "
+                          "and its strongest engine), engines (every exact engine: the cross-checks), wall-time "
+                          "(routing: PyVRP at a ladder of wall times beside the counted heuristics)")
     run.add_argument("--models", nargs="+", metavar="MODEL",
                      help=f"distance models to evaluate: {MODELS_HELP} (default: each instance's own)")
     run.add_argument("--solvers", nargs="+", metavar="SOLVER",
@@ -163,6 +173,15 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                           "on when --solvers is not given, the main job; off when it is)")
     _add_budget(run)
     _add_clearance(run)
+
+    rep = sub.add_parser("report", help="write the report of a sweep's output folder from its store, finished or "
+                                        "not", formatter_class=_Help,
+                         description="Plans the sweep again from the configuration its store keeps and writes "
+                                     "report.md and the CSVs from the runs stored so far; an incomplete sweep's "
+                                     "report says at its top how many planned runs are missing. Nothing is run.")
+    rep.add_argument("out", metavar="OUT", help="the output folder of allocbench run (holding store.sqlite)")
+    rep.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    rep.add_argument("--quiet", action="store_true", help="no progress output")
 
     solve = sub.add_parser("solve", help="solve one instance with one solver", formatter_class=_Help)
     solve.add_argument("file", help="instance file (*.json)")

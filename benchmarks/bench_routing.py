@@ -41,7 +41,7 @@ def instance(n_uavs: int, n_tasks: int, objective: str, seed: int):
 
 
 def committed(name: str):
-    path = ROOT / "instances" / "routing" / f"{name}.json"
+    path = ROOT / "data" / "routing-frontier" / f"{name}.json"
     return allocbench.problem_data(parse_instance(json.loads(path.read_text()), str(path)), "euclidean")
 
 

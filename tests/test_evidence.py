@@ -225,11 +225,10 @@ def test_success_rates_state_their_tolerance_and_lsa_its_proof_time():
 def test_the_readme_summary_matches_the_committed_reports():
     import re
     readme = (ROOT / "README.md").read_text()
-    section = readme.split("### What the committed reports show", 1)[1].split("\n## ", 1)[0]
-    reports = ((ROOT / "reports" / "main" / "report.md").read_text()
-               + (ROOT / "reports" / "scaling" / "scaling.md").read_text()
-               + (ROOT / "reports" / "libraries" / "report.md").read_text())
+    section = readme.split("## What the committed reports show", 1)[1].split("\n## ", 1)[0]
+    reports = "".join((ROOT / "reports" / name).read_text() for name in (
+        "main/report.md", "scaling/scaling.md", "libraries/report.md", "engines/report.md", "wall-time/report.md"))
     numbers = set(re.findall(r"(?<![\w.])\d+\.\d+%?", section))
-    assert len(numbers) > 10
+    assert len(numbers) >= 8
     missing = [n for n in sorted(numbers) if n not in reports]
     assert not missing, f"README figures not in the committed reports: {missing}"

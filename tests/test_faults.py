@@ -242,21 +242,45 @@ def test_an_interrupt_while_the_report_is_written_counts_the_stored_runs(poison_
 
 def test_the_time_left_is_weighed_by_solver_and_size():
     from allocbench.harness.planning import RunSpec
-    from allocbench.harness.progress import TimeLeft
+    from allocbench.harness.progress import PRIOR_EVALUATIONS_PER_S, RUN_OVERHEAD_S, TimeLeft
 
-    def spec(solver, key):
+    def spec(solver, key, kind="heuristic", budget=1000, limit=None, params=None):
         return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_hash=key, path="p", model="m",
-                       solver=solver, kind="heuristic", repetition=0, seed=0, budget=1, time_limit_s=None, code_id="c")
+                       solver=solver, kind=kind, repetition=0, seed=0, budget=budget, time_limit_s=limit, code_id="c",
+                       params=params or {}, problem="gap")
     small, large = np.zeros((10, 10)), np.zeros((100, 100))
     specs = [spec("a", "s"), spec("a", "s"), spec("a", "l"), spec("b", "s")]
     clock = TimeLeft(specs, {"s": small, "l": large}, workers=1)
-    clock.finished(specs[0], 2.0)
-    assert clock.seconds_left() is None  # solver b has no finished run yet: unknown, not a guess
-    assert clock.remaining() == (pytest.approx(202.0), 1)  # what is known, and the run that is not
+    # before any run: a counted heuristic's budget at the prior rate, every run has an expectation
+    prior = 1000 / PRIOR_EVALUATIONS_PER_S + RUN_OVERHEAD_S
+    assert clock.remaining() == (pytest.approx(4 * prior), 0)
+    clock.finished(specs[0], 2.0, nfe=1000)
+    # a's other small run at its measured 2 s, its large one at a's time per pair (2 s / 100 x 10,000
+    # pairs); b, not run yet, still at its budget and the prior rate
+    assert clock.remaining() == (pytest.approx(2.0 + 200.0 + RUN_OVERHEAD_S + prior), 0)
+    a_again = spec("a", "x")  # a at a size of its own: per pair, or its budget at the rate it measured
+    assert TimeLeft([a_again], {"x": np.zeros((0, 0))}, workers=1).expected(a_again) == pytest.approx(prior)
     clock.finished(specs[3], 1.0)
-    # one more small run of a (2 s), one large one at a's time per pair (2 s / 100 pairs x 10,000 pairs)
-    assert clock.seconds_left() == pytest.approx(2.0 + 200.0)
-    assert clock.remaining() == (pytest.approx(202.0), 0)
+    assert clock.seconds_left() == pytest.approx(2.0 + 200.0 + RUN_OVERHEAD_S)
+    # the longest expected run starts first
+    assert [s.run_key for s in clock.order(specs[1:3])] == ["al", "as"]
+
+
+def test_a_run_is_expected_from_its_limits_and_the_store():
+    from allocbench.harness.planning import RunSpec
+    from allocbench.harness.progress import RUN_OVERHEAD_S, TimeLeft
+
+    def spec(solver, key, kind, params=None, problem="gap"):
+        return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_hash=key, path="p", model="m",
+                       solver=solver, kind=kind, repetition=0, seed=0, budget=20000, time_limit_s=30.0, code_id="c",
+                       params=params or {}, problem=problem)
+    engine, lap_engine = spec("cpsat", "s", "exact"), spec("lsa", "s", "exact", problem="lap")
+    wall = spec("pyvrp[seconds=0.3]", "s", "heuristic", params={"seconds": 0.3})
+    clock = TimeLeft([engine, lap_engine, wall], {"s": np.zeros((5, 5))}, workers=1,
+                     history={("lsa", "s"): [0.5, 1.5]})
+    assert clock.expected(engine) == pytest.approx(30.0 + RUN_OVERHEAD_S)  # an engine: its time limit
+    assert clock.expected(wall) == pytest.approx(0.3 + RUN_OVERHEAD_S)  # a wall-time solver: its seconds
+    assert clock.expected(lap_engine) == pytest.approx(1.0 + RUN_OVERHEAD_S)  # the store's history of it
 
 
 def _crafted_folders(root, good):

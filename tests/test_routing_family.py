@@ -455,14 +455,17 @@ def test_the_comparison_at_no_more_wall_time_takes_the_longest_rung_not_slower_t
     assert "  - fast: a larger share on 0, PyVRP's on 0, the same on 0; no rung that short on 1." in lines
 
 
-def test_the_main_job_adds_pyvrps_ladder_on_routing_instances_only():
+def test_the_wall_time_suite_adds_pyvrps_ladder_on_routing_instances_only():
     from allocbench.instances.instance_file import parse_instance as parse
     from allocbench.studies.wall_time import LADDER, STUDY
 
     routing = parse(_instance(), "r.json")
     lap = parse(json.loads((ROOT / "instances/paper/complex-no-zone.json").read_text()), "complex-no-zone.json")
     assert STUDY.covers(routing) and not STUDY.covers(lap)
-    main, named = type("Config", (), {"solvers": None})(), type("Config", (), {"solvers": ("pyvrp",)})()
-    assert STUDY.adds_extra(main, ["cpsat", "pyvrp"]) and not STUDY.adds_extra(main, ["cpsat"])
+    def config(solvers, suite):
+        return type("Config", (), {"solvers": solvers, "suite": suite})()
+    wall, main, named = config(None, "wall-time"), config(None, "main"), config(("pyvrp",), "wall-time")
+    assert STUDY.adds_extra(wall, ["cpsat", "pyvrp"]) and not STUDY.adds_extra(wall, ["cpsat"])
+    assert not STUDY.adds_extra(main, ["cpsat", "pyvrp"])  # the main job leaves the ladder to its study
     assert not STUDY.adds_extra(named, ["pyvrp"])  # with --solvers, only what is named runs
     assert all(label.startswith("pyvrp[seconds=") for label in LADDER)

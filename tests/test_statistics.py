@@ -201,8 +201,9 @@ def test_compare_says_what_the_design_can_detect_and_warns_of_differences(small_
 
 
 def test_readme_column_tables_are_the_generated_ones():
-    readme = (ROOT / "README.md").read_text()
-    assert readme_with_columns(readme) == readme, "run: python -m allocbench.analysis.columns README.md"
+    readme = (ROOT / "docs" / "explanation" / "report.md").read_text()
+    assert readme_with_columns(readme) == readme, ("run: python -m allocbench.analysis.columns "
+                                                   "docs/explanation/report.md")
     for fields in (RESULT_FIELDS, SUMMARY_FIELDS, TEST_FIELDS):
         for name in fields:
             assert f"| `{name}` |" in readme

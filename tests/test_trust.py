@@ -563,11 +563,10 @@ def test_a_point_within_the_clearance_is_rejected_with_its_field(write_instance)
 
 
 def test_the_readme_solver_example_runs_and_is_counted():
-    text = (ROOT / "README.md").read_text()
-    section = text.split("### Your own solver", 1)[1]
-    code = section.split("```python", 1)[1].split("```", 1)[0]
+    text = (ROOT / "docs" / "tutorials" / "own-solver.md").read_text()
+    code = text.split("```python", 1)[1].split("```", 1)[0]
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - our own documentation
+    exec(compile(code, "own-solver.md", "exec"), namespace)  # noqa: S102 - our own documentation
     for shape in [(6, 6), (4, 7), (7, 4)]:
         costs = np.random.default_rng(1).uniform(0, 10, shape)
         sampled = allocbench.solve(costs, solver=namespace["sampler"], seed=0, budget=500)

@@ -39,10 +39,11 @@ def prepare_run(spec: RunSpec, data: Any) -> None:
     prepare(registered(spec.solver), spec.problem, solve, _n_tasks(data))
 
 
-def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
+def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> int:
     """Prepare the compiled solvers (and, for large lap runs, the certificate) once in the parent,
     before the workers are forked from it: they inherit the compiled kernels, so a cold cache is
-    compiled once, not once per worker."""
+    compiled once, not once per worker. Only the kernels of the runs to do: the number of (solver,
+    family) pairs prepared is returned."""
     from allocbench.certify.certificate import COMPILED_FROM
     seen: set[tuple[str, str, bool]] = set()
     for spec in specs:
@@ -53,6 +54,7 @@ def prepare_in_parent(specs: list[RunSpec], data: dict[str, Any]) -> None:
             continue
         seen.add(key)
         prepare_run(spec, data[spec.matrix_hash])
+    return len(seen)
 
 
 def _planned(spec: RunSpec) -> RunSpec:
@@ -336,17 +338,23 @@ def split_pending(specs: list[RunSpec], stored: dict[str, tuple[str, str]], fres
 def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, NDArray[np.float64]],
                 workers: int = 1, scheduler: str | None = None,
                 progress: Callable[[int, int, tuple[float, int]], None] | None = None, fresh: bool = False,
-                rerun_failed: bool = False) -> Execution:
-    """Run every spec the store cannot supply; each record is saved the moment it arrives.
-    ``progress(done, total, (seconds_left, untimed_runs))`` hears of each (:meth:`TimeLeft.remaining`)."""
+                rerun_failed: bool = False, say: Callable[[str], None] | None = None) -> Execution:
+    """Run every spec the store cannot supply, the longest expected first; each record is saved the
+    moment it arrives. ``progress(done, total, (seconds_left, 0))`` hears of each
+    (:meth:`TimeLeft.remaining`); ``say`` of the compiled kernels prepared before the first run."""
     pending, outcome = split_pending(specs, store.index(), fresh, rerun_failed)
-    clock = TimeLeft(pending, matrices, workers if not scheduler else 1)
+    clock = TimeLeft(pending, matrices, workers if not scheduler else 1, history=store.history())
+    pending = clock.order(pending)
     by_key = {spec.run_key: spec for spec in pending}
     if scheduler:
         results = _dask_results(pending, matrices, _dask_client(scheduler), scheduler)
     else:
         from allocbench.harness.workers import WorkerPool
-        prepare_in_parent(pending, matrices)
+        started = time.perf_counter()
+        prepared = prepare_in_parent(pending, matrices)
+        if prepared and say is not None:
+            say(f"prepared the compiled kernels of {prepared} solver x family pairs in "
+                f"{time.perf_counter() - started:.1f} s (before any run; counted in none)")
         git_state()  # asked once here: a worker forked later inherits the answer instead of running git
         users = {label for label in {spec.solver for spec in pending} if not _builtin(label)}
         for family in sorted({spec.problem for spec in pending if spec.solver in users}):
@@ -360,7 +368,8 @@ def execute_all(specs: list[RunSpec], store: ResultStore, matrices: dict[str, ND
             outcome.executed = count
             spec = by_key.get(record.get("run_key", ""))
             if spec is not None:
-                clock.finished(spec, float(record.get("seconds") or 0.0) + float(record.get("certificate_s") or 0.0))
+                clock.finished(spec, float(record.get("seconds") or 0.0) + float(record.get("certificate_s") or 0.0),
+                               float(record.get("nfe") or 0.0))
             if progress:
                 progress(count, len(pending), clock.remaining())
     finally:

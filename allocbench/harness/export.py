@@ -14,7 +14,8 @@ scale as ``raw_y``. The harness records every improvement, so a trace starts at 
 run whose first feasible cost came later starts with ``1 inf`` (nothing known yet). For a family
 whose cost is maximised (routing's prize) a gap is (optimum - cost) / optimum, so ``raw_y`` is
 minimised either way, and a raw cost (kind 2) is exported with ``maximization`` true and a first
-row of ``-inf``. Only the runs of ``results.csv`` (the sweep's own, made by its code) are exported.
+row of ``-inf``. Only the runs of ``results.csv`` (the sweep's own, made by its code) are exported; an
+interrupted sweep's results.csv is written from its store first (:func:`allocbench.harness.sweep.report_from_store`).
 """
 
 from __future__ import annotations
@@ -46,8 +47,14 @@ def sweep_runs(out: str | Path) -> tuple[pd.DataFrame, dict[str, list[list[float
     if not folder.is_dir():
         raise ExportError(f"OUT: {out}: no such folder")
     results_path, store_path = folder / "results.csv", folder / "store.sqlite"
-    if not results_path.is_file() or not store_path.is_file():
-        raise ExportError(f"OUT: {out}: holds no results.csv and store.sqlite (not an allocbench run output)")
+    if not store_path.is_file():
+        raise ExportError(f"OUT: {out}: holds no store.sqlite (not an allocbench run output)")
+    if not results_path.is_file():  # an interrupted sweep: its results.csv is written from the store first
+        from allocbench.harness.sweep import NoSweepError, report_from_store
+        try:
+            report_from_store(folder, plots=False)
+        except NoSweepError as exc:
+            raise ExportError(str(exc)) from None
     from allocbench.report.results_file import ResultsFileError, read_results_csv
     try:
         results = read_results_csv(results_path, {"instance", "model", "solver", "kind", "status", "run_key",

@@ -7,7 +7,7 @@ import dataclasses
 import hashlib
 import json
 import zlib
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -125,13 +125,15 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
               time_limit_s: float | None = None, milp_max_pairs: int | None = None,
               clearance: float | None = None,
               extra_runs: Sequence[tuple[Sequence[str], Callable[[Instance], bool]]] = (),
-              constrained_solvers: Iterable[str] = ()) -> Plan:
+              constrained_solvers: Iterable[str] = (),
+              engines: Mapping[str, Sequence[str]] | None = None) -> Plan:
     """Load instances, build their matrices once per model, and list the runs to do.
 
     ``extra_runs`` are (solvers, covers) pairs: those solvers run only on the instances ``covers``
     accepts (a study's own runs, such as the paper's open readings on its instances);
     ``constrained_solvers`` only on problems with capacities (a constraint handling has no
-    meaning elsewhere).
+    meaning elsewhere); ``engines`` maps a family to the only exact solvers planned on its problems
+    (a suite's choice: a family it does not name gets every exact solver that solves it).
     """
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
@@ -174,7 +176,10 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             pairs = costs.shape[0] * costs.shape[1]
             chosen = (specs + [spec for group, covers in extras if covers(instance) for spec in group]
                       + (constrained if data.capacities is not None else []))
+            allowed = None if engines is None else engines.get(data.family)
             for spec in chosen:
+                if allowed is not None and spec.kind == "exact" and spec.name not in allowed:
+                    continue  # the suite leaves this engine to another command (the report says which)
                 # a skipped pair still has the seed and budget its first run would have had, and spent
                 # nothing: its integer columns are filled, so results.csv reads back as integers
                 unrun = dict(seed=derive_seed(root_seed, instance.name, model, spec.name, 0),

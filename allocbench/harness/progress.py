@@ -3,6 +3,7 @@ one-line-at-intervals report for a log (the terminal's bar is the CLI's)."""
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections import Counter
@@ -11,52 +12,98 @@ from typing import Any
 
 import numpy as np
 
+PRIOR_EVALUATIONS_PER_S = 20_000.0  # a counted heuristic's rate before any of its runs has finished here
+RUN_OVERHEAD_S = 0.05  # a run's own cost beyond its solver (process, check, store)
+
 
 class TimeLeft:
-    """The time a sweep has left, from the mean measured time of each kind of run still to do.
+    """The time a sweep has left: every run has an expected duration before it starts.
 
-    A kind is a solver at a problem size: a 10 x 10 run says little about a 200 x 200 one. A kind
-    with no finished run yet borrows its solver's measured time per pair at other sizes; the runs of
-    a solver with no finished run at all are counted apart (:meth:`remaining`), never guessed.
+    A kind is a solver at a problem size: a 10 x 10 run says little about a 200 x 200 one. A run's
+    expectation is the mean measured time of its kind in this sweep; else its solver's measured time
+    per pair at other sizes (at most its time limit); else the store's history of that solver on
+    that matrix; else the solver's own limit: a wall-time solver's ``seconds``, an engine's time
+    limit (a second for a polynomial family's), a counted heuristic's budget at its measured evaluation rate (at first
+    :data:`PRIOR_EVALUATIONS_PER_S`). :meth:`order` starts the longest first, so the unknown part is
+    never the tail.
     """
 
-    def __init__(self, specs: list[Any], matrices: dict[str, Any], workers: int) -> None:
+    def __init__(self, specs: list[Any], matrices: dict[str, Any], workers: int,
+                 history: dict[tuple[str, str], list[float]] | None = None) -> None:
         self.workers = max(1, workers)
         self._pairs = {key: int(np.size(getattr(value, "costs", value))) for key, value in matrices.items()}
-        self.pending = Counter(self._kind(spec) for spec in specs)
+        self._history = {key: sum(values) / len(values) for key, values in (history or {}).items() if values}
+        self.pending: Counter[tuple[str, int]] = Counter()
+        self._examples: dict[tuple[str, int], Any] = {}
+        for spec in specs:
+            kind = self._kind(spec)
+            self.pending[kind] += 1
+            self._examples.setdefault(kind, spec)
         self.spent: dict[tuple[str, int], list[float]] = {}
+        self._rate: dict[str, list[float]] = {}  # solver -> [seconds, evaluations] of its finished runs
 
     def _kind(self, spec: Any) -> tuple[str, int]:
         return spec.solver, self._pairs.get(spec.matrix_hash, 0)
 
-    def finished(self, spec: Any, seconds: float) -> None:
+    def finished(self, spec: Any, seconds: float, nfe: float = 0.0) -> None:
         kind = self._kind(spec)
         self.pending[kind] -= 1
         total, count = self.spent.get(kind, [0.0, 0])
         self.spent[kind] = [total + max(0.0, seconds), count + 1]
+        if nfe > 0:
+            spent, evaluations = self._rate.get(spec.solver, [0.0, 0.0])
+            self._rate[spec.solver] = [spent + max(0.0, seconds), evaluations + nfe]
+
+    def expected(self, spec: Any) -> float:
+        """The seconds ``spec`` is expected to take (see the class)."""
+        solver, pairs = kind = self._kind(spec)
+        limit = float(spec.time_limit_s) if spec.time_limit_s else math.inf
+        measured = self.spent.get(kind)
+        if measured:
+            return measured[0] / measured[1]
+        others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
+        if others:
+            per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
+            return min(limit, per_pair * pairs) + RUN_OVERHEAD_S
+        stored = self._history.get((solver, spec.matrix_hash))
+        if stored is not None:
+            return min(limit, stored) + RUN_OVERHEAD_S
+        return min(limit, self._prior(spec)) + RUN_OVERHEAD_S
+
+    def _prior(self, spec: Any) -> float:
+        """A run's duration from its solver's own limits alone."""
+        seconds = (spec.params or {}).get("seconds")
+        if seconds is None:
+            from allocbench.solvers import registered
+            registry_spec = registered(spec.solver)
+            seconds = None if registry_spec is None else registry_spec.params.get("seconds")
+        if isinstance(seconds, (int, float)) and seconds > 0:
+            return float(seconds)
+        if spec.kind == "exact":
+            from allocbench.core.family import get_family
+            if get_family(spec.problem).polynomial:  # an engine of a polynomial family: well under a second
+                return 1.0
+            return float(spec.time_limit_s) if spec.time_limit_s else 60.0
+        spent, evaluations = self._rate.get(spec.solver, [0.0, 0.0])
+        rate = evaluations / spent if spent > 0 and evaluations > 0 else PRIOR_EVALUATIONS_PER_S
+        return float(spec.budget or 0) / rate
+
+    def order(self, specs: list[Any]) -> list[Any]:
+        """``specs`` with the longest expected first (a stable order among equals)."""
+        return sorted(specs, key=lambda spec: -self.expected(spec))
 
     def remaining(self) -> tuple[float, int]:
-        """(seconds left for the runs whose solver has been timed, runs of solvers not timed yet)."""
-        left, untimed = 0.0, 0
-        for (solver, pairs), count in self.pending.items():
-            if count <= 0:
-                continue
-            measured = self.spent.get((solver, pairs))
-            if measured:
-                left += count * measured[0] / measured[1]
-                continue
-            others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
-            if not others:
-                untimed += count
-                continue
-            per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
-            left += count * per_pair * pairs
-        return left / self.workers, untimed
+        """(seconds left, 0): every run to do is expected (the second figure is kept for callers that
+        counted runs without an estimate)."""
+        left = 0.0
+        for kind, count in self.pending.items():
+            if count > 0:
+                left += count * self.expected(self._examples[kind])
+        return left / self.workers, 0
 
-    def seconds_left(self) -> float | None:
-        """The time left, or None while some solver still to run has no finished run."""
-        left, untimed = self.remaining()
-        return None if untimed else left
+    def seconds_left(self) -> float:
+        """The time left."""
+        return self.remaining()[0]
 
 
 def time_left_text(left: tuple[float, int] | None) -> str:

@@ -163,6 +163,31 @@ class ResultStore:
         except sqlite3.DatabaseError as exc:
             raise self.damaged(exc) from None
 
+    def meta(self, key: str) -> Any:
+        """The JSON value kept under ``key`` by :meth:`set_meta`, or None."""
+        try:
+            row = self._db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
+        return None if row is None else json.loads(row[0])
+
+    def history(self) -> dict[tuple[str, str], list[float]]:
+        """(solver, matrix_hash) -> the seconds of its finished runs (computing and certificate), for
+        the time left of a sweep before any run of it has finished."""
+        out: dict[tuple[str, str], list[float]] = {}
+        try:
+            rows = self._db.execute("SELECT solver, matrix_hash, seconds, certificate_s, status FROM runs")
+            for solver, matrix, seconds, certificate, status in rows:
+                try:
+                    value = float(seconds or 0.0) + float(certificate or 0.0)
+                except (TypeError, ValueError):
+                    continue
+                if status != "skipped" and math.isfinite(value):
+                    out.setdefault((str(solver), str(matrix)), []).append(value)
+        except sqlite3.DatabaseError as exc:
+            raise self.damaged(exc) from None
+        return out
+
     def set_meta(self, key: str, value: Any) -> None:
         try:
             self._db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))

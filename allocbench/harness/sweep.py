@@ -58,9 +58,11 @@ def unavailable_solvers(solvers: list[str]) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class SweepConfig:
-    """A sweep's configuration; the CLI only maps flags onto it."""
+    """A sweep's configuration; the CLI only maps flags onto it. ``instances`` is a folder (or a
+    tuple of folders and files); ``suite`` chooses the solvers when ``solvers`` is not given
+    (:mod:`allocbench.studies.suites`)."""
 
-    instances: str
+    instances: str | tuple[str, ...]
     out: str = "reports/latest"
     models: tuple[str, ...] | None = None
     solvers: tuple[str, ...] | None = None
@@ -77,6 +79,21 @@ class SweepConfig:
     clearance: float | None = None  # None: each instance's own clearance field
     open_readings: bool = False  # with paper-de: its open readings on the instances with published figures
     reference: str = "paper-de"  # the solver every heuristic is tested against (tests.csv)
+    suite: str = "main"
+
+    def as_meta(self) -> dict[str, Any]:
+        """The configuration as JSON values (kept in the store, so `allocbench report` can re-plan)."""
+        from dataclasses import asdict
+        return {key: list(value) if isinstance(value, tuple) else value for key, value in asdict(self).items()}
+
+    @classmethod
+    def from_meta(cls, meta: dict[str, Any], out: str) -> SweepConfig:
+        """The configuration :meth:`as_meta` kept, for the output folder ``out`` (it may have moved)."""
+        from dataclasses import fields
+        known = {f.name for f in fields(cls)}
+        values = {key: tuple(value) if isinstance(value, list) else value for key, value in meta.items()
+                  if key in known}
+        return cls(**{**values, "out": out})
 
 
 @dataclass
@@ -136,13 +153,8 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
     StoreError for a damaged store or a busy output folder.
     """
     say = say or (lambda text: None)
-    solvers = list(config.solvers) if config.solvers else default_solvers()
-    try:
-        files = find_instance_files(config.instances)
-    except FileNotFoundError as exc:
-        raise NoInstancesError(f"--instances: {exc}") from None
-    if not files:
-        raise NoInstancesError(f"--instances: {config.instances} holds no instance files (*.json)")
+    solvers = sweep_solvers(config)
+    files = sweep_files(config)
     out = Path(config.out)
     store_path = out / "store.sqlite"
     with output_lock(out):
@@ -156,6 +168,29 @@ def run_sweep(config: SweepConfig, command: str = "allocbench run",
             except StoreError:
                 exc.stored = 0
             raise
+
+
+def sweep_solvers(config: SweepConfig) -> list[str]:
+    """The solvers asked for, else the suite's."""
+    from allocbench.studies.suites import get_suite
+    if config.solvers:
+        return list(config.solvers)
+    return get_suite(config.suite).solver_names(SOLVERS, default_solvers())
+
+
+def sweep_files(config: SweepConfig) -> list[Path]:
+    """Every instance file of the sweep's folders (and files), each once, in their order."""
+    folders = (config.instances,) if isinstance(config.instances, str) else tuple(config.instances)
+    files: list[Path] = []
+    for folder in folders:
+        try:
+            found = find_instance_files(folder)
+        except FileNotFoundError as exc:
+            raise NoInstancesError(f"--instances: {exc}") from None
+        if not found:
+            raise NoInstancesError(f"--instances: {folder} holds no instance files (*.json)")
+        files += [path for path in found if path not in files]
+    return files
 
 
 def plan_notes(config: SweepConfig, plan: Plan) -> list[str]:
@@ -207,11 +242,39 @@ def unplanned_solvers(config: SweepConfig, solvers: list[str], plan: Plan) -> li
     return lines
 
 
+def _plan(config: SweepConfig, solvers: list[str], files: list[Path]) -> tuple[Plan, list[str], dict[str, str]]:
+    """The sweep's plan (its input errors included), the solvers it plans, and those not installed."""
+    from allocbench.studies.suites import get_suite
+    unavailable = unavailable_solvers(solvers)
+    solvers = [name for name in solvers if name not in unavailable]
+    plan = plan_runs(files, solvers, config.runs, config.seed,
+                     models=list(config.models) if config.models else None, budget=config.budget,
+                     time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
+                     clearance=config.clearance,
+                     extra_runs=[(study.extra_solvers, study.covers) for study in default_studies()
+                                 if study.adds_extra is not None and study.covers is not None
+                                 and study.adds_extra(config, solvers)],
+                     constrained_solvers=(CONSTRAINT_HANDLINGS if not config.solvers and "paper-de" in solvers
+                                          else ()),
+                     engines=None if config.solvers else get_suite(config.suite).engines)
+    plan.errors.extend(unplanned_solvers(config, solvers, plan))
+    plan.errors.extend(unavailable.values())
+    return plan, solvers, unavailable
+
+
+def _scope(config: SweepConfig, planned: int, missing: int) -> dict[str, Any]:
+    """The report's words on what the sweep holds: its suite (unless solvers were named) and the runs
+    missing from it."""
+    from allocbench.studies.suites import get_suite
+    scope: dict[str, Any] = dict(planned=planned, missing=missing)
+    if not config.solvers:
+        suite = get_suite(config.suite)
+        scope.update(suite=suite.name, summary=suite.summary, moved=list(suite.moved))
+    return scope
+
+
 def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Path],
            progress: Callable[[int, int, Any], None] | None, say: Callable[[str], None]) -> SweepOutcome:
-    from allocbench.analysis.tables import analyse
-    from allocbench.harness.identity import provenance
-    from allocbench.report.outputs import write_outputs
     out = Path(config.out)
     store_path = out / "store.sqlite"
     phase_s: dict[str, float] = {}
@@ -223,19 +286,8 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
     with ResultStore(store_path) as store:  # so is a damaged store
         store.index()
         opened = list(store.notes)  # what opening it did (a store without code identity set aside)
-    unavailable = unavailable_solvers(solvers)
-    solvers = [name for name in solvers if name not in unavailable]
-    plan = plan_runs(files, solvers, config.runs, config.seed,
-                     models=list(config.models) if config.models else None, budget=config.budget,
-                     time_limit_s=config.time_limit_s, milp_max_pairs=config.milp_max_pairs,
-                     clearance=config.clearance,
-                     extra_runs=[(study.extra_solvers, study.covers) for study in default_studies()
-                                 if study.adds_extra is not None and study.covers is not None
-                                 and study.adds_extra(config, solvers)],
-                     constrained_solvers=(CONSTRAINT_HANDLINGS if not config.solvers and "paper-de" in solvers
-                                          else ()))
-    plan.errors.extend(unplanned_solvers(config, solvers, plan))
-    plan.errors.extend(unavailable.values())
+        store.set_meta(SWEEP_META, dict(config=config.as_meta(), command=command))  # for `allocbench report`
+    plan, solvers, unavailable = _plan(config, solvers, files)
     for error in plan.errors:
         print(f"allocbench: error: {error}", file=sys.stderr, flush=True)
     for note in plan_notes(config, plan):
@@ -244,7 +296,8 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
     with ResultStore(store_path) as store:
         execution = execute_all(plan.specs, store, plan.by_hash,
                                 workers=config.workers or default_workers(), scheduler=config.scheduler,
-                                progress=progress, fresh=config.fresh, rerun_failed=config.rerun_failed)
+                                progress=progress, fresh=config.fresh, rerun_failed=config.rerun_failed,
+                                say=say)
         wanted = {spec.run_key: spec.code_id for spec in plan.specs}
         records = store.records(wanted)
         kept = {r["run_key"] for r in records}
@@ -258,7 +311,25 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
             kept = {r["run_key"] for r in records}
         lost = sum(spec.run_key not in kept for spec in plan.specs)
         execution.set_aside[:0] = list(dict.fromkeys(opened + store.notes))
-    phase_s["execute"], clock = time.perf_counter() - clock, time.perf_counter()
+    phase_s["execute"] = time.perf_counter() - clock
+    tables, report = _render(config, command, solvers, plan, records, say, phase_s, missing=lost)
+    lost_line = ([f"{lost} planned runs could not be kept in the store {store_path}; the report lacks them"]
+                 if lost else [])
+    return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
+                        problems=tables.problems + lost_line, failures=tables.failure_lines,
+                        failed_runs=tables.failed_runs,
+                        kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s,
+                        unproven=tables.unproven)
+
+
+def _render(config: SweepConfig, command: str, solvers: list[str], plan: Plan, records: list[dict[str, Any]],
+            say: Callable[[str], None], phase_s: dict[str, float], missing: int = 0) -> tuple[Any, Path]:
+    """Analyse the stored runs of a plan and write the output folder; the tables and report.md's path."""
+    from allocbench.analysis.tables import analyse
+    from allocbench.harness.identity import provenance
+    from allocbench.report.outputs import write_outputs
+    out = Path(config.out)
+    clock = time.perf_counter()
     say(f"analysing {len(records)} runs ...")
     studies = default_studies()
     tables = analyse(records, plan.skipped, plan.instances, plan.matrices, plan.errors, plan.notes,
@@ -270,23 +341,72 @@ def _sweep(config: SweepConfig, command: str, solvers: list[str], files: list[Pa
         limits = [limit for s in solvers if s in SOLVERS and SOLVERS[s].kind == "exact"
                   and (limit := SOLVERS[s].max_pairs_in_run) is not None]
         milp_limit = min(limits) if limits else None
-    cfg = dict(instances=config.instances, models=config.models, solvers=solvers, runs=config.runs,
+    instances = config.instances if isinstance(config.instances, str) else list(config.instances)
+    cfg = dict(instances=instances, models=config.models, solvers=solvers, runs=config.runs,
                seed=config.seed, budget=config.budget, time_limit_s=config.time_limit_s,
                milp_max_pairs=milp_limit, workers=config.workers, scheduler=config.scheduler,
-               clearance=config.clearance, reference=config.reference, open_readings=config.open_readings)
+               clearance=config.clearance, reference=config.reference, open_readings=config.open_readings,
+               suite=None if config.solvers else config.suite)
     prov = provenance(cfg)
+    prov["scope"] = _scope(config, len(plan.specs), missing)
     report = write_outputs(out, tables, plan.instances, prov, command, plots=config.plots, say=say,
                            studies=studies)
-    with ResultStore(store_path) as store:  # every sweep over this store leaves its provenance
+    with ResultStore(out / "store.sqlite") as store:  # every sweep over this store leaves its provenance
         store.set_meta(f"sweep {prov['utc']}", prov)
     phase_s["render"] = time.perf_counter() - clock
-    lost_line = ([f"{lost} planned runs could not be kept in the store {store_path}; the report lacks them"]
-                 if lost else [])
-    return SweepOutcome(report=report, executed=execution.executed, total=len(plan.specs), errors=plan.errors,
-                        problems=tables.problems + lost_line, failures=tables.failure_lines,
-                        failed_runs=tables.failed_runs,
-                        kept=execution.kept, set_aside=execution.set_aside, phase_s=phase_s,
-                        unproven=tables.unproven)
+    return tables, report
+
+
+SWEEP_META = "sweep config"  # the store's meta key of the last sweep's configuration and command
+
+
+class NoSweepError(ValueError):
+    """An output folder that holds no store a report can be written from."""
+
+
+@dataclass
+class PartialReport:
+    """What `allocbench report` wrote: the report, the runs it holds and those missing."""
+
+    report: Path
+    stored: int
+    planned: int
+    command: str
+    problems: list[str] = field(default_factory=list)
+
+
+def report_from_store(out: str | Path, say: Callable[[str], None] | None = None,
+                      plots: bool = True) -> PartialReport:
+    """Write OUT's report (report.md and the CSVs) from whatever its store holds, finished or not: the
+    sweep is planned again from the configuration its store keeps, and the runs it lacks are counted
+    at the report's top. Raises NoSweepError for a folder without such a store, StoreError for a
+    damaged one."""
+    say = say or (lambda text: None)
+    folder = Path(out)
+    store_path = folder / "store.sqlite"
+    if not store_path.is_file():
+        raise NoSweepError(f"OUT: {out}: holds no store.sqlite (not the output folder of allocbench run)")
+    with ResultStore(store_path) as store:
+        meta = store.meta(SWEEP_META)
+    if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict):
+        raise NoSweepError(f"OUT: {out}: its store keeps no sweep configuration (written by an allocbench before "
+                           "0.3); run its sweep's command again to write the report")
+    config = replace_config(SweepConfig.from_meta(meta["config"], str(folder)), plots=plots)
+    command = str(meta.get("command") or "allocbench run")
+    with output_lock(folder):
+        plan, solvers, _ = _plan(config, sweep_solvers(config), sweep_files(config))
+        with ResultStore(store_path) as store:
+            records = store.records({spec.run_key: spec.code_id for spec in plan.specs})
+        missing = len(plan.specs) - len(records)
+        tables, report = _render(config, command, solvers, plan, records, say, {}, missing=missing)
+    return PartialReport(report=report, stored=len(records), planned=len(plan.specs), command=command,
+                         problems=list(tables.problems))
+
+
+def replace_config(config: SweepConfig, **changes: Any) -> SweepConfig:
+    """A copy of ``config`` with ``changes``."""
+    from dataclasses import replace
+    return replace(config, **changes)
 
 
 def _set_damaged_store_aside(path: Path) -> None:

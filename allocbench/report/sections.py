@@ -85,6 +85,27 @@ def header(context: ReportContext) -> list[str]:
     return out
 
 
+def scope(context: ReportContext) -> list[str]:
+    """What the sweep holds: a banner when planned runs are missing (an interrupted sweep's report),
+    and the suite's choice of solvers with what it leaves to which command."""
+    scope = context.prov.get("scope") or {}
+    out: list[str] = []
+    missing, planned = int(scope.get("missing") or 0), int(scope.get("planned") or 0)
+    if missing:
+        out += ["## This sweep is incomplete", "",
+                f"**{missing} of its {planned} planned runs are missing** (the sweep was interrupted, or is still "
+                "running): every table below is of the runs the store holds, and a cell with runs missing says "
+                "less than its full design would. Run the sweep's command again to finish it (finished runs are "
+                "kept), then `allocbench report` for the full report.", ""]
+    if scope.get("suite"):
+        out += [f"Suite `{md_text(scope['suite'])}`: {scope.get('summary', '')}.", ""]  # the suite's own words
+    moved = scope.get("moved") or []
+    if moved:
+        out += ["What this suite leaves to other commands (each has its own committed report):", ""]
+        out += [f"- {line}" for line in moved] + [""]
+    return out
+
+
 def figure_failures(context: ReportContext) -> list[str]:
     """The figures that could not be drawn (the tables are complete without them)."""
     failed = context.figure_failures
@@ -291,6 +312,6 @@ def _plots_section(context: ReportContext, kind: str, title: str, intro: str) ->
     return [f"## {title}", "", intro, ""] + [f"![{kind}]({p})" for p in files] + [""]
 
 
-BEFORE_STUDIES = (header, figure_failures, time_limited, headline, failures, cross_checks, ecdf, random_suite,
+BEFORE_STUDIES = (header, scope, figure_failures, time_limited, headline, failures, cross_checks, ecdf, random_suite,
                   equal_time, ert, profiles, tests, ranks, accounting, families)
 APPENDIX = (proofs, every_cell, maps, convergence)

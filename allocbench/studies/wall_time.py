@@ -184,6 +184,7 @@ def _covers(instance: Instance) -> bool:
 
 STUDY = Study(name="wall-time", analyse=analyse, sections=(section,), write_files=write_files,
               extra_solvers=LADDER,
-              adds_extra=lambda config, solvers: not config.solvers and REFERENCE in solvers,
+              adds_extra=lambda config, solvers: (not config.solvers and config.suite == "wall-time"
+                                                  and REFERENCE in solvers),
               covers=_covers, extra_note=_note,
               extra_accounting="PyVRP at a shorter wall time (the wall-time study), on routing instances only; ")
