@@ -66,6 +66,8 @@ def cmd_compare(args: argparse.Namespace, argv: list[str]) -> int:
         csv_safe(comparison.cells).to_csv(out / "compare.csv", index=False)
         (out / "compare.md").write_text(render_comparison(comparison, args.out_a, args.out_b,
                                                           "allocbench " + " ".join(shlex.quote(a) for a in argv)))
+        from allocbench.report.html import write_html
+        write_html(out / "compare.md")
     except OSError as exc:
         raise UsageError(f"--out: cannot write {exc.filename or args.out}: {exc.strerror or exc}") from None
     for solver, verdict in comparison.verdicts.items():

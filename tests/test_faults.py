@@ -321,3 +321,25 @@ def test_export_and_compare_on_damaged_folders_are_one_line(poison_folder, tmp_p
             if code != 0:
                 lines = err.strip().splitlines()
                 assert code == 2 and len(lines) == 1 and lines[0].startswith("allocbench: error: "), (name, args, err)
+
+
+def test_long_engine_runs_are_spaced_out_by_the_other_runs():
+    from allocbench.harness.planning import RunSpec
+    from allocbench.harness.progress import TimeLeft
+
+    def spec(solver, key, kind, budget=20000):
+        return RunSpec(run_key=f"{solver}{key}", instance="i", instance_hash="h", matrix_hash=key, path="p", model="m",
+                       solver=solver, kind=kind, repetition=0, seed=0, budget=budget, time_limit_s=30.0, code_id="c",
+                       params={}, problem="routing")
+    engines = [spec("cpsat", str(k), "exact") for k in range(3)]
+    runs = [spec("paper-de", f"h{k}", "heuristic") for k in range(1000)]
+    matrices = {s.matrix_hash: np.zeros((3, 8)) for s in engines + runs}
+    clock = TimeLeft(engines + runs, matrices, workers=2)
+    ordered = clock.order(runs + engines)
+    assert sorted(s.run_key for s in ordered) == sorted(s.run_key for s in engines + runs)  # nothing lost
+    where = [i for i, s in enumerate(ordered) if s.kind == "exact"]
+    assert where[0] == 0  # the long ones still start first
+    gaps = np.diff(where) - 1
+    per_engine = 30.0 / clock.expected(runs[0])  # the other worker's share while one engine runs
+    assert all(gap >= per_engine - 1 for gap in gaps)
+    assert TimeLeft(engines + runs, matrices, workers=1).order(runs + engines)[:3] == engines  # one worker: longest first

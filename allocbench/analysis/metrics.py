@@ -71,9 +71,11 @@ SUMMARY_COLUMNS = list(SUMMARY_FIELDS)
 
 
 def is_failed(status: str, cost: float) -> bool:
-    """A run failed when it produced no usable assignment: an error status or no finite cost."""
+    """A run failed when it produced no usable assignment: an error status or no finite cost, except
+    an outcome that is not a fault: a heuristic that never met the constraints (``no_feasible``) and an
+    engine stopped by its time limit with no valid incumbent (``time_limit``, no cost)."""
     from allocbench.api import FAILED_STATUSES
-    return status in FAILED_STATUSES or (not math.isfinite(cost) and status != NO_FEASIBLE)
+    return status in FAILED_STATUSES or (not math.isfinite(cost) and status not in (NO_FEASIBLE, "time_limit"))
 
 
 def _of(record: dict[str, Any]) -> Family:

@@ -12,14 +12,17 @@ from typing import Any
 
 import numpy as np
 
-PRIOR_EVALUATIONS_PER_S = 20_000.0  # a counted heuristic's rate before any of its runs has finished here
+PRIOR_EVALUATIONS_PER_S = 200_000.0  # a counted heuristic's rate before any of its runs has finished here (the built-in
+# ones measure 0.1 to 1.5 million evaluations per second on the committed instances: 20,000 in 0.015 to 0.2 s)
 RUN_OVERHEAD_S = 0.05  # a run's own cost beyond its solver (process, check, store)
+LONG_ENGINE_S = 5.0  # an exact run expected to take longer is spaced out from the others (TimeLeft.order)
 
 
 class TimeLeft:
     """The time a sweep has left: every run has an expected duration before it starts.
 
-    A kind is a solver at a problem size: a 10 x 10 run says little about a 200 x 200 one. A run's
+    A kind is a solver on a family at a problem size: a 10 x 10 run says little about a 200 x 200 one,
+    and a lap run nothing about a routing one. A run's
     expectation is the mean measured time of its kind in this sweep; else its solver's measured time
     per pair at other sizes (at most its time limit); else the store's history of that solver on
     that matrix; else the solver's own limit: a wall-time solver's ``seconds``, an engine's time
@@ -33,17 +36,17 @@ class TimeLeft:
         self.workers = max(1, workers)
         self._pairs = {key: int(np.size(getattr(value, "costs", value))) for key, value in matrices.items()}
         self._history = {key: sum(values) / len(values) for key, values in (history or {}).items() if values}
-        self.pending: Counter[tuple[str, int]] = Counter()
-        self._examples: dict[tuple[str, int], Any] = {}
+        self.pending: Counter[tuple[str, str, int]] = Counter()
+        self._examples: dict[tuple[str, str, int], Any] = {}
         for spec in specs:
             kind = self._kind(spec)
             self.pending[kind] += 1
             self._examples.setdefault(kind, spec)
-        self.spent: dict[tuple[str, int], list[float]] = {}
-        self._rate: dict[str, list[float]] = {}  # solver -> [seconds, evaluations] of its finished runs
+        self.spent: dict[tuple[str, str, int], list[float]] = {}
+        self._rate: dict[tuple[str, str], list[float]] = {}  # (solver, family) -> [seconds, evaluations] so far
 
-    def _kind(self, spec: Any) -> tuple[str, int]:
-        return spec.solver, self._pairs.get(spec.matrix_hash, 0)
+    def _kind(self, spec: Any) -> tuple[str, str, int]:
+        return spec.solver, str(spec.problem), self._pairs.get(spec.matrix_hash, 0)
 
     def finished(self, spec: Any, seconds: float, nfe: float = 0.0) -> None:
         kind = self._kind(spec)
@@ -51,17 +54,17 @@ class TimeLeft:
         total, count = self.spent.get(kind, [0.0, 0])
         self.spent[kind] = [total + max(0.0, seconds), count + 1]
         if nfe > 0:
-            spent, evaluations = self._rate.get(spec.solver, [0.0, 0.0])
-            self._rate[spec.solver] = [spent + max(0.0, seconds), evaluations + nfe]
+            spent, evaluations = self._rate.get(kind[:2], [0.0, 0.0])
+            self._rate[kind[:2]] = [spent + max(0.0, seconds), evaluations + nfe]
 
     def expected(self, spec: Any) -> float:
         """The seconds ``spec`` is expected to take (see the class)."""
-        solver, pairs = kind = self._kind(spec)
+        solver, family, pairs = kind = self._kind(spec)
         limit = float(spec.time_limit_s) if spec.time_limit_s else math.inf
         measured = self.spent.get(kind)
         if measured:
             return measured[0] / measured[1]
-        others = [(t, c, p) for (s, p), (t, c) in self.spent.items() if s == solver and p]
+        others = [(t, c, p) for (s, f, p), (t, c) in self.spent.items() if s == solver and f == family and p]
         if others:
             per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
             return min(limit, per_pair * pairs) + RUN_OVERHEAD_S
@@ -84,13 +87,31 @@ class TimeLeft:
             if get_family(spec.problem).polynomial:  # an engine of a polynomial family: well under a second
                 return 1.0
             return float(spec.time_limit_s) if spec.time_limit_s else 60.0
-        spent, evaluations = self._rate.get(spec.solver, [0.0, 0.0])
+        spent, evaluations = self._rate.get((spec.solver, str(spec.problem)), [0.0, 0.0])
         rate = evaluations / spent if spent > 0 and evaluations > 0 else PRIOR_EVALUATIONS_PER_S
         return float(spec.budget or 0) / rate
 
     def order(self, specs: list[Any]) -> list[Any]:
-        """``specs`` with the longest expected first (a stable order among equals)."""
-        return sorted(specs, key=lambda spec: -self.expected(spec))
+        """``specs`` with the longest expected first (the larger problem first among equals), except that
+        the long exact runs are spaced out: after each, enough of the other runs to keep the other
+        workers busy while it runs. An engine (CP-SAT runs several threads) then shares the machine with
+        single-threaded runs, not with another engine, so its time limit buys the same search whether
+        the sweep runs it first or last."""
+        ranked = sorted(specs, key=lambda spec: (-self.expected(spec), -self._kind(spec)[2]))
+        if self.workers < 2:
+            return ranked
+        engines = [s for s in ranked if s.kind == "exact" and self.expected(s) > LONG_ENGINE_S]
+        others = [s for s in ranked if not (s.kind == "exact" and self.expected(s) > LONG_ENGINE_S)]
+        out: list[Any] = []
+        taken = 0
+        for engine in engines:
+            out.append(engine)
+            filled, wanted = 0.0, self.expected(engine) * (self.workers - 1)
+            while taken < len(others) and filled < wanted:
+                filled += self.expected(others[taken])
+                out.append(others[taken])
+                taken += 1
+        return out + others[taken:]
 
     def remaining(self) -> tuple[float, int]:
         """(seconds left, 0): every run to do is expected (the second figure is kept for callers that

@@ -1,5 +1,5 @@
 """Write a sweep's output folder: the CSVs, provenance, the figures (drawn in parallel; one that
-cannot be drawn is a line of the report, never its end) and report.md."""
+cannot be drawn is a line of the report, never its end), report.md and report.html."""
 
 from __future__ import annotations
 
@@ -47,6 +47,8 @@ def write_outputs(out_dir: Path, tables: Tables, instances: dict[str, Instance],
     sections = (*report_sections.BEFORE_STUDIES, *(s for study in studies for s in study.sections),
                 *report_sections.APPENDIX)
     (out_dir / "report.md").write_text(render_markdown(tables, prov, command, drawn.files, drawn.failed, sections))
+    from allocbench.report.html import write_html
+    write_html(out_dir / "report.md")  # the page to read in a browser; the Markdown stays the archive
     return out_dir / "report.md"
 
 
