@@ -40,7 +40,7 @@ def test_main_suite_runs_one_engine_on_gap_and_routing_and_says_what_it_leaves(t
     assert not results["solver"].str.startswith("pyvrp").any()  # the wall-time study's, not the main job's
     assert exact["proven"].all()
     report = (out / "report.md").read_text()
-    assert "Suite `main`" in report and "--suite engines --out reports/engines" in report
+    assert "Suite `main`" in report and "--suite engines --out reports/engines" in report and "ortools-routing" not in set(results["solver"])
     assert "--suite wall-time" in report
 
 

@@ -4,6 +4,7 @@ is not blank. Without Chromium on the machine the browser tests are skipped, say
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -14,7 +15,9 @@ import pytest
 from helpers import PAPER, ROOT, cli_here
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
+# in CI (.ci/run installs chromium) a missing browser fails these tests; elsewhere they are skipped, saying why
+needs_chromium = pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"),
+                                    reason="Debian's chromium is not installed (.ci/run installs it)")
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +61,7 @@ def test_run_writes_a_self_contained_report_html(sweep):
 
 
 def _dom(url: str, tmp_path) -> str:
+    assert CHROMIUM is not None, "chromium is not installed: .ci/run installs Debian's chromium package"
     proc = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=5000",
                            f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", url],
                           capture_output=True, text=True, timeout=120)
@@ -109,6 +113,7 @@ def test_report_html_tables_sort_on_a_click(sweep, tmp_path):
 
 @needs_chromium
 def test_report_html_screenshot_is_not_blank(sweep, tmp_path):
+    assert CHROMIUM is not None, "chromium is not installed: .ci/run installs Debian's chromium package"
     shot = tmp_path / "shot.png"
     proc = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
                            f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1280,900",

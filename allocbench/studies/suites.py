@@ -8,7 +8,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 # the committed study commands (the README and each report name them)
-ENGINES_COMMAND = "allocbench run --instances instances/ --suite engines --out reports/engines"
+ENGINES_COMMAND = ("allocbench run --instances instances/ data/gap-large data/routing-frontier --suite engines "
+                   "--out reports/engines")
+GAP_LARGE_COMMAND = "allocbench run --instances data/gap-large --out reports/gap-large"
 WALL_TIME_COMMAND = ("allocbench run --instances instances/routing data/routing-frontier --suite wall-time "
                      "--out reports/wall-time")
 
@@ -42,15 +44,18 @@ class Suite:
 MAIN = Suite(
     name="main",
     summary="the main job: every family's heuristics and the engine of each family that proves the most",
-    without=("pyvrp",),
+    without=("pyvrp", "ortools-routing"),
     # lap's and bottleneck's engines cost milliseconds: all of them run and must agree; gap and routing run
     # the engine that proves every cell any engine proves within 30 s (reports/engines shows the others)
     engines={"gap": ("gap-lagrange",), "routing": ("cpsat",), "routing-prize": ("cpsat",)},
     moved=(
         "the cross-check engines on gap (cpsat, milp-cvxpy, milp-ortools) and routing (milp-cvxpy, "
         f"milp-ortools), each at its 30 s limit on every instance: `{ENGINES_COMMAND}` (reports/engines)",
-        "PyVRP (1 s a run) and its wall-time ladder (0.03, 0.1, 0.3 s) against the counted heuristics, with the "
-        f"random prize instances of data/routing-frontier: `{WALL_TIME_COMMAND}` (reports/wall-time)",
+        "the uncounted routing references, PyVRP (1 s a run, and its wall-time ladder of 0.03, 0.1 and 0.3 s) and "
+        "OR-Tools routing (2 s), against the counted heuristics, with the random prize instances of "
+        f"data/routing-frontier: `{WALL_TIME_COMMAND}` (reports/wall-time)",
+        f"the random 20 x 200 gap instance, which no engine closes within 30 s: `{GAP_LARGE_COMMAND}` "
+        "(reports/gap-large)",
         "the scaling study up to n = 10,000: `allocbench scaling ...` (reports/scaling/scaling.md names the command)",
     ),
 )
