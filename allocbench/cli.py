@@ -205,6 +205,14 @@ def _reference(name: str) -> str:
     return spec.name
 
 
+def _run_time_limit(args: argparse.Namespace) -> float:
+    """`run --time-limit`, else its suite's."""
+    if args.time_limit is not None:
+        return float(args.time_limit)
+    from allocbench.studies.suites import get_suite
+    return get_suite(args.suite).time_limit_s
+
+
 def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     from allocbench.harness.store import StoreError
     from allocbench.harness.sweep import (
@@ -229,7 +237,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     config = SweepConfig(instances=args.instances[0] if len(args.instances) == 1 else tuple(args.instances),
                          out=args.out, suite=args.suite, models=tuple(args.models) if args.models else None,
                          solvers=tuple(args.solvers) if args.solvers else None, runs=args.runs, seed=args.seed,
-                         budget=args.budget, time_limit_s=args.time_limit, milp_max_pairs=args.milp_max_pairs,
+                         budget=args.budget, time_limit_s=_run_time_limit(args), milp_max_pairs=args.milp_max_pairs,
                          workers=_workers(args.workers), scheduler=args.scheduler, plots=not args.no_plots,
                          fresh=args.fresh, rerun_failed=args.rerun_failed, clearance=args.clearance,
                          reference=reference,
@@ -260,7 +268,8 @@ def cmd_run(args: argparse.Namespace, argv: list[str]) -> int:
     for line in outcome.unproven:
         print(f"allocbench: bounds only: {line}", file=sys.stderr)
     if outcome.failed_runs:
-        print(f"allocbench: {outcome.failed_runs} runs failed (see Failures in {outcome.report}):", file=sys.stderr)
+        runs = "1 run" if outcome.failed_runs == 1 else f"{outcome.failed_runs} runs"
+        print(f"allocbench: {runs} failed (see Failures in {outcome.report}):", file=sys.stderr)
         for line in outcome.failures[:10]:
             print(f"allocbench:   {line}", file=sys.stderr)
         if len(outcome.failures) > 10:

@@ -172,6 +172,10 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                           "donors=include-target, budget=20100) on the instances with published figures (default: "
                           "on when --solvers is not given, the main job; off when it is)")
     _add_budget(run)
+    for action in run._actions:  # run's limit is its suite's unless given (main 60 s, the others 30 s)
+        if action.dest == "time_limit":
+            action.default = None
+            action.help = (action.help or "") + " (default: the suite's, 60 s for main and 30 s for the others)"
     _add_clearance(run)
 
     rep = sub.add_parser("report", help="write the report of a sweep's output folder from its store, finished or "

@@ -27,7 +27,7 @@ def _small_folder(tmp_path, names):
 def test_main_suite_runs_one_engine_on_gap_and_routing_and_says_what_it_leaves(tmp_path):
     folder = _small_folder(tmp_path, [ROOT / "instances" / "orlib" / "gap1-1.json",
                                       ROUTING / "routing-total-uniform-u3-t8-z2-s25-000.json",
-                                      PAPER / "simple-r10.json"])
+                                      ROUTING / "eil51-m2.json", PAPER / "simple-r10.json"])
     out = tmp_path / "out"
     proc = cli_here("run", "--instances", folder, "--out", out, "--runs", "2", "--no-plots", "--quiet")
     assert proc.returncode == 0, proc.stderr
@@ -39,8 +39,12 @@ def test_main_suite_runs_one_engine_on_gap_and_routing_and_says_what_it_leaves(t
     assert by_problem["lap"] == ["lsa", "milp-cvxpy", "milp-ortools", "ortools-lsa"]  # lap's agree, all of them
     assert not results["solver"].str.startswith("pyvrp").any()  # the wall-time study's, not the main job's
     assert exact["proven"].all()
+    assert "eil51-m2" not in set(exact["instance"])  # its engine attempts are the engines suite's
+    assert (results["instance"] == "eil51-m2").any()  # its heuristics are the main job's
     report = (out / "report.md").read_text()
-    assert "Suite `main`" in report and "--suite engines --out reports/engines" in report and "ortools-routing" not in set(results["solver"])
+    assert "time limit 60 s per run" in report  # the main suite's own limit
+    assert "Suite `main`" in report and "--suite engines --out reports/engines" in report
+    assert "ortools-routing" not in set(results["solver"])
     assert "--suite wall-time" in report
 
 
@@ -153,3 +157,36 @@ def test_the_store_keeps_the_sweep_config_and_its_history(tmp_path):
     assert config.solvers == ("lsa",) and config.instances == str(folder)
     assert json.loads(json.dumps(meta))["command"].startswith("allocbench run --instances")
     assert all(solver == "lsa" and all(s >= 0 for s in seconds) for (solver, _), seconds in history.items())
+
+
+def test_export_counts_every_file_it_writes(tmp_path):
+    folder = _small_folder(tmp_path, [PAPER / "simple-r10.json"])
+    out = tmp_path / "out"
+    assert cli_here("run", "--instances", folder, "--solvers", "lsa", "random-search", "--runs", "2", "--out", out,
+                    "--no-plots", "--quiet").returncode == 0
+    proc = cli_here("export", out, "--format", "ioh", "--to", tmp_path / "ioh")
+    assert proc.returncode == 0, proc.stderr
+    files = [p for p in (tmp_path / "ioh").rglob("*") if p.is_file()]
+    assert f"wrote {len(files)} files under" in proc.stderr and len(files) >= 2
+
+
+def test_maps_are_drawn_for_unproven_plans_in_one_colour_per_uav(tmp_path):
+    """A routing instance without an exact engine still gets its map: the best plan any run found."""
+    folder = _small_folder(tmp_path, [ROUTING / "routing-total-uniform-u3-t8-z2-s25-000.json"])
+    out = tmp_path / "out"
+    proc = cli_here("run", "--instances", folder, "--solvers", "greedy", "random-search", "--runs", "2", "--out", out,
+                    "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    maps = list((out / "plots").glob("map-*.png"))
+    assert len(maps) == 1
+    report = (out / "report.md").read_text()
+    assert "one colour per UAV" in report
+    from allocbench.instances.instance_file import load_instance
+    from allocbench.report.plots import UAV_COLORS, uav_flights
+    instance = load_instance(folder / "routing-total-uniform-u3-t8-z2-s25-000.json")
+    legs = uav_flights(instance, (0, 1, -1, 2, 3, -1, 4, 5, 6, 7, -1))
+    assert sorted({uav for uav, _, _ in legs}) == [0, 1, 2]  # each tour is its UAV's
+    assert len(legs) == 3 + 3 + 5 and len(set(UAV_COLORS)) == len(UAV_COLORS)
+    gap = load_instance(ROOT / "instances" / "random" / "gap-corridor-u5-t30-z2-k0.8-s21-000.json")
+    plan = tuple(j % 5 for j in range(30))  # gap: the UAV of each task
+    assert [uav for uav, _, _ in uav_flights(gap, plan)] == list(plan)

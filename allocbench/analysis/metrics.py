@@ -180,8 +180,11 @@ def results_frame(records: list[dict[str, Any]], skipped: list[dict[str, Any]] |
         failed = ran and is_failed(r["status"], cost)
         feasible = ran and not failed and math.isfinite(cost) and r["status"] != NO_FEASIBLE
         gap = tidy_gap(relative_gap(cost, optimum, sense)) if feasible else math.nan
+        # a cost better than the proven optimum (a negative gap past the tolerance) contradicts the proof:
+        # never a success (the audit flags it), whatever the store says
         success = (None if not ran or not math.isfinite(optimum)
-                   else bool(feasible and reaches(cost, optimum, sense)))
+                   else bool(feasible and reaches(cost, optimum, sense)
+                             and not (math.isfinite(gap) and gap < -SUCCESS_RTOL)))
         to_optimum = first_hit(r.get("history"), optimum, sense) if success else math.nan
         if success and not math.isfinite(to_optimum):
             to_optimum = float(r.get("nfe_to_best") or 0)  # a run without a history (an exact one)
@@ -342,6 +345,25 @@ def optimal_assignment(results: pd.DataFrame, name: str, model: str) -> tuple[in
     if cell.empty:
         return None
     return tuple(None if t == "-" else int(t) for t in cell.iloc[0]["assignment"].split())
+
+
+def best_plan(results: pd.DataFrame, name: str, model: str) -> tuple[tuple[int | None, ...], str] | None:
+    """The plan a map of (instance, model) draws, and what it is: a proven-optimal assignment, else the
+    best feasible one any run found ("best known, by SOLVER"); None when no run found one."""
+    proven = optimal_assignment(results, name, model)
+    if proven is not None:
+        return proven, "optimal"
+    cell = results[(results["instance"] == name) & (results["model"] == model) & (results["status"] != "skipped")
+                   & ~results["failed"].astype(bool)]
+    cell = cell[np.isfinite(cell["cost"].astype(float)) & cell["assignment"].astype(str).str.strip().ne("")]
+    if "feasible" in cell:
+        cell = cell[cell["feasible"].fillna(True).astype(bool)]
+    if cell.empty:
+        return None
+    sense = sense_of(str(cell["problem"].iloc[0])) if "problem" in cell else 1
+    best = cell.loc[(sense * cell["cost"].astype(float)).idxmin()]
+    plan = tuple(None if t == "-" else int(t) for t in str(best["assignment"]).split())
+    return plan, f"best known, by {best['solver']}"
 
 
 def failure_table(results: pd.DataFrame) -> pd.DataFrame:

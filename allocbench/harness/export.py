@@ -92,7 +92,8 @@ def export_csv(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
 
 
 def export_ioh(results: pd.DataFrame, histories: dict[str, list[list[float]]], to: Path) -> list[Path]:
-    """The IOHprofiler layout described in the module docstring; returns the meta files written."""
+    """The IOHprofiler layout described in the module docstring; returns every file written (each
+    problem's meta file and its data file)."""
     from allocbench import __version__
     problems = sorted({(str(i), str(m)) for i, m in zip(results["instance"], results["model"])})
     function_id = {problem: k + 1 for k, problem in enumerate(problems)}
@@ -135,7 +136,7 @@ def export_ioh(results: pd.DataFrame, histories: dict[str, list[list[float]]], t
                     "scenarios": [{"dimension": dimension, "path": f"{data_dir.name}/{data_file.name}", "runs": runs}]}
             path = folder / f"IOHprofiler_f{fid}_{fname}.json"
             path.write_text(json.dumps(meta, indent=1) + "\n")
-            written.append(path)
+            written += [path, data_file]
     return written
 
 

@@ -126,14 +126,15 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
               clearance: float | None = None,
               extra_runs: Sequence[tuple[Sequence[str], Callable[[Instance], bool]]] = (),
               constrained_solvers: Iterable[str] = (),
-              engines: Mapping[str, Sequence[str]] | None = None) -> Plan:
+              engines: Mapping[str, Sequence[str]] | None = None, engines_left_out: Sequence[str] = ()) -> Plan:
     """Load instances, build their matrices once per model, and list the runs to do.
 
     ``extra_runs`` are (solvers, covers) pairs: those solvers run only on the instances ``covers``
     accepts (a study's own runs, such as the paper's open readings on its instances);
     ``constrained_solvers`` only on problems with capacities (a constraint handling has no
     meaning elsewhere); ``engines`` maps a family to the only exact solvers planned on its problems
-    (a suite's choice: a family it does not name gets every exact solver that solves it).
+    (a suite's choice: a family it does not name gets every exact solver that solves it), and no exact
+    solver is planned on the instances named in ``engines_left_out``.
     """
     plan = Plan()
     specs = [resolve_solver(name) for name in solvers]
@@ -177,6 +178,8 @@ def plan_runs(files: Iterable[Path], solvers: list[str], runs: int, root_seed: i
             chosen = (specs + [spec for group, covers in extras if covers(instance) for spec in group]
                       + (constrained if data.capacities is not None else []))
             allowed = None if engines is None else engines.get(data.family)
+            if instance.name in engines_left_out:
+                allowed = ()
             for spec in chosen:
                 if allowed is not None and spec.kind == "exact" and spec.name not in allowed:
                     continue  # the suite leaves this engine to another command (the report says which)

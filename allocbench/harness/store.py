@@ -73,6 +73,9 @@ class ResultStore:
             raise self.damaged(exc) from None
 
     def damaged(self, exc: Exception) -> StoreError:
+        if isinstance(exc, sqlite3.OperationalError) and "full" in str(exc):
+            return StoreError(f"{self.path}: the disk holding the result store is full ({exc}); every run stored so "
+                              "far is kept: free some space and run the same command to go on")
         if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
             return StoreError(f"{self.path}: another process has held the result store's lock for over "
                               f"{LOCK_WAIT_S:.0f} s; the finished runs are kept: run the same command again when "
@@ -128,7 +131,7 @@ class ResultStore:
     def records(self, wanted: dict[str, str] | None = None) -> list[dict[str, Any]]:
         """Stored runs (those whose key is in ``wanted`` with the code identity it maps to), decoded."""
         out = []
-        altered = 0
+        altered = cut = 0
         try:
             cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs ORDER BY rowid")
             for row in cursor:
@@ -136,6 +139,9 @@ class ResultStore:
                     altered += 1  # not trusted, not returned: the harness runs it again
                     continue
                 record = dict(zip(COLUMNS, row))
+                if any(record[key] is None for key in ("run_key", "code_id", "status", "solver", "instance")):
+                    cut += 1  # a row cut short (a truncated file): not a run, run again
+                    continue
                 if wanted is not None and wanted.get(record["run_key"]) != record["code_id"]:
                     continue
                 for column in _JSON:
@@ -155,6 +161,9 @@ class ResultStore:
         if altered:
             self.notes.append(f"{altered} stored runs failed their checksum (the store was edited or damaged) and "
                               "were not used")
+        if cut:
+            self.notes.append(f"{cut} stored rows are incomplete (the store file was cut short or damaged) and were "
+                              "not used")
         return out
 
     def count(self) -> int:

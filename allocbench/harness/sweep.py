@@ -256,7 +256,8 @@ def _plan(config: SweepConfig, solvers: list[str], files: list[Path]) -> tuple[P
                                  and study.adds_extra(config, solvers)],
                      constrained_solvers=(CONSTRAINT_HANDLINGS if not config.solvers and "paper-de" in solvers
                                           else ()),
-                     engines=None if config.solvers else get_suite(config.suite).engines)
+                     engines=None if config.solvers else get_suite(config.suite).engines,
+                     engines_left_out=() if config.solvers else get_suite(config.suite).engines_left_out)
     plan.errors.extend(unplanned_solvers(config, solvers, plan))
     plan.errors.extend(unavailable.values())
     return plan, solvers, unavailable

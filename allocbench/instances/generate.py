@@ -106,6 +106,8 @@ def generate_instance(layout: str, n_uavs: int, n_tasks: int, n_zones: int, seed
             raise ValueError(f"{name}: must be at least 1, got {value}")
     if n_zones < 0:
         raise ValueError(f"--zones: must be >= 0, got {n_zones}")
+    from allocbench.instances.sizes import check_instance_size
+    check_instance_size("--n-uavs/--n-tasks", n_uavs, n_tasks, n_zones, legs=problem == "routing")
     side, low, high = float(side), float(radius[0]), float(radius[1])
     if not (np.isfinite(side) and side > 0):
         raise ValueError(f"--field: must be a positive number, got {side:g}")

@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 
 from allocbench.analysis.metrics import Tables
-from allocbench.core.family import get_family
 from allocbench.instances.instance_file import Instance
 from allocbench.report import anytime as anytime_report
 from allocbench.report import sections as report_sections
@@ -88,7 +87,7 @@ def _draw(out_dir: Path, tables: Tables, instances: dict[str, Instance], say: Ca
 
 
 def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -> list[Figure]:
-    from allocbench.analysis.metrics import optimal_assignment
+    from allocbench.analysis.metrics import best_plan
     from allocbench.analysis.profiles import gap_bands
     from allocbench.report import plots, profile_plots
     figures = anytime_report.figures(folder, tables)
@@ -104,11 +103,14 @@ def _figure_jobs(folder: Path, tables: Tables, instances: dict[str, Instance]) -
         claimed = [ref.model for ref in inst.reference if ref.model in models]
         if not inst.is_matrix and claimed:
             model = claimed[0]
-        if not inst.is_matrix and not get_family(inst.problem).per_task:  # a map draws each UAV's flights
-            assignment = optimal_assignment(results, name, model)
-            if assignment is not None:
+        if not inst.is_matrix:  # a map draws each UAV's flights, in its own colour
+            found = best_plan(results, name, model)
+            if found is not None:
+                plan, what = found
                 path = folder / f"map-{file_stem(name)}.png"
-                figures.append(Figure("maps", path, plots.allocation_map, (inst, assignment, model, path)))
+                paths = "exact paths around the zones" if model == "exact" else "straight flights"
+                title = f"{name}: {what} plan under the {model} model ({paths}; one colour per UAV)"
+                figures.append(Figure("maps", path, plots.allocation_map, (inst, plan, model, path, title)))
         cell = results[(results["instance"] == name) & (results["model"] == model) & (results["kind"] == "heuristic")
                        & (results["status"] != "skipped")]  # the legend names only the solvers that ran here
         if cell.empty or not np.isfinite(float(cell["optimum"].iloc[0])):

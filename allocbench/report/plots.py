@@ -17,25 +17,34 @@ def _pyplot():
     return plt
 
 
+#: one colour per UAV on a map (matplotlib's tab10, then tab20's lighter tones)
+UAV_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+              "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2", "#c7c7c7",
+              "#dbdb8d", "#9edae5")
+
+
 def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model: str, path: Path,
                    title: str = "") -> None:
-    """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones): one
-    flight per UAV, or for routing every leg of every tour."""
+    """UAVs, tasks, zones and the flown paths of ``assignment`` (exact paths around the zones), one
+    colour per UAV: its flight (lap, bottleneck), its flights to each of its tasks (gap) or its tour
+    (routing). The title is wrapped, never cut."""
+    import textwrap
+
     from allocbench.geometry.shortest_paths import Arc, ZoneGraph
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
     graph = ZoneGraph(instance.zone_centers, instance.zone_radii) if model == "exact" else None
     for (cx, cy), r in zip(instance.zone_centers, instance.zone_radii):
         ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", alpha=0.25, lw=0))
         ax.add_patch(plt.Circle((cx, cy), r, color="tab:red", fill=False, lw=0.8))
-    for start, end in flights(instance, assignment):
+    for uav, start, end in uav_flights(instance, assignment):
         pieces = graph.path(start, end) if graph is not None else None
         if pieces is None:
             points = np.array([start, end])
         else:
             points = np.concatenate([p.points() if isinstance(p, Arc) else np.array([p.start, p.end])
                                      for p in pieces])
-        ax.plot(points[:, 0], points[:, 1], color="tab:blue", lw=0.9, alpha=0.8)
+        ax.plot(points[:, 0], points[:, 1], color=UAV_COLORS[uav % len(UAV_COLORS)], lw=1.0, alpha=0.85)
     ax.scatter(instance.uavs[:, 0], instance.uavs[:, 1], marker="^", color="black", s=22, label="UAV", zorder=3)
     ax.scatter(instance.tasks[:, 0], instance.tasks[:, 1], marker="s", color="tab:green", s=18, label="task", zorder=3)
     if len(instance.uavs) + len(instance.tasks) <= 80:  # numbered as in the paper's Fig. 6 (1-based)
@@ -46,20 +55,24 @@ def allocation_map(instance: Instance, assignment: tuple[int | None, ...], model
                         color="tab:green")
     ax.set_aspect("equal", adjustable="datalim")
     paths = "exact paths around the zones" if model == "exact" else "straight flights"
-    ax.set_title(plain(title or f"{instance.name}: optimal allocation under the {model} model ({paths})"),
-                 fontsize=9)
+    text = plain(title or f"{instance.name}: optimal allocation under the {model} model ({paths})", limit=400)
+    ax.set_title("\n".join(textwrap.wrap(text, 70)), fontsize=8)
     ax.set_xlabel("x (distance units of the instance)", fontsize=8)
     ax.set_ylabel("y (distance units of the instance)", fontsize=8)
     ax.legend(loc="best", fontsize=7)
     ax.tick_params(labelsize=7)
-    save_figure(fig, path, margins=(0.1, 0.98, 0.92, 0.1))
+    save_figure(fig, path, margins=(0.1, 0.98, 0.86, 0.1))
 
 
-def flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[tuple[Any, Any]]:
-    """The (start, end) points of every flight of a solution: UAV i to its task, or for routing each
-    leg of each tour (None separates the tours), back to the base unless the tours are open."""
+def uav_flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[tuple[int, Any, Any]]:
+    """(UAV, start, end) of every flight of a solution: UAV i to its task (lap, bottleneck); the UAV of
+    each task to it (gap, whose assignment holds the UAV of each task); for routing each leg of each
+    tour (None or -1 separates the tours), back to the base unless the tours are open."""
+    if instance.problem == "gap":
+        return [(int(i), instance.uavs[int(i)], instance.tasks[j]) for j, i in enumerate(assignment)
+                if i is not None and 0 <= int(i) < len(instance.uavs)]
     if instance.problem != "routing":
-        return [(instance.uavs[i], instance.tasks[j]) for i, j in enumerate(assignment) if j is not None]
+        return [(i, instance.uavs[i], instance.tasks[j]) for i, j in enumerate(assignment) if j is not None]
     out, uav, points = [], 0, [instance.uavs[0]]
     for entry in list(assignment) + [None]:
         if entry is not None and entry >= 0:
@@ -68,10 +81,15 @@ def flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[tupl
         if uav < len(instance.uavs):
             if len(points) > 1 and not instance.extra.get("open", False):
                 points.append(instance.uavs[uav])
-            out += list(zip(points[:-1], points[1:]))
+            out += [(uav, a, b) for a, b in zip(points[:-1], points[1:])]
         uav += 1
         points = [instance.uavs[uav]] if uav < len(instance.uavs) else []
     return out
+
+
+def flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[tuple[Any, Any]]:
+    """The (start, end) points of every flight of a solution (:func:`uav_flights` without the UAV)."""
+    return [(start, end) for _, start, end in uav_flights(instance, assignment)]
 
 
 #: one colour per solver name in every report: the built-in solvers fixed, any other name hashed

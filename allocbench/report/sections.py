@@ -291,9 +291,11 @@ def every_cell(context: ReportContext) -> list[str]:
 def maps(context: ReportContext) -> list[str]:
     """Appendix: the allocation maps."""
     return _plots_section(context, "maps", "Allocation maps",
-                          "Optimal assignments with the paths flown around the zones (exact model where the instance "
-                          "has it; the paper's instances under the model the paper used, with straight flights for "
-                          "the fast and euclidean models).")
+                          "Each instance's plan with the paths flown around the zones, one colour per UAV: the proven "
+                          "optimum where there is one, else the best plan any run found (its title says which, and "
+                          "by which solver); the exact model where the instance has it, the paper's instances under "
+                          "the model the paper used, straight flights for the fast and euclidean models. "
+                          "Matrix-only instances have no coordinates to draw.")
 
 
 def convergence(context: ReportContext) -> list[str]:

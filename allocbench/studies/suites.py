@@ -21,8 +21,10 @@ class Suite:
 
     ``solvers`` (None: every registered solver without extra requirements) less ``without``;
     ``engines`` maps a family to the only exact solvers run on its problems (a family not named gets
-    every exact solver that solves it); ``only_exact`` keeps exact solvers alone; ``moved`` says, one
-    line each, what the suite leaves to which command (the report prints it)."""
+    every exact solver that solves it); ``only_exact`` keeps exact solvers alone; ``time_limit_s`` is
+    each run's limit unless `--time-limit` says otherwise; on the instances ``engines_left_out`` no
+    exact solver runs; ``moved`` says, one line each, what the suite leaves to which command (the
+    report prints it)."""
 
     name: str
     summary: str
@@ -30,7 +32,8 @@ class Suite:
     without: tuple[str, ...] = ()
     engines: Mapping[str, tuple[str, ...]] | None = None
     only_exact: bool = False
-    families: tuple[str, ...] | None = None  # None: every family
+    time_limit_s: float = 30.0  # each run's time limit when `run --time-limit` is not given
+    engines_left_out: tuple[str, ...] = ()  # instances whose exact runs the suite leaves to the engines suite
     moved: tuple[str, ...] = field(default=())
 
     def solver_names(self, registry: Mapping[str, object], default: Sequence[str]) -> list[str]:
@@ -48,7 +51,15 @@ MAIN = Suite(
     # lap's and bottleneck's engines cost milliseconds: all of them run and must agree; gap and routing run
     # the engine that proves every cell any engine proves within 30 s (reports/engines shows the others)
     engines={"gap": ("gap-lagrange",), "routing": ("cpsat",), "routing-prize": ("cpsat",)},
+    # 60 s: the one engine per family shares the machine with the heuristics' runs, and CP-SAT took 15-27 s
+    # on the 5 x 20 total instance there (30 s was not always enough); no engine closes mTSPLib's eil51 and
+    # eil76 (m = 2) within minutes (benchmarks/README.md), so their attempts are the engines suite's
+    time_limit_s=60.0,
+    engines_left_out=("eil51-m2", "eil76-m2"),
     moved=(
+        "CP-SAT's attempts on mTSPLib's eil51 and eil76 with 2 salesmen, which no engine closes within minutes "
+        "(the heuristics here are measured against the best known and the published optimum): "
+        f"`{ENGINES_COMMAND}` (reports/engines)",
         "the cross-check engines on gap (cpsat, milp-cvxpy, milp-ortools) and routing (milp-cvxpy, "
         f"milp-ortools), each at its 30 s limit on every instance: `{ENGINES_COMMAND}` (reports/engines)",
         "the uncounted routing references, PyVRP (1 s a run, and its wall-time ladder of 0.03, 0.1 and 0.3 s) and "
@@ -70,7 +81,6 @@ WALL_TIME = Suite(
     name="wall-time",
     summary="routing: PyVRP at a ladder of wall times beside the counted heuristics and CP-SAT's optima",
     engines={"routing": ("cpsat",), "routing-prize": ("cpsat",)},
-    families=("routing", "routing-prize"),
 )
 
 SUITES = {suite.name: suite for suite in (MAIN, ENGINES, WALL_TIME)}
