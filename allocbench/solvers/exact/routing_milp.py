@@ -128,9 +128,15 @@ def solve_routing_milp(data: RoutingData, time_limit_s: float | None = None) -> 
         second = cp.Problem(cp.Minimize(total), constraints + [keep])
         remaining = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter() - start))
         failed = solve_with_highs(second, remaining, zero_gap=True)
-        # the cost is optimal whatever the tie-break settles; one short of optimal is said in the message
+        # the cost is optimal whatever the tie-break settles; one short of optimal is said in the message.
+        # Its tours replace the first solve's only when they pass the independent check: an incumbent of a
+        # tie-break stopped at the limit may miss a task within HiGHS's tolerances
         if not failed and xs[0].value is not None:
-            tours = [_tour(np.asarray(x.value)) for x in xs]
+            tied = [_tour(np.asarray(x.value)) for x in xs]
+            if check_tours(data, encode(tied, m)).feasible:
+                tours = tied
+            else:
+                failed = failed or "its incumbent fails the check; the first solve's tours are kept"
         if failed or second.status != cp.OPTIMAL:
             tie_note = (f"; the tie-break by the total stopped ({failed or second.status}): the cost is optimal, the "
                         "total may not be the least at it")
@@ -235,7 +241,9 @@ def solve_routing_scip(data: RoutingData, time_limit_s: float | None = None) -> 
         status = run(remaining)
         # the cost is optimal whatever the tie-break settles; one short of optimal is said in the message
         if status in (pywraplp.Solver.OPTIMAL, pywraplp.Solver.FEASIBLE):
-            tours = [_tour(chosen(k)) for k in range(n)]
+            tied = [_tour(chosen(k)) for k in range(n)]
+            if check_tours(data, encode(tied, m)).feasible:  # else the first solve's tours stand (as for HiGHS)
+                tours = tied
         if status != pywraplp.Solver.OPTIMAL:
             tie_note = ("; the tie-break by the total stopped in the time left: the cost is optimal, the total may "
                         "not be the least at it")
