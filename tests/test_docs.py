@@ -17,7 +17,11 @@ def python_blocks(text: str) -> list[str]:
 
 
 @pytest.mark.parametrize("page", TUTORIALS, ids=[p.stem for p in TUTORIALS])
-def test_every_python_block_of_a_tutorial_runs_in_order(page, tmp_path, monkeypatch, capsys):
+def test_every_python_block_of_a_tutorial_runs_in_order(page, tmp_path):
+    """The page's Python blocks, in order, as one script in a fresh interpreter (a tutorial registers
+    families and solvers: never in the test process), from a scratch folder beside the instances."""
+    import subprocess
+    import sys
     blocks = python_blocks(page.read_text())
     if not blocks:
         pytest.skip(f"{page.name} has no Python block")
@@ -27,18 +31,18 @@ def test_every_python_block_of_a_tutorial_runs_in_order(page, tmp_path, monkeypa
         assert main(["run", "--instances", str(ROOT / "instances" / "paper" / "simple-r10.json"), "--runs", "2",
                      "--solvers", "lsa", "paper-de", "--out", str(tmp_path / "reports" / "first"), "--no-plots",
                      "--quiet"]) == 0
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    namespace: dict = {"__name__": f"tutorial_{page.stem.replace('-', '_')}"}
-    for number, code in enumerate(blocks, 1):
-        exec(compile(code, f"{page.name} block {number}", "exec"), namespace)  # noqa: S102 - our own docs
-    printed = capsys.readouterr().out
-    # a block's `# expected` comment on a print line is what that line prints
+    script = tmp_path / f"{page.stem}.py"
+    script.write_text("\n".join(f"# block {number}\n{code}" for number, code in enumerate(blocks, 1)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, env=env,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    # a print line's trailing comment is what it prints (the first words of it)
     for code in blocks:
         for line in code.splitlines():
             if line.startswith("print(") and "#" in line:
                 expected = line.split("#", 1)[1].split("(", 1)[0].strip()
-                assert expected in printed, (page.name, line, printed)
+                assert expected in proc.stdout, (page.name, line, proc.stdout)
 
 
 def test_the_own_solver_tutorial_covers_every_kind_of_solution():

@@ -255,13 +255,13 @@ def test_the_time_left_is_weighed_by_solver_and_size():
     prior = 1000 / PRIOR_EVALUATIONS_PER_S + RUN_OVERHEAD_S
     assert clock.remaining() == (pytest.approx(4 * prior), 0)
     clock.finished(specs[0], 2.0, nfe=1000)
-    # a's other small run at its measured 2 s, its large one at a's time per pair (2 s / 100 x 10,000
-    # pairs); b, not run yet, still at its budget and the prior rate
-    assert clock.remaining() == (pytest.approx(2.0 + 200.0 + RUN_OVERHEAD_S + prior), 0)
+    # a's other small run at its measured 2 s, its large one at a's time per unit of the longer side (a
+    # counted heuristic: 2 s / 10 x 100); b, not run yet, still at its budget and the prior rate
+    assert clock.remaining() == (pytest.approx(2.0 + 20.0 + RUN_OVERHEAD_S + prior), 0)
     a_again = spec("a", "x")  # a at a size of its own: per pair, or its budget at the rate it measured
     assert TimeLeft([a_again], {"x": np.zeros((0, 0))}, workers=1).expected(a_again) == pytest.approx(prior)
     clock.finished(specs[3], 1.0)
-    assert clock.seconds_left() == pytest.approx(2.0 + 200.0 + RUN_OVERHEAD_S)
+    assert clock.seconds_left() == pytest.approx(2.0 + 20.0 + RUN_OVERHEAD_S)
     # the longest expected run starts first
     assert [s.run_key for s in clock.order(specs[1:3])] == ["al", "as"]
 

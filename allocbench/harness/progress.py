@@ -24,7 +24,8 @@ class TimeLeft:
     A kind is a solver on a family at a problem size: a 10 x 10 run says little about a 200 x 200 one,
     and a lap run nothing about a routing one. A run's
     expectation is the mean measured time of its kind in this sweep; else its solver's measured time
-    per pair at other sizes (at most its time limit); else the store's history of that solver on
+    at other sizes, scaled by the pairs (an engine) or by the longer side (a counted heuristic, whose
+    budget of evaluations is fixed), at most its time limit; else the store's history of that solver on
     that matrix; else the solver's own limit: a wall-time solver's ``seconds``, an engine's time
     limit (a second for a polynomial family's), a counted heuristic's budget at its measured evaluation rate (at first
     :data:`PRIOR_EVALUATIONS_PER_S`). :meth:`order` starts the longest first, so the unknown part is
@@ -34,19 +35,25 @@ class TimeLeft:
     def __init__(self, specs: list[Any], matrices: dict[str, Any], workers: int,
                  history: dict[tuple[str, str], list[float]] | None = None) -> None:
         self.workers = max(1, workers)
-        self._pairs = {key: int(np.size(getattr(value, "costs", value))) for key, value in matrices.items()}
+        shapes = {key: np.shape(getattr(value, "costs", value)) for key, value in matrices.items()}
+        self._pairs = {key: int(np.prod(shape)) for key, shape in shapes.items()}
+        # a counted heuristic's run is its budget of evaluations, each about as long as a solution: its time
+        # grows with the longer side of the matrix, not with the pairs (an engine's grows with the pairs)
+        self._side = {key: int(max(shape)) if len(shape) else 0 for key, shape in shapes.items()}
         self._history = {key: sum(values) / len(values) for key, values in (history or {}).items() if values}
-        self.pending: Counter[tuple[str, str, int]] = Counter()
-        self._examples: dict[tuple[str, str, int], Any] = {}
+        self.pending: Counter[tuple[str, str, tuple[int, int]]] = Counter()
+        self._examples: dict[tuple[str, str, tuple[int, int]], Any] = {}
         for spec in specs:
             kind = self._kind(spec)
             self.pending[kind] += 1
             self._examples.setdefault(kind, spec)
-        self.spent: dict[tuple[str, str, int], list[float]] = {}
+        self.spent: dict[tuple[str, str, tuple[int, int]], list[float]] = {}
         self._rate: dict[tuple[str, str], list[float]] = {}  # (solver, family) -> [seconds, evaluations] so far
 
-    def _kind(self, spec: Any) -> tuple[str, str, int]:
-        return spec.solver, str(spec.problem), self._pairs.get(spec.matrix_hash, 0)
+    def _kind(self, spec: Any) -> tuple[str, str, tuple[int, int]]:
+        """(solver, family, (pairs, longer side))."""
+        key = spec.matrix_hash
+        return spec.solver, str(spec.problem), (self._pairs.get(key, 0), self._side.get(key, 0))
 
     def finished(self, spec: Any, seconds: float, nfe: float = 0.0) -> None:
         kind = self._kind(spec)
@@ -59,19 +66,25 @@ class TimeLeft:
 
     def expected(self, spec: Any) -> float:
         """The seconds ``spec`` is expected to take (see the class)."""
-        solver, family, pairs = kind = self._kind(spec)
+        solver, family, size = kind = self._kind(spec)
         limit = float(spec.time_limit_s) if spec.time_limit_s else math.inf
         measured = self.spent.get(kind)
         if measured:
             return measured[0] / measured[1]
-        others = [(t, c, p) for (s, f, p), (t, c) in self.spent.items() if s == solver and f == family and p]
+        others = [(t, c, self._scale(spec.kind, z)) for (s, f, z), (t, c) in self.spent.items()
+                  if s == solver and f == family and z[0]]
         if others:
-            per_pair = sum(t for t, _, _ in others) / max(1e-300, sum(c * p for _, c, p in others))
-            return min(limit, per_pair * pairs) + RUN_OVERHEAD_S
+            per_unit = sum(t for t, _, _ in others) / max(1e-300, sum(c * u for _, c, u in others))
+            return min(limit, per_unit * self._scale(spec.kind, size)) + RUN_OVERHEAD_S
         stored = self._history.get((solver, spec.matrix_hash))
         if stored is not None:
             return min(limit, stored) + RUN_OVERHEAD_S
         return min(limit, self._prior(spec)) + RUN_OVERHEAD_S
+
+    @staticmethod
+    def _scale(kind: str, size: tuple[int, int]) -> float:
+        """The size a run's time grows with: the pairs for an engine, the longer side for a heuristic."""
+        return float(size[0] if kind == "exact" else size[1])
 
     def _prior(self, spec: Any) -> float:
         """A run's duration from its solver's own limits alone."""
@@ -97,7 +110,7 @@ class TimeLeft:
         workers busy while it runs. An engine (CP-SAT runs several threads) then shares the machine with
         single-threaded runs, not with another engine, so its time limit buys the same search whether
         the sweep runs it first or last."""
-        ranked = sorted(specs, key=lambda spec: (-self.expected(spec), -self._kind(spec)[2]))
+        ranked = sorted(specs, key=lambda spec: (-self.expected(spec), -self._kind(spec)[2][0]))
         if self.workers < 2:
             return ranked
         engines = [s for s in ranked if s.kind == "exact" and self.expected(s) > LONG_ENGINE_S]
