@@ -1,5 +1,6 @@
 """The main job's wall time and the honesty of its time left: `allocbench run --instances instances/` in a
-fresh output folder, on a cold numba cache (an empty NUMBA_CACHE_DIR) or a warm one, with every progress
+fresh output folder, on a cold numba cache (an empty NUMBA_CACHE_DIR) or a warm one (filled first by one small
+sweep of every family, not timed), with every progress
 line timestamped; then, at each 10% of the runs, the time left the line said beside the time that was
 really left (from that line to the end of the sweep's runs), and their ratio.
 
@@ -27,9 +28,14 @@ UNIT_S = {"s": 1.0, "min": 60.0, "h": 3600.0}
 
 def run_main_job(cache: str, log: Path) -> tuple[int, float]:
     """Run the main job, writing the timestamped stderr to ``log``; (exit code, wall seconds)."""
-    env = dict(os.environ)
-    if cache == "cold":
-        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cold-")
+    env = dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix=f"numba-{cache}-"))
+    if cache == "warm":  # one small sweep of every family first (not timed) fills the cache the main job reads
+        warm = ["instances/paper/simple-r10.json", "instances/orlib/gap1-1.json",
+                "instances/random/bottleneck-corridor-u10-t10-z2-s24-000.json",
+                "instances/routing/routing-total-uniform-u3-t8-z2-s25-000.json",
+                "instances/routing/routing-prize-uniform-u3-t12-z2-s25-000.json"]
+        subprocess.run([sys.executable, "-m", "allocbench", "run", "--instances", *warm, "--runs", "1", "--out",
+                        tempfile.mkdtemp(prefix="warm-up-"), "--no-plots", "--quiet"], cwd=ROOT, env=env, check=False)
     out = tempfile.mkdtemp(prefix="main-job-")
     start = time.time()
     with log.open("w") as handle:

@@ -116,6 +116,7 @@ def test_report_html_screenshot_is_not_blank(sweep, tmp_path):
     assert CHROMIUM is not None, "chromium is not installed: .ci/run installs Debian's chromium package"
     shot = tmp_path / "shot.png"
     proc = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                           "--virtual-time-budget=10000",
                            f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1280,900",
                            f"--screenshot={shot}", (sweep / "report.html").as_uri()],
                           capture_output=True, text=True, timeout=120)

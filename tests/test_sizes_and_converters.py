@@ -139,3 +139,9 @@ def test_a_forged_cost_below_the_proven_optimum_is_never_a_success(tmp_path):
     results = pd.read_csv(out / "results.csv")
     forged = results[results["run_key"] == key].iloc[0]
     assert forged["gap"] < 0 and str(forged["success"]) != "True"
+
+
+def test_a_baseline_nested_too_deep_is_one_line(tmp_path):
+    path = tmp_path / "deep.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    _one_line_error(cli_here("check", "--baseline", path), "nested deeper")

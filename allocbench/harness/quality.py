@@ -92,6 +92,8 @@ def check_baseline(path: str | Path, out: str | None = None,
         raise ValueError(f"not a baseline file: invalid JSON at line {exc.lineno} ({exc.msg})") from None
     except UnicodeDecodeError:
         raise ValueError("not a baseline file: not UTF-8 text") from None
+    except RecursionError:
+        raise ValueError("not a baseline file: its JSON is nested deeper than Python reads") from None
     except OSError as exc:
         raise ValueError(f"cannot read the baseline: {exc.strerror or exc}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict) or not isinstance(doc.get("cells"), list):
