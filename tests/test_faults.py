@@ -256,8 +256,9 @@ def test_the_time_left_is_weighed_by_solver_and_size():
     assert clock.remaining() == (pytest.approx(4 * prior), 0)
     clock.finished(specs[0], 2.0, nfe=1000)
     # a's other small run at its measured 2 s, its large one at a's time per unit of the longer side (a
-    # counted heuristic: 2 s / 10 x 100); b, not run yet, still at its budget and the prior rate
-    assert clock.remaining() == (pytest.approx(2.0 + 20.0 + RUN_OVERHEAD_S + prior), 0)
+    # counted heuristic: 2 s / 10 x 100); b, not run yet, at its budget and the rate measured so far
+    # (a's 1000 evaluations in 2 s)
+    assert clock.remaining() == (pytest.approx(2.0 + 20.0 + RUN_OVERHEAD_S + 2.0 + RUN_OVERHEAD_S), 0)
     a_again = spec("a", "x")  # a at a size of its own: per pair, or its budget at the rate it measured
     assert TimeLeft([a_again], {"x": np.zeros((0, 0))}, workers=1).expected(a_again) == pytest.approx(prior)
     clock.finished(specs[3], 1.0)

@@ -87,7 +87,7 @@ def test_report_of_an_interrupted_sweep_says_what_is_missing_and_export_reads_it
     proc = cli_here("run", "--instances", folder, "--solvers", "lsa", "random-search", "--runs", "3", "--out", out,
                     "--no-plots", "--quiet")
     assert proc.returncode == 0, proc.stderr
-    planned = _drop_runs(out / "store.sqlite", keep=4)
+    planned = _drop_runs(out / "store.sqlite", keep=10)  # the exact runs start first: some heuristic runs too
     for name in ("results.csv", "report.md"):
         (out / name).unlink()
     exported = cli_here("export", out, "--format", "csv", "--to", tmp_path / "traces")
@@ -96,10 +96,10 @@ def test_report_of_an_interrupted_sweep_says_what_is_missing_and_export_reads_it
     assert set(traces["solver"]) <= {"random-search"}
     rep = cli_here("report", out, "--no-plots")
     assert rep.returncode == 0, rep.stderr
-    assert f"incomplete: {planned - 4} of {planned} planned runs are missing" in rep.stderr
+    assert f"incomplete: {planned - 10} of {planned} planned runs are missing" in rep.stderr
     report = (out / "report.md").read_text()
-    assert "## This sweep is incomplete" in report and f"**{planned - 4} of its {planned} planned runs" in report
-    assert len(pd.read_csv(out / "results.csv").query("status != 'skipped'")) == 4
+    assert "## This sweep is incomplete" in report and f"**{planned - 10} of its {planned} planned runs" in report
+    assert len(pd.read_csv(out / "results.csv").query("status != 'skipped'")) == 10
     # finished again: the report of the whole sweep has no banner
     again = cli_here("run", "--instances", folder, "--solvers", "lsa", "random-search", "--runs", "3", "--out", out,
                      "--no-plots", "--quiet")

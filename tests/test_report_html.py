@@ -73,7 +73,7 @@ def _dom(url: str, tmp_path) -> str:
 def test_report_html_renders_in_chromium_without_script_errors(sweep, tmp_path):
     dom = _dom((sweep / "report.html").as_uri(), tmp_path)
     assert 'data-ready="yes"' in dom  # the page's script ran to its end
-    assert "data-script-errors" not in dom
+    assert 'data-script-errors="' not in dom  # the page's error handler sets it on any script error
     summary = dom.split('id="summary"', 1)[1].split("<h2", 1)[0]
     assert summary.count("<table") >= 1 and "<th" in summary  # the Summary's tables are in the DOM
     parsed = _Page()

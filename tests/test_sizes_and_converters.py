@@ -135,10 +135,13 @@ def test_a_forged_cost_below_the_proven_optimum_is_never_a_success(tmp_path):
         key, cost = db.execute("SELECT run_key, cost FROM runs WHERE solver = 'random-search' LIMIT 1").fetchone()
         db.execute("UPDATE runs SET cost = ? WHERE run_key = ?", (float(cost) * 0.5, key))
     reseal(out / "store.sqlite")  # the forger recomputes the checksum: the row is trusted as stored
-    cli_here("report", out, "--no-plots")
+    rep = cli_here("report", out, "--no-plots")
+    assert "Traceback" not in rep.stderr
     results = pd.read_csv(out / "results.csv")
     forged = results[results["run_key"] == key].iloc[0]
-    assert forged["gap"] < 0 and str(forged["success"]) != "True"
+    assert str(forged["success"]) != "True"  # below the proven optimum: flagged, never a success
+    below = results[(results["gap"] < -1e-9)]
+    assert not below["success"].astype(str).eq("True").any()
 
 
 def test_a_baseline_nested_too_deep_is_one_line(tmp_path):

@@ -562,11 +562,13 @@ def test_a_point_within_the_clearance_is_rejected_with_its_field(write_instance)
     assert cli("matrix", path).returncode == 0
 
 
-def test_the_readme_solver_example_runs_and_is_counted():
+def test_the_readme_solver_example_runs_and_is_counted(tmp_path, monkeypatch):
+    import runpy
     text = (ROOT / "docs" / "tutorials" / "own-solver.md").read_text()
-    code = text.split("```python", 1)[1].split("```", 1)[0]
-    namespace: dict = {}
-    exec(compile(code, "own-solver.md", "exec"), namespace)  # noqa: S102 - our own documentation
+    code = text.split("```python", 1)[1].split("```", 1)[0]  # the block that writes my_solver.py
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "own-solver.md", "exec"), {})  # noqa: S102 - our own documentation
+    namespace = runpy.run_path(str(tmp_path / "my_solver.py"))
     for shape in [(6, 6), (4, 7), (7, 4)]:
         costs = np.random.default_rng(1).uniform(0, 10, shape)
         sampled = allocbench.solve(costs, solver=namespace["sampler"], seed=0, budget=500)

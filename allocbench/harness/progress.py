@@ -14,7 +14,7 @@ import numpy as np
 
 PRIOR_EVALUATIONS_PER_S = 200_000.0  # a counted heuristic's rate before any of its runs has finished here (the built-in
 # ones measure 0.1 to 1.5 million evaluations per second on the committed instances: 20,000 in 0.015 to 0.2 s)
-RUN_OVERHEAD_S = 0.05  # a run's own cost beyond its solver (process, check, store)
+RUN_OVERHEAD_S = 0.01  # a run's own cost beyond its solver (process, check, store): 0.009 s in the main job
 LONG_ENGINE_S = 5.0  # an exact run expected to take longer is spaced out from the others (TimeLeft.order)
 
 
@@ -27,9 +27,11 @@ class TimeLeft:
     at other sizes, scaled by the pairs (an engine) or by the longer side (a counted heuristic, whose
     budget of evaluations is fixed), at most its time limit; else the store's history of that solver on
     that matrix; else the solver's own limit: a wall-time solver's ``seconds``, an engine's time
-    limit (a second for a polynomial family's), a counted heuristic's budget at its measured evaluation rate (at first
-    :data:`PRIOR_EVALUATIONS_PER_S`). :meth:`order` starts the longest first, so the unknown part is
-    never the tail.
+    limit (a second for a polynomial family's; once runs of that engine expected from their limit have
+    finished, the limit times the share of it they took), a counted heuristic's budget at its measured
+    evaluation rate (before it has run, the rate of every counted run so far; before any,
+    :data:`PRIOR_EVALUATIONS_PER_S`). :meth:`order` starts the longest first and one run of every kind
+    early, so the unknown part is never the tail.
     """
 
     def __init__(self, specs: list[Any], matrices: dict[str, Any], workers: int,
@@ -49,6 +51,7 @@ class TimeLeft:
             self._examples.setdefault(kind, spec)
         self.spent: dict[tuple[str, str, tuple[int, int]], list[float]] = {}
         self._rate: dict[tuple[str, str], list[float]] = {}  # (solver, family) -> [seconds, evaluations] so far
+        self._calibration: dict[str, list[float]] = {}  # engine -> [seconds taken, limits] of runs foretold by limit
 
     def _kind(self, spec: Any) -> tuple[str, str, tuple[int, int]]:
         """(solver, family, (pairs, longer side))."""
@@ -57,6 +60,9 @@ class TimeLeft:
 
     def finished(self, spec: Any, seconds: float, nfe: float = 0.0) -> None:
         kind = self._kind(spec)
+        if self._from_limit(spec):  # what the engines' limits foretold, against what the runs took
+            took, foretold = self._calibration.get(spec.solver, [0.0, 0.0])
+            self._calibration[spec.solver] = [took + max(0.0, seconds), foretold + self._engine_limit(spec)]
         self.pending[kind] -= 1
         total, count = self.spent.get(kind, [0.0, 0])
         self.spent[kind] = [total + max(0.0, seconds), count + 1]
@@ -82,6 +88,20 @@ class TimeLeft:
         return min(limit, self._prior(spec)) + RUN_OVERHEAD_S
 
     @staticmethod
+    def _engine_limit(spec: Any) -> float:
+        return float(spec.time_limit_s) if spec.time_limit_s else 60.0
+
+    def _from_limit(self, spec: Any) -> bool:
+        """Whether ``spec``'s expectation is an engine's time limit alone (nothing measured or stored)."""
+        if spec.kind != "exact" or (spec.params or {}).get("seconds") is not None:
+            return False
+        solver, family, _ = kind = self._kind(spec)
+        if self.spent.get(kind) or any(s == solver and f == family for (s, f, _z) in self.spent):
+            return False
+        from allocbench.core.family import get_family
+        return (solver, spec.matrix_hash) not in self._history and not get_family(spec.problem).polynomial
+
+    @staticmethod
     def _scale(kind: str, size: tuple[int, int]) -> float:
         """The size a run's time grows with: the pairs for an engine, the longer side for a heuristic."""
         return float(size[0] if kind == "exact" else size[1])
@@ -99,8 +119,15 @@ class TimeLeft:
             from allocbench.core.family import get_family
             if get_family(spec.problem).polynomial:  # an engine of a polynomial family: well under a second
                 return 1.0
-            return float(spec.time_limit_s) if spec.time_limit_s else 60.0
+            # engines stop before their limit: by the share this engine's finished runs took (else every engine's)
+            took, foretold = self._calibration.get(spec.solver) or [sum(v[i] for v in self._calibration.values())
+                                                                    for i in (0, 1)]
+            share = took / foretold if foretold > 0 else 1.0
+            return self._engine_limit(spec) * share
         spent, evaluations = self._rate.get((spec.solver, str(spec.problem)), [0.0, 0.0])
+        if not (spent > 0 and evaluations > 0):  # not run yet: the rate of every counted run so far
+            spent = sum(t for t, _ in self._rate.values())
+            evaluations = sum(e for _, e in self._rate.values())
         rate = evaluations / spent if spent > 0 and evaluations > 0 else PRIOR_EVALUATIONS_PER_S
         return float(spec.budget or 0) / rate
 
@@ -111,10 +138,16 @@ class TimeLeft:
         single-threaded runs, not with another engine, so its time limit buys the same search whether
         the sweep runs it first or last."""
         ranked = sorted(specs, key=lambda spec: (-self.expected(spec), -self._kind(spec)[2][0]))
-        if self.workers < 2:
-            return ranked
         engines = [s for s in ranked if s.kind == "exact" and self.expected(s) > LONG_ENGINE_S]
         others = [s for s in ranked if not (s.kind == "exact" and self.expected(s) > LONG_ENGINE_S)]
+        # one run of every kind first (a probe: each kind's time is measured within the first few percent),
+        # then the rest, each group longest first
+        seen: set[Any] = set()
+        probes = [s for s in others if not (self._kind(s) in seen or seen.add(self._kind(s)))]
+        probed = {id(s) for s in probes}
+        others = probes + [s for s in others if id(s) not in probed]
+        if self.workers < 2:
+            return engines + others
         out: list[Any] = []
         taken = 0
         for engine in engines:

@@ -68,7 +68,8 @@ def uav_flights(instance: Instance, assignment: tuple[int | None, ...]) -> list[
     """(UAV, start, end) of every flight of a solution: UAV i to its task (lap, bottleneck); the UAV of
     each task to it (gap, whose assignment holds the UAV of each task); for routing each leg of each
     tour (None or -1 separates the tours), back to the base unless the tours are open."""
-    if instance.problem == "gap":
+    from allocbench.core.family import get_family
+    if get_family(instance.problem).per_task:  # the UAV of each task (gap)
         return [(int(i), instance.uavs[int(i)], instance.tasks[j]) for j, i in enumerate(assignment)
                 if i is not None and 0 <= int(i) < len(instance.uavs)]
     if instance.problem != "routing":
