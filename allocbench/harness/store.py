@@ -111,8 +111,11 @@ class ResultStore:
     def index(self) -> dict[str, tuple[str, str]]:
         """run_key -> (code_id, status) of every stored run."""
         try:
+            # a row cut short (a truncated file) is not a run: it is not reported, so the harness runs it again
+            whole = ("run_key IS NOT NULL AND code_id IS NOT NULL AND status IS NOT NULL AND solver IS NOT NULL "
+                     "AND instance IS NOT NULL")
             return {key: (code, status) for key, code, status in
-                    self._db.execute("SELECT run_key, code_id, status FROM runs")}
+                    self._db.execute(f"SELECT run_key, code_id, status FROM runs WHERE {whole}")}
         except sqlite3.DatabaseError as exc:
             raise self.damaged(exc) from None
 
@@ -132,6 +135,7 @@ class ResultStore:
         """Stored runs (those whose key is in ``wanted`` with the code identity it maps to), decoded."""
         out = []
         altered = cut = 0
+        cut_keys: list[Any] = []
         try:
             cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs ORDER BY rowid")
             for row in cursor:
@@ -141,6 +145,7 @@ class ResultStore:
                 record = dict(zip(COLUMNS, row))
                 if any(record[key] is None for key in ("run_key", "code_id", "status", "solver", "instance")):
                     cut += 1  # a row cut short (a truncated file): not a run, run again
+                    cut_keys.append(record["run_key"])
                     continue
                 if wanted is not None and wanted.get(record["run_key"]) != record["code_id"]:
                     continue
@@ -161,6 +166,17 @@ class ResultStore:
         if altered:
             self.notes.append(f"{altered} stored runs failed their checksum (the store was edited or damaged) and "
                               "were not used")
+        if cut_keys:  # removed, so that the run made again is the only row under its key
+            try:
+                for key in cut_keys:
+                    if key is None:
+                        self._db.execute("DELETE FROM runs WHERE run_key IS NULL")
+                    else:
+                        self._db.execute("DELETE FROM runs WHERE run_key = ? AND (code_id IS NULL OR status IS NULL "
+                                         "OR solver IS NULL OR instance IS NULL)", (key,))
+                self._db.commit()
+            except sqlite3.DatabaseError:
+                pass  # a store too damaged to edit: the rows stay unused
         if cut:
             self.notes.append(f"{cut} stored rows are incomplete (the store file was cut short or damaged) and were "
                               "not used")
