@@ -102,13 +102,13 @@ def _clearance(text: str) -> float:
     return value
 
 
-def _add_budget(parser: argparse.ArgumentParser) -> None:
+def _add_budget(parser: argparse.ArgumentParser, time_limit: float | None = 30.0, time_limit_note: str = "") -> None:
     from allocbench.core.problem import DEFAULT_BUDGET  # not the registry: `matrix` must not import every solver
     parser.add_argument("--budget", type=_int_at_least(1), default=DEFAULT_BUDGET,
                         help="cost evaluations per heuristic run, counted by the harness (Np 100 x G 200)")
-    parser.add_argument("--time-limit", type=_positive_float, default=30.0, dest="time_limit",
+    parser.add_argument("--time-limit", type=_positive_float, default=time_limit, dest="time_limit",
                         help="seconds allowed to each run: MILPs stop at it, heuristics are stopped at their next "
-                             "evaluation, and a run still going at 1.5 x this + 5 s is killed")
+                             "evaluation, and a run still going at 1.5 x this + 5 s is killed" + time_limit_note)
 
 
 def _add_clearance(parser: argparse.ArgumentParser) -> None:
@@ -171,11 +171,8 @@ def build_parser(describe_solvers: bool = True) -> argparse.ArgumentParser:
                      help="also run paper-de under the readings of the paper's open choices (tie_break=random, "
                           "donors=include-target, budget=20100) on the instances with published figures (default: "
                           "on when --solvers is not given, the main job; off when it is)")
-    _add_budget(run)
-    for action in run._actions:  # run's limit is its suite's unless given (main 60 s, the others 30 s)
-        if action.dest == "time_limit":
-            action.default = None
-            action.help = (action.help or "") + " (default: the suite's, 60 s for main and 30 s for the others)"
+    _add_budget(run, time_limit=None,  # run's limit is its suite's unless given
+                time_limit_note=" (default: the suite's, 60 s for main and 30 s for the others)")
     _add_clearance(run)
 
     rep = sub.add_parser("report", help="write the report of a sweep's output folder from its store, finished or "

@@ -392,7 +392,8 @@ def report_from_store(out: str | Path, say: Callable[[str], None] | None = None,
     if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict):
         raise NoSweepError(f"OUT: {out}: its store keeps no sweep configuration (written by an allocbench before "
                            "0.3); run its sweep's command again to write the report")
-    config = replace_config(SweepConfig.from_meta(meta["config"], str(folder)), plots=plots)
+    from dataclasses import replace
+    config = replace(SweepConfig.from_meta(meta["config"], str(folder)), plots=plots)
     command = str(meta.get("command") or "allocbench run")
     with output_lock(folder):
         plan, solvers, _ = _plan(config, sweep_solvers(config), sweep_files(config))
@@ -402,12 +403,6 @@ def report_from_store(out: str | Path, say: Callable[[str], None] | None = None,
         tables, report = _render(config, command, solvers, plan, records, say, {}, missing=missing)
     return PartialReport(report=report, stored=len(records), planned=len(plan.specs), command=command,
                          problems=list(tables.problems))
-
-
-def replace_config(config: SweepConfig, **changes: Any) -> SweepConfig:
-    """A copy of ``config`` with ``changes``."""
-    from dataclasses import replace
-    return replace(config, **changes)
 
 
 def _set_damaged_store_aside(path: Path) -> None:

@@ -5,7 +5,7 @@ each with its own committed report and the command that makes it, so nothing is 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 # the committed study commands (the README and each report name them)
 ENGINES_COMMAND = ("allocbench run --instances instances/ data/gap-large data/routing-frontier --suite engines "
@@ -34,7 +34,7 @@ class Suite:
     only_exact: bool = False
     time_limit_s: float = 30.0  # each run's time limit when `run --time-limit` is not given
     engines_left_out: tuple[str, ...] = ()  # instances whose exact runs the suite leaves to the engines suite
-    moved: tuple[str, ...] = field(default=())
+    moved: tuple[str, ...] = ()
 
     def solver_names(self, registry: Mapping[str, object], default: Sequence[str]) -> list[str]:
         """The suite's solver labels, from the registry's default list."""
